@@ -1,0 +1,41 @@
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(dlib REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+
+# --- the core: C++ only, no Python, no Blender --------------------------------------------------------------
+add_library(facesynth_core STATIC
+  src/alignment.cpp
+  src/face_layout.cpp
+  src/fft.cpp
+  src/file_io.cpp
+  src/image_io.cpp
+  src/landmark_detector.cpp
+  src/points.cpp
+  src/prototype_set.cpp
+  src/steerable_pyramid.cpp
+  src/warp.cpp
+)
+target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_compile_options(facesynth_core PRIVATE -Wall -Wextra)
+target_compile_definitions(facesynth_core PUBLIC FACESYNTH_VERSION="${PROJECT_VERSION}")
+target_link_libraries(facesynth_core
+  PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
+  PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F)
+
+# --- the command-line tool -------------------------------------------------------------------------------------
+add_executable(facesynth cli/main.cpp)
+target_link_libraries(facesynth PRIVATE facesynth_core)
+target_compile_options(facesynth PRIVATE -Wall -Wextra)
+
+if(FACESYNTH_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
+if(FACESYNTH_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+if(FACESYNTH_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

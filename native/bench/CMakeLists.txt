@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+foreach(name steerable_pyramid warp)
+  add_executable(${name}_bench ${name}_bench.cpp)
+  target_link_libraries(${name}_bench PRIVATE facesynth_core benchmark::benchmark benchmark::benchmark_main)
+endforeach()

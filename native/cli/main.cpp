@@ -1,0 +1,255 @@
+// facesynth command-line tool. Exit codes: 0 success, 2 usage error, 1 any other error (one line on stderr
+// naming the file and the problem).
+#include <facesynth/alignment.h>
+#include <facesynth/errors.h>
+#include <facesynth/face_layout.h>
+#include <facesynth/image_io.h>
+#include <facesynth/landmark_detector.h>
+#include <facesynth/points.h>
+#include <facesynth/prototype_set.h>
+#include <facesynth/steerable_pyramid.h>
+
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <optional>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace facesynth;
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: facesynth <command> [options]
+
+commands:
+  landmarks IMAGE... [-o DIR | --in-place] [--shape-predictor FILE]
+      dlib 68-point detection; writes <stem>.pts into DIR, beside each image with --in-place,
+      or prints the .pts text to stdout.
+  align PROTOTYPE_DIR -o DIR [--neutral STEM] [--no-equalize]
+      aligns every prototype to the neutral face; writes DIR/aligned/<stem>.png, DIR/motion/<stem>.png
+      (motion field: hue = direction, brightness = magnitude), DIR/face_mask.png, DIR/<stem>.pts and
+      DIR/montage.png (rows: the prototypes, aligned to the neutral, their motion).
+  pyramid IMAGE -o DIR [--levels L] [--orientations K]
+      steerable pyramid of IMAGE's luminance; writes every band (contrast-stretched) and the
+      reconstruction error.
+  version
+)";
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Minimal argument reader: positionals, `--flag`, and `--option VALUE` / `-o VALUE`.
+struct Arguments {
+  std::vector<std::string> positional;
+  std::map<std::string, std::string> options;
+  std::vector<std::string> flags;
+
+  Arguments(int argc, char** argv, int first, const std::vector<std::string>& valued,
+            const std::vector<std::string>& boolean) {
+    for (int i = first; i < argc; ++i) {
+      const std::string word = argv[i];
+      if (word.size() > 1 && word[0] == '-') {
+        if (std::find(valued.begin(), valued.end(), word) != valued.end()) {
+          if (i + 1 >= argc) throw UsageError(word + " needs a value");
+          options[word] = argv[++i];
+        } else if (std::find(boolean.begin(), boolean.end(), word) != boolean.end()) {
+          flags.push_back(word);
+        } else {
+          throw UsageError("unknown option " + word);
+        }
+      } else {
+        positional.push_back(word);
+      }
+    }
+  }
+  bool has(const std::string& flag) const { return std::find(flags.begin(), flags.end(), flag) != flags.end(); }
+  std::optional<std::string> get(const std::string& option) const {
+    auto found = options.find(option);
+    return found == options.end() ? std::nullopt : std::optional<std::string>(found->second);
+  }
+  int get_int(const std::string& option, int fallback) const {
+    const auto text = get(option);
+    if (!text) return fallback;
+    try {
+      size_t used = 0;
+      const int value = std::stoi(*text, &used);
+      if (used != text->size()) throw std::invalid_argument("");
+      return value;
+    } catch (const std::exception&) {
+      throw UsageError(option + " takes a whole number, got '" + *text + "'");
+    }
+  }
+};
+
+fs::path output_folder(const Arguments& args) {
+  const auto out = args.get("-o");
+  if (!out) throw UsageError("-o DIR is required");
+  fs::create_directories(*out);
+  return *out;
+}
+
+int run_landmarks(const Arguments& args) {
+  if (args.positional.empty()) throw UsageError("landmarks needs at least one IMAGE");
+  const auto out = args.get("-o");
+  if (out && args.has("--in-place")) throw UsageError("-o and --in-place exclude each other");
+  if (out) fs::create_directories(*out);
+  const LandmarkDetector detector(args.get("--shape-predictor").value_or(default_shape_predictor_path().string()));
+  for (const fs::path image_path : args.positional) {
+    const Points points = detector.detect(read_image(image_path).pixels, image_path.string());
+    fs::path target = image_path;
+    target.replace_extension(".pts");
+    if (out) target = fs::path(*out) / target.filename();
+    if (out || args.has("--in-place")) {
+      write_pts(target, points);
+      std::cerr << image_path.string() << " -> " << target.string() << "\n";
+    } else {
+      if (args.positional.size() > 1) std::cout << "# " << image_path.string() << "\n";
+      std::cout << format_pts(points);
+    }
+  }
+  return 0;
+}
+
+// Motion field as colour: hue = direction, value = magnitude relative to `full_scale` pixels.
+cv::Mat motion_image(const cv::Mat& motion, double full_scale) {
+  cv::Mat hsv(motion.size(), CV_32FC3);
+  for (int y = 0; y < motion.rows; ++y)
+    for (int x = 0; x < motion.cols; ++x) {
+      const cv::Vec2f m = motion.at<cv::Vec2f>(y, x);
+      float angle = std::atan2(m[1], m[0]) * 180.0f / float(CV_PI);
+      if (angle < 0) angle += 360.0f;
+      hsv.at<cv::Vec3f>(y, x) = {angle, 1.0f, std::min(1.0f, float(std::hypot(m[0], m[1]) / full_scale))};
+    }
+  cv::Mat rgb;
+  cv::cvtColor(hsv, rgb, cv::COLOR_HSV2RGB);
+  return rgb;
+}
+
+cv::Mat as_rgb(const cv::Mat& image) {
+  if (image.channels() == 3) return image;
+  cv::Mat rgb;
+  cv::cvtColor(image, rgb, cv::COLOR_GRAY2RGB);
+  return rgb;
+}
+
+// Rows of thumbnails 240 pixels high, side by side (images of differing sizes keep their aspect).
+cv::Mat montage(const std::vector<std::vector<cv::Mat>>& rows) {
+  constexpr int kHeight = 240;
+  std::vector<cv::Mat> stacked;
+  for (const auto& row : rows) {
+    std::vector<cv::Mat> cells;
+    for (const cv::Mat& image : row) {
+      cv::Mat cell;
+      cv::resize(image, cell, cv::Size(std::max(1, image.cols * kHeight / image.rows), kHeight), 0, 0, cv::INTER_AREA);
+      cells.push_back(cell);
+    }
+    cv::Mat joined;
+    cv::hconcat(cells, joined);
+    stacked.push_back(joined);
+  }
+  int width = 0;
+  for (const cv::Mat& row : stacked) width = std::max(width, row.cols);
+  for (cv::Mat& row : stacked)
+    if (row.cols < width) cv::copyMakeBorder(row, row, 0, 0, 0, width - row.cols, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  cv::Mat result;
+  cv::vconcat(stacked, result);
+  return result;
+}
+
+int run_align(const Arguments& args) {
+  if (args.positional.size() != 1) throw UsageError("align needs exactly one PROTOTYPE_DIR");
+  const fs::path out = output_folder(args);
+  PrototypeSetOptions options;
+  options.neutral = args.get("--neutral");
+  const PrototypeSet set = load_prototype_set(args.positional[0], options);
+  const Prototype& neutral = set.neutral();
+  AlignmentOptions alignment;
+  alignment.equalize_colours = !args.has("--no-equalize");
+  fs::create_directories(out / "aligned");
+  fs::create_directories(out / "motion");
+  const double face_size = neutral.points.col(0).maxCoeff() - neutral.points.col(0).minCoeff();
+  std::vector<std::vector<cv::Mat>> rows(3);
+  for (const Prototype& prototype : set.prototypes) {
+    const AlignedPrototype aligned =
+        align_to_neutral(prototype.image, prototype.points, neutral.image, neutral.points, alignment);
+    const cv::Mat motion = motion_image(aligned.motion, 0.1 * face_size);
+    write_image(out / "aligned" / (prototype.name + ".png"), aligned.image);
+    write_image(out / "motion" / (prototype.name + ".png"), motion);
+    rows[0].push_back(as_rgb(prototype.image));
+    rows[1].push_back(as_rgb(aligned.image));
+    rows[2].push_back(motion);
+    write_pts(out / (prototype.name + ".pts"), prototype.points);
+    std::cerr << "aligned " << prototype.name << (prototype.points_detected ? " (points by dlib)" : "") << "\n";
+  }
+  cv::Mat mask;
+  face_mask(neutral.points, neutral.image.size()).convertTo(mask, CV_32F, 1.0 / 255);
+  write_image(out / "face_mask.png", mask);
+  write_image(out / "montage.png", montage(rows));
+  std::cout << out.string() << "\n";
+  return 0;
+}
+
+cv::Mat luminance(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
+  return gray;
+}
+
+cv::Mat stretched(const cv::Mat& band) {
+  double low, high;
+  cv::minMaxLoc(band, &low, &high);
+  const double range = std::max(std::abs(low), std::abs(high));
+  cv::Mat shown;
+  band.convertTo(shown, CV_32F, range > 0 ? 0.5 / range : 0.0, 0.5);
+  return shown;
+}
+
+int run_pyramid(const Arguments& args) {
+  if (args.positional.size() != 1) throw UsageError("pyramid needs exactly one IMAGE");
+  const int levels = args.get_int("--levels", 3), orientations = args.get_int("--orientations", 4);
+  const fs::path out = output_folder(args);
+  const cv::Mat gray = luminance(read_image(args.positional[0]).pixels);
+  const SteerablePyramid pyramid(gray, levels, orientations);
+  const PyramidLayout& layout = pyramid.layout();
+  for (int k = 0; k < layout.orientations; ++k)
+    write_image(out / ("highpass_o" + std::to_string(k) + ".png"), stretched(pyramid.highpass_band(k)));
+  for (int j = 0; j < layout.levels; ++j)
+    for (int k = 0; k < layout.orientations; ++k)
+      write_image(out / ("band_l" + std::to_string(j) + "_o" + std::to_string(k) + ".png"),
+                  stretched(pyramid.band(j, k)));
+  write_image(out / "lowpass.png", pyramid.lowpass());
+  const cv::Mat reconstructed = pyramid.reconstruct();
+  std::cout << "max reconstruction error: " << cv::norm(reconstructed, gray, cv::NORM_INF) << "\n";
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "-h" || std::string(argv[1]) == "--help") {
+    std::cout << kUsage;
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string command = argv[1];
+  try {
+    if (command == "landmarks") return run_landmarks(Arguments(argc, argv, 2, {"-o", "--shape-predictor"}, {"--in-place"}));
+    if (command == "align") return run_align(Arguments(argc, argv, 2, {"-o", "--neutral"}, {"--no-equalize"}));
+    if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));
+    if (command == "version") {
+      std::cout << "facesynth " << FACESYNTH_VERSION << "\n";
+      return 0;
+    }
+    throw UsageError("unknown command '" + command + "'");
+  } catch (const UsageError& error) {
+    std::cerr << "facesynth: " << error.what() << "\n" << kUsage;
+    return 2;
+  } catch (const std::exception& error) {
+    std::cerr << "facesynth: " << error.what() << "\n";
+    return 1;
+  }
+}

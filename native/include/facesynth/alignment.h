@@ -1,0 +1,55 @@
+// Prototype alignment (paper §3.1): remove global head motion, warp each prototype into the neutral face's
+// geometry, record the per-pixel motion, and equalise colours to the neutral.
+#pragma once
+
+#include <facesynth/points.h>
+#include <facesynth/warp.h>
+
+#include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
+namespace facesynth {
+
+// A 2-D similarity x -> s R x + t, as the 2 by 3 matrix [s R | t].
+using Similarity = Eigen::Matrix<double, 2, 3>;
+
+// Least-squares similarity (Umeyama) taking `from` onto `to`: argmin Σ |s R from_i + t - to_i|^2.
+// from, to: N by 2, N >= 2 distinct points (InvalidArgument otherwise).
+Similarity fit_similarity(const Points& from, const Points& to);
+
+// Applies a similarity to N by 2 points; the inverse similarity.
+Points apply_similarity(const Similarity& transform, const Points& points);
+Similarity invert_similarity(const Similarity& transform);
+
+struct AlignmentOptions {
+  WarpOptions warp;                 // its merge_distance is set from merge_fraction
+  double merge_fraction = 0.02;     // point pairs closer than this fraction of the face's bounding-box
+                                    // diagonal (on either face) are merged before warping: see warp.h
+  int border_anchors_per_side = 6;  // frame border pinned to the head-motion similarity
+  bool equalize_colours = true;
+};
+
+struct AlignedPrototype {
+  cv::Mat image;      // H by W by C (the neutral's size), CV_32F: the prototype in the neutral geometry
+  cv::Mat motion;     // H by W, CV_32FC2: per neutral pixel, where its content sits in the head-motion-free
+                      // prototype, minus its own position (pixels); the expression's motion field
+  Points points;      // N by 2: the prototype's points with head motion removed (neutral frame)
+  Similarity head_pose;  // prototype image -> neutral frame similarity that was removed
+};
+
+// Aligns `image` (H' by W' by C, CV_32F, with feature points `points`, N by 2) to the neutral face
+// (`neutral_image`, H by W by C, with `neutral_points`, N by 2): the similarity fit of the points removes head
+// motion, then one TPS warp (landmarks, the virtual forehead points of the 68 layout, and the frame border
+// pinned to the similarity) resamples the prototype once into the neutral geometry; last, its colours are
+// matched to the neutral's on the skin (face mask without eyes and inner mouth; see face_layout.h).
+AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, const cv::Mat& neutral_image,
+                                  const Points& neutral_points, const AlignmentOptions& options = {});
+
+// Histogram matching: maps each channel of `image` through the monotone tone curve that makes its histogram
+// inside `mask` equal the histogram of `reference` inside `reference_mask` (both H by W CV_8U, non-zero =
+// inside). The curve is applied to the whole image so no edge appears at the mask border. image, reference:
+// H by W by C (same C), CV_32F; image is modified in place. Masks with fewer than 16 pixels leave it unchanged.
+void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& mask,
+                      cv::Mat& image);
+
+}  // namespace facesynth

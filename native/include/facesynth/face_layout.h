@@ -1,0 +1,45 @@
+// What facesynth knows about the default 68-point layout (dlib / iBUG 300-W): mirror pairs, feature lines,
+// and the geometry derived from it (virtual forehead points, face and skin masks).
+//
+//   0-16 jaw (subject's right to left), 17-21 / 22-26 brows, 27-30 nose bridge, 31-35 nostrils,
+//   36-41 / 42-47 eyes, 48-59 outer lips, 60-67 inner lips.
+#pragma once
+
+#include <facesynth/points.h>
+
+#include <opencv2/core.hpp>
+#include <utility>
+#include <vector>
+
+namespace facesynth {
+
+constexpr int kDlibPointCount = 68;
+
+// Point index pairs (i, j) that swap when the face is mirrored left-right (self-symmetric points omitted).
+std::vector<std::pair<int, int>> dlib68_symmetric_pairs();
+
+// The 68 layout's contours (jaw, brows, nose bridge, nostrils, eyes, lips) as index chains.
+std::vector<std::vector<int>> dlib68_feature_lines();
+
+// Virtual forehead points for a 68-point face: the landmarks stop at the brows, yet the forehead carries the
+// deepest wrinkles, so the warp needs to know where the forehead goes. The points are placed in a frame
+// defined by the eyes only (eye centres E_l, E_r; d = |E_r - E_l|; up = the eye axis turned away from the
+// mouth), in one row 1.1 d above the eye midpoint (below a typical hairline, well above raised brows at about
+// 0.6 d) at -1.2 d .. +1.2 d across. They follow head motion but not the brows: between the brows (which move)
+// and these points (which hold) the warp stretches or compresses the forehead skin, as the frontalis does,
+// instead of sliding the hairline. Returns 7 by 2.
+Points forehead_points(const Points& face68);
+
+// Face mask (H by W, CV_8U, 255 inside): the convex hull of the landmarks plus, for the 68 layout, the
+// virtual forehead points; for other layouts the hull is extended upward by 40% of its height (a forehead
+// margin). Empty hull (fewer than 3 points) gives an empty mask.
+cv::Mat face_mask(const Points& points, cv::Size size);
+
+// Skin mask: the face mask without the eyes and the inner mouth (68 layout only; other layouts: the face
+// mask). Colour statistics are taken here, so an open mouth or closed eyes do not skew them.
+cv::Mat skin_mask(const Points& points, cv::Size size);
+
+// The points plus, for the 68 layout, the virtual forehead points appended (others unchanged).
+Points with_forehead_points(const Points& points);
+
+}  // namespace facesynth

@@ -1,0 +1,87 @@
+// Steerable pyramid (paper §4.1): an exact-reconstruction, self-inverting frequency-domain construction as in
+// Simoncelli & Freeman (1995) and pyrtools' SteerablePyramidFreq, with the paper's extra split of the
+// high-pass residual into orientation sub-bands.
+//
+// Frequency masks (r: radial frequency, 1 at 0.5 cycles/pixel, isotropic in cycles per pixel for any aspect;
+// ρ = log2 r; θ = atan2(f_y, f_x), from +x towards +y with image rows pointing down):
+//   H0(ρ) = sin(π/2 (ρ + 1)), L0(ρ) = cos(π/2 (ρ + 1))          on -1 <= ρ <= 0 (0 / 1 outside)
+//   level j: B_j(ρ) = sin(π/2 (ρ + j + 2)), L_j(ρ) = cos(π/2 (ρ + j + 2))   on -j-2 <= ρ <= -j-1
+//   orientation k of K:  A_k(θ) = α cos^n(θ - kπ/K),  n = K - 1,  α² = 2^{2n} (n!)² / (K (2n)!)
+// so that Σ_k A_k² = 1 and H0² + L0² = B_j² + L_j² = 1: the masks form a tight frame and the same masks,
+// conjugated, collapse the pyramid exactly.
+//   highpass_band(k) = F⁻¹[ (-i)^n A_k H0 F(x) ]           (the paper's split of H0; full size)
+//   band(j, k)       = F⁻¹[ (-i)^n A_k B_j L_{j-1}…L0 F(x) ] (level j size)
+//   lowpass          = F⁻¹[ L_{levels-1} … L0 F(x) ]         (size after `levels` halvings)
+// Each level halves the size by cropping the spectrum: a side of n samples becomes (n + 1) / 2 (integer
+// division), as in pyrtools, so odd and non-power-of-two sizes work. Bands are in image units (a constant
+// image gives lowpass = that constant, bands = 0), so standard deviations are comparable across levels.
+// Orientation k responds to frequencies at angle kπ/K: orientation 0 to vertical structures (x-frequency).
+//
+// Boundary policy: the DFT makes the image periodic, exactly as pyrtools' frequency pyramid: content near
+// one edge can leak into the bands at the opposite edge. Callers that need another boundary pad first.
+//
+// Requirements: levels >= 1, orientations in [1, 16], and levels <= floor(log2(min(H, W))) - 2, so the
+// lowpass keeps at least 4 samples a side (pyrtools' limit).
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace facesynth {
+
+struct PyramidLayout {
+  cv::Size image_size;
+  int levels = 3;
+  int orientations = 4;
+
+  // Throws InvalidArgument, stating the limit, for impossible combinations.
+  void validate() const;
+  // Size of the bands of level j (j = 0 .. levels; level `levels` is the lowpass).
+  cv::Size level_size(int level) const;
+  // Largest `levels` for an image of `size`.
+  static int max_levels(cv::Size size);
+  // Number of sub-bands: K high-pass orientation bands + levels * K bands + 1 lowpass.
+  int subband_count() const { return (levels + 1) * orientations + 1; }
+};
+
+class SteerablePyramid {
+ public:
+  // Decomposes `image` (H by W, CV_32FC1). Throws InvalidArgument for other types or impossible sizes.
+  explicit SteerablePyramid(const cv::Mat& image, int levels = 3, int orientations = 4);
+  // A pyramid of zero bands with `layout`, to be filled (e.g. by synthesis) and reconstructed.
+  explicit SteerablePyramid(const PyramidLayout& layout);
+
+  const PyramidLayout& layout() const { return layout_; }
+
+  // Decomposes `image` (of this pyramid's size) again, reusing the band storage: animation loops and
+  // analysis of many same-sized prototypes avoid reallocating tens of megabytes per call.
+  void build(const cv::Mat& image);
+
+  // band(level, orientation): level in [0, levels), orientation in [0, K). Size layout().level_size(level).
+  const cv::Mat& band(int level, int orientation) const;
+  cv::Mat& band(int level, int orientation);
+  // The paper's orientation split of the high-pass residual H0: full size.
+  const cv::Mat& highpass_band(int orientation) const;
+  cv::Mat& highpass_band(int orientation);
+  // The whole high-pass residual (sum of its orientation bands).
+  cv::Mat highpass() const;
+  const cv::Mat& lowpass() const { return lowpass_; }
+  cv::Mat& lowpass() { return lowpass_; }
+
+  // Flat sub-band access, f in [0, subband_count()): f < K the high-pass bands, then level 0's K bands,
+  // level 1's, ..., and last the lowpass.
+  const cv::Mat& subband(int f) const;
+  cv::Mat& subband(int f);
+
+  // Collapses the pyramid into `image` (H by W, CV_32FC1).
+  void reconstruct(cv::Mat& image) const;
+  cv::Mat reconstruct() const;
+
+ private:
+  PyramidLayout layout_;
+  std::vector<cv::Mat> highpass_bands_;  // K
+  std::vector<cv::Mat> bands_;           // levels * K, level-major
+  cv::Mat lowpass_;
+};
+
+}  // namespace facesynth

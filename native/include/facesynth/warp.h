@@ -1,0 +1,84 @@
+// Feature-based image warping: the one warp used both to align prototypes to the neutral face (paper §3.1)
+// and to post-warp synthesised faces to new feature points.
+//
+// Choice: a thin-plate spline (TPS) from target to source positions, evaluated on a coarse grid and
+// interpolated bicubically (exactly where that is not accurate enough), then one cv::remap with Lanczos-4. Why TPS:
+//   - it is C1 everywhere (a piecewise-affine Delaunay warp has derivative jumps on every triangle edge, which
+//     show as kinks in wrinkles crossing them), and it extrapolates smoothly beyond the landmark hull, so the
+//     forehead above the brows moves plausibly instead of being held by the nearest triangle;
+//   - with a few dozen points it is exact at the points and cheap: a (N+3)-square solve plus a grid evaluation.
+// Moving least squares is equally smooth but costs O(N) per pixel with a per-pixel 2x2 solve; feature lines
+// (Beier-Neely) need hand-drawn lines the 68-point layout does not have.
+//
+// The TPS f: R^2 -> R^2 minimises the bending energy  ∫∫ |f_xx|^2 + 2|f_xy|^2 + |f_yy|^2  subject to
+// f(t_i) = s_i, i.e.  f(x) = a_0 + A x + Σ_i w_i U(|x - t_i|),  U(r) = r^2 log r^2,  with
+//   [ K + λI  P ] [ w ]   [ s ]
+//   [ P^T     0 ] [ a ] = [ 0 ],   K_ij = U(|t_i - t_j|),  P_i = [1  t_i^T].
+// λ (default 0: interpolation) trades exactness for smoothness when points are noisy.
+#pragma once
+
+#include <facesynth/points.h>
+
+#include <opencv2/core.hpp>
+
+namespace facesynth {
+
+class ThinPlateSpline {
+ public:
+  // Fits f with f(from_i) ≈ to_i. from, to: N by 2, N >= 3, not all collinear (InvalidArgument otherwise;
+  // duplicate `from` points with different `to` are reported too). regularization: λ >= 0, in units of the
+  // squared point spread (scale-free).
+  ThinPlateSpline(const Points& from, const Points& to, double regularization = 0.0);
+
+  // f at one position.
+  Eigen::Vector2d operator()(const Eigen::Vector2d& x) const;
+  // f at many positions: M by 2 in, M by 2 out.
+  Points operator()(const Points& x) const;
+
+ private:
+  Points centres_;                                    // N by 2, normalised coordinates
+  Eigen::Matrix<double, Eigen::Dynamic, 2> weights_;  // N by 2
+  Eigen::Matrix<double, 3, 2> affine_;                // rows: constant, x, y
+  Eigen::Vector2d offset_;                            // normalisation: (x - offset) / scale
+  double scale_;
+};
+
+struct WarpOptions {
+  int grid_step = 8;            // TPS evaluated every grid_step pixels, bicubically interpolated in between
+  double tolerance = 0.02;      // pixels: grid cells whose interpolation misses by more are evaluated exactly
+  double regularization = 0.0;  // λ of the TPS
+  double merge_distance = 0.0;  // pixels: close, strongly stretched pairs are merged first; 0 = off
+  double merge_stretch = 3.0;   // the stretch factor beyond which close pairs merge (merge_close_points)
+};
+
+// The backward map of the warp that moves `source_points` onto `target_points`: for each pixel x of the
+// target image (size `target_size`), the source image position f(x), with f the TPS from target to source
+// points (after merging pairs closer than options.merge_distance). target_points, source_points: N by 2
+// (same N). map: H by W, CV_32FC2 (x, y), as cv::remap takes. Grid cells found off by more than
+// options.tolerance at five probes are evaluated exactly; over real face warps the worst error measured is
+// below 0.1 pixel (warp_test).
+void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
+              const WarpOptions& options, cv::Mat& map);
+
+// Resamples `source` (H' by W' by C, CV_32F) through `map` (H by W, CV_32FC2) into `target` (H by W by C) with
+// Lanczos-4 — the sharpest kernel OpenCV offers: bilinear keeps only about half of a face's high-frequency
+// energy over a warp and back, and detail is what facesynth exists to keep. Positions outside the source
+// take the nearest edge pixel (BORDER_REPLICATE). `target` must not alias `source`.
+void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
+
+// Point pairs that nearly coincide on one side but not the other (a closed mouth's inner lips, 1 px apart,
+// that open to 20 px in another expression; a blink) ask a smooth warp for a near-infinite stretch: the TPS
+// then overshoots, folds the image over itself and varies too fast for the coarse grid. This merges every
+// pair closer than `min_distance` pixels on one side whose distance changes by more than `max_stretch` times
+// between the sides (groups are merged transitively) into one pair: the mean target and the mean source,
+// which a smooth warp can honour. Close pairs that move together (lip corners in a smile) are kept.
+// target, source: N by 2 in; M by 2 out (M <= N), in order of first appearance.
+void merge_close_points(const Points& target, const Points& source, double min_distance, double max_stretch,
+                        Points& merged_target, Points& merged_source);
+
+// `count_per_side` points evenly spaced along each side of a width by height image, corners included
+// (4 * count_per_side points; count_per_side >= 2). Warps pin them so the frame border follows a chosen
+// global transform rather than the face.
+Points border_points(cv::Size size, int count_per_side);
+
+}  // namespace facesynth

@@ -1,0 +1,28 @@
+"""facesynth: detail-preserving facial expression synthesis from a few example photos.
+
+A thin package over the compiled core (facesynth._facesynth), importable from Debian's Python and from
+Blender's embedded Python. Long calls release the GIL; bad arguments raise ValueError, file problems OSError.
+"""
+from ._facesynth import (  # noqa: F401
+    FileError,
+    SteerablePyramid,
+    __version__,
+    align,
+    detect_landmarks,
+    read_image,
+    read_pts,
+    write_image,
+    write_pts,
+)
+
+__all__ = [
+    "FileError",
+    "SteerablePyramid",
+    "__version__",
+    "align",
+    "detect_landmarks",
+    "read_image",
+    "read_pts",
+    "write_image",
+    "write_pts",
+]

@@ -1,0 +1,212 @@
+// Python bindings only: numpy <-> cv::Mat, GIL release around long work, C++ exceptions to Python ones.
+// No algorithm lives here.
+#include <facesynth/alignment.h>
+#include <facesynth/errors.h>
+#include <facesynth/image_io.h>
+#include <facesynth/landmark_detector.h>
+#include <facesynth/points.h>
+#include <facesynth/steerable_pyramid.h>
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace py = pybind11;
+using namespace facesynth;
+
+namespace {
+
+using FloatArray = py::array_t<float, py::array::c_style | py::array::forcecast>;
+using DoubleArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// A cv::Mat view of a C-contiguous float32 array of shape H by W or H by W by C (C = 1 or 3); no copy, so the
+// array must outlive the view.
+cv::Mat image_view(const FloatArray& array, const char* what) {
+  const auto info = array.request();
+  if (info.ndim == 2) return cv::Mat(int(info.shape[0]), int(info.shape[1]), CV_32FC1, info.ptr);
+  if (info.ndim == 3 && (info.shape[2] == 1 || info.shape[2] == 3))
+    return cv::Mat(int(info.shape[0]), int(info.shape[1]), CV_32FC(int(info.shape[2])), info.ptr);
+  throw InvalidArgument(std::string(what) + " must have shape (H, W) or (H, W, C) with C = 1 or 3");
+}
+
+// Hands a cv::Mat to numpy without copying: the array keeps the Mat's buffer alive through a capsule.
+py::array to_array(const cv::Mat& image, bool squeeze_channels = true) {
+  auto* owner = new cv::Mat(image.isContinuous() ? image : image.clone());
+  py::capsule release(owner, [](void* pointer) { delete static_cast<cv::Mat*>(pointer); });
+  const py::ssize_t h = owner->rows, w = owner->cols, c = owner->channels();
+  const auto itemsize = static_cast<py::ssize_t>(sizeof(float));
+  if (c == 1 && squeeze_channels)
+    return py::array_t<float>({h, w}, {w * itemsize, itemsize}, owner->ptr<float>(), release);
+  return py::array_t<float>({h, w, c}, {w * c * itemsize, c * itemsize, itemsize}, owner->ptr<float>(), release);
+}
+
+Points points_from(const DoubleArray& array, const char* what) {
+  const auto info = array.request();
+  if (info.ndim != 2 || info.shape[1] != 2)
+    throw InvalidArgument(std::string(what) + " must have shape (N, 2), got ndim " + std::to_string(info.ndim));
+  Points points(info.shape[0], 2);
+  const double* data = static_cast<const double*>(info.ptr);
+  for (py::ssize_t i = 0; i < info.shape[0]; ++i) points.row(i) << data[2 * i], data[2 * i + 1];
+  return points;
+}
+
+py::array_t<double> to_array(const Points& points) {
+  py::array_t<double> array({static_cast<py::ssize_t>(points.rows()), py::ssize_t(2)});
+  auto view = array.mutable_unchecked<2>();
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    view(i, 0) = points(i, 0);
+    view(i, 1) = points(i, 1);
+  }
+  return array;
+}
+
+// One steerable pyramid per channel, behaving as one pyramid of H by W by C bands.
+class PyPyramid {
+ public:
+  PyPyramid(const FloatArray& image, int levels, int orientations) {
+    const cv::Mat view = image_view(image, "image");
+    squeeze_ = image.ndim() == 2;
+    py::gil_scoped_release release;
+    std::vector<cv::Mat> planes;
+    cv::split(view, planes);
+    for (const cv::Mat& plane : planes) pyramids_.emplace_back(plane, levels, orientations);
+  }
+
+  py::array band(int level, int orientation) const {
+    return stacked([&](const SteerablePyramid& p) { return p.band(level, orientation); });
+  }
+  py::array highpass_band(int orientation) const {
+    return stacked([&](const SteerablePyramid& p) { return p.highpass_band(orientation); });
+  }
+  py::array highpass() const { return stacked([](const SteerablePyramid& p) { return p.highpass(); }); }
+  py::array lowpass() const { return stacked([](const SteerablePyramid& p) { return p.lowpass(); }); }
+  py::array reconstruct() const {
+    cv::Mat merged;
+    {
+      py::gil_scoped_release release;
+      std::vector<cv::Mat> planes;
+      for (const auto& p : pyramids_) planes.push_back(p.reconstruct());
+      cv::merge(planes, merged);
+    }
+    return to_array(merged, squeeze_);
+  }
+  const PyramidLayout& layout() const { return pyramids_.front().layout(); }
+
+ private:
+  template <typename Get>
+  py::array stacked(Get get) const {
+    std::vector<cv::Mat> planes;
+    for (const auto& p : pyramids_) planes.push_back(get(p));
+    cv::Mat merged;
+    cv::merge(planes, merged);
+    return to_array(merged, squeeze_);
+  }
+
+  std::vector<SteerablePyramid> pyramids_;
+  bool squeeze_ = true;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_facesynth, m) {
+  m.doc() = "facesynth native core: detail-preserving facial expression synthesis (bindings only).";
+  m.attr("__version__") = FACESYNTH_VERSION;
+
+  static py::exception<FileError> file_error(m, "FileError", PyExc_OSError);
+  file_error.attr("__doc__") = "A file or folder that cannot be read, parsed or written (an OSError); the message "
+                               "starts with the path.";
+  py::register_exception_translator([](std::exception_ptr pointer) {
+    try {
+      if (pointer) std::rethrow_exception(pointer);
+    } catch (const FileError& error) {
+      PyErr_SetString(file_error.ptr(), error.what());
+    } catch (const cv::Exception& error) {
+      PyErr_SetString(PyExc_RuntimeError, error.what());
+    }
+  });
+
+  py::class_<PyPyramid>(m, "SteerablePyramid", R"doc(
+Steerable pyramid of an image (exact reconstruction; see native/include/facesynth/steerable_pyramid.h).
+
+image: float array (H, W) or (H, W, C); C > 1 is decomposed per channel and every band has C channels.
+levels: 1 .. floor(log2(min(H, W))) - 2. orientations: 1 .. 16. Periodic boundary (frequency domain).
+)doc")
+      .def(py::init<const FloatArray&, int, int>(), py::arg("image"), py::arg("levels") = 3,
+           py::arg("orientations") = 4)
+      .def("band", &PyPyramid::band, py::arg("level"), py::arg("orientation"),
+           "Band of level 0 .. levels-1 and orientation 0 .. K-1 (orientation k tuned to angle k*pi/K).")
+      .def("highpass_band", &PyPyramid::highpass_band, py::arg("orientation"),
+           "Orientation sub-band of the high-pass residual (the paper's split), full size.")
+      .def_property_readonly("highpass", &PyPyramid::highpass, "The whole high-pass residual, full size.")
+      .def_property_readonly("lowpass", &PyPyramid::lowpass, "The lowpass residual after all levels.")
+      .def("reconstruct", &PyPyramid::reconstruct, "Collapses the pyramid back into an image.")
+      .def_property_readonly("levels", [](const PyPyramid& p) { return p.layout().levels; })
+      .def_property_readonly("orientations", [](const PyPyramid& p) { return p.layout().orientations; })
+      .def("level_shape", [](const PyPyramid& p, int level) {
+            if (level < 0 || level > p.layout().levels)
+              throw InvalidArgument("level must be in [0, " + std::to_string(p.layout().levels) + "]");
+            const cv::Size s = p.layout().level_size(level);
+            return py::make_tuple(s.height, s.width);
+          }, py::arg("level"), "(H, W) of the bands of `level` (level == levels: the lowpass).");
+
+  m.def("read_image", [](const std::filesystem::path& path) {
+        ImageFile file;
+        {
+          py::gil_scoped_release release;
+          file = read_image(path);
+        }
+        return to_array(file.pixels, false);
+      }, py::arg("path"),
+      "Reads PNG/JPEG/TIFF/EXR as float32 (H, W, C), RGB order; 8/16-bit scaled to [0, 1], float unchanged.");
+  m.def("write_image", [](const std::filesystem::path& path, const FloatArray& image, int bits) {
+        const cv::Mat view = image_view(image, "image");
+        if (bits != 8 && bits != 16 && bits != 32) throw InvalidArgument("bits must be 8, 16 or 32");
+        py::gil_scoped_release release;
+        write_image(path, view, bits == 8 ? CV_8U : bits == 16 ? CV_16U : CV_32F);
+      }, py::arg("path"), py::arg("image"), py::arg("bits") = 8,
+      "Writes an image atomically; format from the extension (.png, .jpg, .tif, .exr).");
+  m.def("read_pts", [](const std::filesystem::path& path) { return to_array(read_pts(path)); }, py::arg("path"),
+        "Reads an iBUG .pts file as an (N, 2) float64 array.");
+  m.def("write_pts", [](const std::filesystem::path& path, const DoubleArray& points) {
+        write_pts(path, points_from(points, "points"));
+      }, py::arg("path"), py::arg("points"), "Writes (N, 2) points as an iBUG .pts file, atomically.");
+  m.def("detect_landmarks", [](const FloatArray& image, std::optional<std::filesystem::path> shape_predictor) {
+        const cv::Mat view = image_view(image, "image");
+        Points points;
+        {
+          py::gil_scoped_release release;
+          const LandmarkDetector detector(shape_predictor.value_or(default_shape_predictor_path()));
+          points = detector.detect(view, "image");
+        }
+        return to_array(points);
+      }, py::arg("image"), py::arg("shape_predictor") = py::none(),
+      "dlib 68-point landmarks of the single face in `image` (float (H, W[, C]) in [0, 1]); (68, 2) array.\n"
+      "ValueError when no face or several faces are found.");
+  m.def("align", [](const FloatArray& image, const DoubleArray& points, const FloatArray& neutral_image,
+                    const DoubleArray& neutral_points, bool equalize) {
+        const cv::Mat source = image_view(image, "image"), neutral = image_view(neutral_image, "neutral_image");
+        const Points p = points_from(points, "points"), q = points_from(neutral_points, "neutral_points");
+        AlignmentOptions options;
+        options.equalize_colours = equalize;
+        AlignedPrototype aligned;
+        {
+          py::gil_scoped_release release;
+          aligned = align_to_neutral(source, p, neutral, q, options);
+        }
+        py::dict result;
+        result["image"] = to_array(aligned.image, image.ndim() == 2);
+        result["motion"] = to_array(aligned.motion, false);
+        result["points"] = to_array(aligned.points);
+        return result;
+      }, py::arg("image"), py::arg("points"), py::arg("neutral_image"), py::arg("neutral_points"),
+      py::arg("equalize") = true,
+      "Aligns a prototype to the neutral face (head motion removed, TPS warp, colours matched).\n"
+      "Returns {'image': neutral-sized image, 'motion': (H, W, 2) motion field, 'points': head-free points}.");
+}

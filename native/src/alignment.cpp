@@ -1,0 +1,144 @@
+#include <facesynth/alignment.h>
+#include <facesynth/errors.h>
+#include <facesynth/face_layout.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <string>
+#include <vector>
+
+namespace facesynth {
+
+Similarity fit_similarity(const Points& from, const Points& to) {
+  if (from.rows() < 2 || from.rows() != to.rows())
+    throw InvalidArgument("similarity fit: needs N >= 2 point pairs with equal counts, got " +
+                          std::to_string(from.rows()) + " and " + std::to_string(to.rows()));
+  check_finite(from, "similarity fit source points");
+  check_finite(to, "similarity fit target points");
+  const Eigen::Matrix2Xd source = from.transpose(), target = to.transpose();
+  if ((source.colwise() - source.rowwise().mean()).norm() < 1e-12)
+    throw InvalidArgument("similarity fit: all source points coincide");
+  const Eigen::Matrix3d transform = Eigen::umeyama(source, target, true);
+  return transform.topRows(2);
+}
+
+Points apply_similarity(const Similarity& transform, const Points& points) {
+  return (points * transform.leftCols(2).transpose()).rowwise() + transform.col(2).transpose();
+}
+
+Similarity invert_similarity(const Similarity& transform) {
+  Similarity inverse;
+  const Eigen::Matrix2d linear = transform.leftCols(2).inverse();
+  inverse << linear, -linear * transform.col(2);
+  return inverse;
+}
+
+AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, const cv::Mat& neutral_image,
+                                  const Points& neutral_points, const AlignmentOptions& options) {
+  if (points.rows() != neutral_points.rows())
+    throw InvalidArgument("alignment: prototype has " + std::to_string(points.rows()) + " points, the neutral " +
+                          std::to_string(neutral_points.rows()));
+  if (image.channels() != neutral_image.channels())
+    throw InvalidArgument("alignment: prototype has " + std::to_string(image.channels()) +
+                          " channels, the neutral " + std::to_string(neutral_image.channels()));
+  const cv::Size size = neutral_image.size();
+  AlignedPrototype aligned;
+  aligned.head_pose = fit_similarity(points, neutral_points);
+  aligned.points = apply_similarity(aligned.head_pose, points);
+
+  const Points frame = border_points(size, options.border_anchors_per_side);
+  const Points neutral_all = with_forehead_points(neutral_points);
+  const Points prototype_all = with_forehead_points(points);
+  Points target(neutral_all.rows() + frame.rows(), 2), source(target.rows(), 2);
+  target << neutral_all, frame;
+  source << prototype_all, apply_similarity(invert_similarity(aligned.head_pose), frame);
+
+  WarpOptions warp = options.warp;
+  warp.merge_distance = options.merge_fraction *
+                        (neutral_points.colwise().maxCoeff() - neutral_points.colwise().minCoeff()).norm();
+  cv::Mat map;
+  warp_map(target, source, size, warp, map);
+  remap_image(image, map, aligned.image);
+
+  // Motion: where each neutral pixel's content sits in the head-motion-free prototype, relative to itself.
+  aligned.motion.create(size, CV_32FC2);
+  const Similarity& pose = aligned.head_pose;
+  for (int y = 0; y < size.height; ++y) {
+    const cv::Vec2f* from = map.ptr<cv::Vec2f>(y);
+    cv::Vec2f* motion = aligned.motion.ptr<cv::Vec2f>(y);
+    for (int x = 0; x < size.width; ++x) {
+      const double sx = from[x][0], sy = from[x][1];
+      motion[x] = cv::Vec2f(float(pose(0, 0) * sx + pose(0, 1) * sy + pose(0, 2) - x),
+                            float(pose(1, 0) * sx + pose(1, 1) * sy + pose(1, 2) - y));
+    }
+  }
+  if (options.equalize_colours) {
+    const cv::Mat skin = skin_mask(neutral_points, size);
+    match_histograms(neutral_image, skin, skin, aligned.image);
+  }
+  return aligned;
+}
+
+namespace {
+
+constexpr int kQuantiles = 1024;
+
+std::vector<float> masked_quantiles(const cv::Mat& channel, const cv::Mat& mask) {
+  std::vector<float> values;
+  values.reserve(static_cast<size_t>(cv::countNonZero(mask)));
+  for (int y = 0; y < channel.rows; ++y) {
+    const float* row = channel.ptr<float>(y);
+    const unsigned char* inside = mask.ptr<unsigned char>(y);
+    for (int x = 0; x < channel.cols; ++x)
+      if (inside[x]) values.push_back(row[x]);
+  }
+  std::sort(values.begin(), values.end());
+  std::vector<float> quantiles(kQuantiles);
+  for (int k = 0; k < kQuantiles; ++k)
+    quantiles[k] = values[static_cast<size_t>(double(k) / (kQuantiles - 1) * (values.size() - 1) + 0.5)];
+  return quantiles;
+}
+
+}  // namespace
+
+void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& mask, cv::Mat& image) {
+  if (reference.channels() != image.channels() || reference.depth() != CV_32F || image.depth() != CV_32F)
+    throw InvalidArgument("histogram matching: images must be float32 with the same channel count");
+  if (reference_mask.size() != reference.size() || mask.size() != image.size() ||
+      reference_mask.type() != CV_8UC1 || mask.type() != CV_8UC1)
+    throw InvalidArgument("histogram matching: masks must be CV_8U and the size of their images");
+  if (cv::countNonZero(reference_mask) < 16 || cv::countNonZero(mask) < 16) return;
+  std::vector<cv::Mat> channels, reference_channels;
+  cv::split(image, channels);
+  cv::split(reference, reference_channels);
+  for (size_t c = 0; c < channels.size(); ++c) {
+    const std::vector<float> from = masked_quantiles(channels[c], mask);
+    const std::vector<float> to = masked_quantiles(reference_channels[c], reference_mask);
+    // Knots of the tone curve: runs of equal source quantiles (ties, e.g. from 8-bit data) map to the mean
+    // of their reference quantiles, so the curve is a function and stays monotone.
+    std::vector<float> knot_x, knot_y;
+    for (int k = 0; k < kQuantiles;) {
+      int end = k;
+      double sum = 0;
+      while (end < kQuantiles && from[end] == from[k]) sum += to[end++];
+      knot_x.push_back(from[k]);
+      knot_y.push_back(float(sum / (end - k)));
+      k = end;
+    }
+    cv::Mat& channel = channels[c];
+    for (int y = 0; y < channel.rows; ++y) {
+      float* row = channel.ptr<float>(y);
+      for (int x = 0; x < channel.cols; ++x) {
+        const float v = row[x];
+        if (knot_x.size() == 1 || v <= knot_x.front()) { row[x] = v - knot_x.front() + knot_y.front(); continue; }
+        if (v >= knot_x.back()) { row[x] = v - knot_x.back() + knot_y.back(); continue; }
+        const size_t i = static_cast<size_t>(std::upper_bound(knot_x.begin(), knot_x.end(), v) - knot_x.begin());
+        const float t = (v - knot_x[i - 1]) / (knot_x[i] - knot_x[i - 1]);
+        row[x] = knot_y[i - 1] + t * (knot_y[i] - knot_y[i - 1]);
+      }
+    }
+  }
+  cv::merge(channels, image);
+}
+
+}  // namespace facesynth

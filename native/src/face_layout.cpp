@@ -1,0 +1,100 @@
+#include <facesynth/face_layout.h>
+
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+
+namespace facesynth {
+namespace {
+
+std::vector<int> range(int first, int last) {
+  std::vector<int> indices(static_cast<size_t>(last - first + 1));
+  std::iota(indices.begin(), indices.end(), first);
+  return indices;
+}
+
+Eigen::Vector2d mean_of(const Points& points, int first, int last) {
+  return points.middleRows(first, last - first + 1).colwise().mean().transpose();
+}
+
+std::vector<cv::Point> polygon(const Points& points, const std::vector<int>& indices) {
+  std::vector<cv::Point> vertices;
+  for (int i : indices) vertices.emplace_back(cvRound(points(i, 0)), cvRound(points(i, 1)));
+  return vertices;
+}
+
+void fill_hull(const Points& points, cv::Mat& mask) {
+  if (points.rows() < 3) return;
+  std::vector<cv::Point2f> vertices;
+  for (Eigen::Index i = 0; i < points.rows(); ++i)
+    vertices.emplace_back(static_cast<float>(points(i, 0)), static_cast<float>(points(i, 1)));
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(vertices, hull);
+  std::vector<cv::Point> rounded;
+  for (const auto& p : hull) rounded.emplace_back(cvRound(p.x), cvRound(p.y));
+  cv::fillConvexPoly(mask, rounded, cv::Scalar(255), cv::LINE_8);
+}
+
+}  // namespace
+
+std::vector<std::pair<int, int>> dlib68_symmetric_pairs() {
+  std::vector<std::pair<int, int>> pairs;
+  for (int i = 0; i < 8; ++i) pairs.emplace_back(i, 16 - i);        // jaw
+  for (int i = 0; i < 5; ++i) pairs.emplace_back(17 + i, 26 - i);   // brows
+  pairs.insert(pairs.end(), {{31, 35}, {32, 34}});                  // nostrils
+  pairs.insert(pairs.end(), {{36, 45}, {37, 44}, {38, 43}, {39, 42}, {40, 47}, {41, 46}});  // eyes
+  pairs.insert(pairs.end(), {{48, 54}, {49, 53}, {50, 52}, {55, 59}, {56, 58}});            // outer lips
+  pairs.insert(pairs.end(), {{60, 64}, {61, 63}, {65, 67}});                                // inner lips
+  return pairs;
+}
+
+std::vector<std::vector<int>> dlib68_feature_lines() {
+  return {range(0, 16), range(17, 21), range(22, 26), range(27, 30), range(31, 35),
+          range(36, 41), range(42, 47), range(48, 59), range(60, 67)};
+}
+
+Points forehead_points(const Points& face) {
+  const Eigen::Vector2d right_eye = mean_of(face, 36, 41), left_eye = mean_of(face, 42, 47);
+  const Eigen::Vector2d middle = 0.5 * (right_eye + left_eye), axis = left_eye - right_eye;
+  const double d = axis.norm();
+  const Eigen::Vector2d across = axis / d;
+  Eigen::Vector2d up(across.y(), -across.x());
+  if (up.dot(middle - mean_of(face, 48, 67)) < 0) up = -up;  // away from the mouth
+  Points points(7, 2);
+  for (int i = 0; i < 7; ++i) points.row(i) = (middle + (i - 3) * 0.4 * d * across + 1.1 * d * up).transpose();
+  return points;
+}
+
+Points with_forehead_points(const Points& points) {
+  if (points.rows() != kDlibPointCount) return points;
+  const Points forehead = forehead_points(points);
+  Points all(points.rows() + forehead.rows(), 2);
+  all << points, forehead;
+  return all;
+}
+
+cv::Mat face_mask(const Points& points, cv::Size size) {
+  cv::Mat mask = cv::Mat::zeros(size, CV_8UC1);
+  if (points.rows() == kDlibPointCount) {
+    fill_hull(with_forehead_points(points), mask);
+  } else if (points.rows() >= 3) {
+    // Unknown layout: extend the hull upward (image -y) by 40% of its height for the forehead.
+    const double height = points.col(1).maxCoeff() - points.col(1).minCoeff();
+    Points raised = points;
+    raised.col(1).array() -= 0.4 * height;
+    Points both(points.rows() * 2, 2);
+    both << points, raised;
+    fill_hull(both, mask);
+  }
+  return mask;
+}
+
+cv::Mat skin_mask(const Points& points, cv::Size size) {
+  cv::Mat mask = face_mask(points, size);
+  if (points.rows() == kDlibPointCount) {
+    for (const auto& region : {range(36, 41), range(42, 47), range(60, 67)})
+      cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{polygon(points, region)}, cv::Scalar(0));
+  }
+  return mask;
+}
+
+}  // namespace facesynth

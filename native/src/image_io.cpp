@@ -1,0 +1,103 @@
+#include <facesynth/errors.h>
+#include <facesynth/file_io.h>
+#include <facesynth/image_io.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdlib>
+#include <mutex>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+namespace facesynth {
+namespace fs = std::filesystem;
+namespace {
+
+// OpenCV reads these once, on first use: a pixel limit it checks against the header before allocating, and
+// the switch that enables its OpenEXR codec. A value the user set already is left alone.
+void configure_codecs() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    ::setenv("CV_IO_MAX_IMAGE_PIXELS", std::to_string(kMaxImagePixels).c_str(), 0);
+    ::setenv("OPENCV_IO_ENABLE_OPENEXR", "1", 0);
+  });
+}
+
+std::string lower_extension(const fs::path& path) {
+  std::string extension = path.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return extension;
+}
+
+}  // namespace
+
+ImageFile read_image(const fs::path& path) {
+  configure_codecs();
+  std::error_code error;
+  if (!fs::is_regular_file(path, error)) throw FileError(path, fs::exists(path) ? "not a regular file" : "no such file");
+  cv::Mat raw;
+  try {
+    raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& failure) {
+    throw FileError(path, "cannot decode image (" + failure.err + ")");
+  }
+  if (raw.empty())
+    throw FileError(path, "cannot decode image: not a PNG/JPEG/TIFF/EXR, truncated, or larger than " +
+                              std::to_string(kMaxImagePixels) + " pixels");
+  ImageFile file;
+  double scale = 1.0;
+  switch (raw.depth()) {
+    case CV_8U: file.source_depth = CV_8U; scale = 1.0 / 255; break;
+    case CV_16U: file.source_depth = CV_16U; scale = 1.0 / 65535; break;
+    case CV_32F: case CV_64F: file.source_depth = CV_32F; break;
+    default: throw FileError(path, "unsupported pixel type (expected 8/16-bit integer or float samples)");
+  }
+  cv::Mat converted;
+  switch (raw.channels()) {
+    case 1: converted = raw; break;
+    case 2: cv::extractChannel(raw, converted, 0); break;  // gray + alpha
+    case 3: cv::cvtColor(raw, converted, cv::COLOR_BGR2RGB); break;
+    case 4: cv::cvtColor(raw, converted, cv::COLOR_BGRA2RGB); break;
+    default: throw FileError(path, "unsupported channel count " + std::to_string(raw.channels()));
+  }
+  converted.convertTo(file.pixels, CV_MAKETYPE(CV_32F, converted.channels()), scale);
+  return file;
+}
+
+int default_depth_for(const fs::path& path) { return lower_extension(path) == ".exr" ? CV_32F : CV_8U; }
+
+void write_image(const fs::path& path, const cv::Mat& pixels, int depth) {
+  configure_codecs();
+  if (pixels.empty() || pixels.depth() != CV_32F || (pixels.channels() != 1 && pixels.channels() != 3))
+    throw InvalidArgument(path.string() + ": write_image takes a non-empty float32 image with 1 or 3 channels");
+  const std::string extension = lower_extension(path);
+  const bool png = extension == ".png", jpeg = extension == ".jpg" || extension == ".jpeg";
+  const bool tiff = extension == ".tif" || extension == ".tiff", exr = extension == ".exr";
+  if (!png && !jpeg && !tiff && !exr)
+    throw InvalidArgument(path.string() + ": unknown image extension (use .png, .jpg, .tif or .exr)");
+  if ((exr && depth != CV_32F) || (jpeg && depth != CV_8U) || (png && depth == CV_32F) ||
+      (depth != CV_8U && depth != CV_16U && depth != CV_32F))
+    throw InvalidArgument(path.string() + ": that bit depth cannot be written in this format");
+  cv::Mat bgr;
+  if (pixels.channels() == 3) cv::cvtColor(pixels, bgr, cv::COLOR_RGB2BGR); else bgr = pixels;
+  cv::Mat encoded;
+  if (depth == CV_32F) encoded = bgr;
+  else bgr.convertTo(encoded, CV_MAKETYPE(depth, bgr.channels()), depth == CV_8U ? 255.0 : 65535.0);  // saturates
+  write_atomically(path, [&](const fs::path& temporary) {
+    bool written = false;
+    try {
+      // OpenCV stores float RGB TIFF as lossy SGILOG by default: ask for uncompressed samples instead.
+      std::vector<int> parameters;
+      if (tiff && depth == CV_32F) parameters = {cv::IMWRITE_TIFF_COMPRESSION, 1};
+      written = cv::imwrite(temporary.string(), encoded, parameters);
+    } catch (const cv::Exception& failure) {
+      throw FileError(path, "cannot encode image (" + failure.err + ")");
+    }
+    if (!written) throw FileError(path, "cannot write image");
+  });
+}
+
+}  // namespace facesynth

@@ -1,0 +1,236 @@
+#include <facesynth/errors.h>
+#include <facesynth/warp.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+namespace facesynth {
+namespace {
+
+// U(r) = r² log r², taking the squared distance.
+inline double tps_kernel(double squared_distance) {
+  return squared_distance > 0 ? squared_distance * std::log(squared_distance) : 0.0;
+}
+
+}  // namespace
+
+ThinPlateSpline::ThinPlateSpline(const Points& from, const Points& to, double regularization) {
+  const Eigen::Index n = from.rows();
+  if (n < 3 || to.rows() != n)
+    throw InvalidArgument("thin-plate spline: needs N >= 3 point pairs with equal counts, got " +
+                          std::to_string(n) + " and " + std::to_string(to.rows()));
+  if (!(regularization >= 0)) throw InvalidArgument("thin-plate spline: regularization must be >= 0");
+  check_finite(from, "thin-plate spline source points");
+  check_finite(to, "thin-plate spline target points");
+  // Normalise to zero mean and unit RMS radius, so the system is well conditioned at any image size.
+  offset_ = from.colwise().mean().transpose();
+  centres_ = from.rowwise() - offset_.transpose();
+  scale_ = std::sqrt(centres_.rowwise().squaredNorm().mean());
+  if (!(scale_ > 0)) throw InvalidArgument("thin-plate spline: all points coincide");
+  centres_ /= scale_;
+
+  Eigen::MatrixXd P(n, 3);
+  P << Eigen::VectorXd::Ones(n), centres_;
+  if (Eigen::JacobiSVD<Eigen::MatrixXd>(P).singularValues()(2) < 1e-9 * std::sqrt(double(n)))
+    throw InvalidArgument("thin-plate spline: the points are collinear; a 2-D warp needs points spanning an area");
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = i + 1; j < n; ++j)
+      if ((centres_.row(i) - centres_.row(j)).squaredNorm() < 1e-18 && (to.row(i) - to.row(j)).norm() > 1e-9)
+        throw InvalidArgument("thin-plate spline: points " + std::to_string(i) + " and " + std::to_string(j) +
+                              " coincide but must move to different places");
+
+  Eigen::MatrixXd system = Eigen::MatrixXd::Zero(n + 3, n + 3);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) system(i, j) = tps_kernel((centres_.row(i) - centres_.row(j)).squaredNorm());
+  system.topLeftCorner(n, n).diagonal().array() += regularization;
+  system.topRightCorner(n, 3) = P;
+  system.bottomLeftCorner(3, n) = P.transpose();
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n + 3, 2);
+  rhs.topRows(n) = to;
+  // Exact duplicates make the system singular yet consistent: a rank-revealing solver handles them.
+  const Eigen::MatrixXd solution = system.colPivHouseholderQr().solve(rhs);
+  weights_ = solution.topRows(n);
+  affine_ = solution.bottomRows(3);
+}
+
+Eigen::Vector2d ThinPlateSpline::operator()(const Eigen::Vector2d& x) const {
+  const Eigen::Vector2d p = (x - offset_) / scale_;
+  Eigen::Vector2d value = affine_.row(0).transpose() + p.x() * affine_.row(1).transpose() +
+                          p.y() * affine_.row(2).transpose();
+  for (Eigen::Index i = 0; i < centres_.rows(); ++i) {
+    const double dx = p.x() - centres_(i, 0), dy = p.y() - centres_(i, 1);
+    value += tps_kernel(dx * dx + dy * dy) * weights_.row(i).transpose();
+  }
+  return value;
+}
+
+Points ThinPlateSpline::operator()(const Points& x) const {
+  Points values(x.rows(), 2);
+  for (Eigen::Index i = 0; i < x.rows(); ++i) values.row(i) = (*this)(Eigen::Vector2d(x.row(i).transpose())).transpose();
+  return values;
+}
+
+void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
+              const WarpOptions& options, cv::Mat& map) {
+  if (target_size.width < 1 || target_size.height < 1) throw InvalidArgument("warp: empty target size");
+  if (!(options.tolerance > 0)) throw InvalidArgument("warp: tolerance must be > 0");
+  if (options.grid_step < 1 || options.grid_step > 64)
+    throw InvalidArgument("warp: grid_step must be in [1, 64], got " + std::to_string(options.grid_step));
+  Points target = target_points, source = source_points;
+  if (options.merge_distance > 0) merge_close_points(target_points, source_points, options.merge_distance, options.merge_stretch, target, source);
+  const ThinPlateSpline spline(target, source, options.regularization);
+  const int step = options.grid_step;
+  if (step == 1) {
+    map.create(target_size, CV_32FC2);
+    cv::parallel_for_(cv::Range(0, target_size.height), [&](const cv::Range& rows) {
+      for (int y = rows.start; y < rows.end; ++y)
+        for (int x = 0; x < target_size.width; ++x) {
+          const Eigen::Vector2d s = spline(Eigen::Vector2d(x, y));
+          map.at<cv::Vec2f>(y, x) = cv::Vec2f(float(s.x()), float(s.y()));
+        }
+    });
+    return;
+  }
+  // Nodes every `step` pixels, with two extra rings outside the image so cubic interpolation never clamps.
+  constexpr int ring = 2;
+  const int columns = (target_size.width - 1) / step + 1 + 2 * ring;
+  const int rows = (target_size.height - 1) / step + 1 + 2 * ring;
+  cv::Mat coarse(rows, columns, CV_64FC2);
+  cv::parallel_for_(cv::Range(0, rows), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i)
+      for (int j = 0; j < columns; ++j) {
+        const Eigen::Vector2d s = spline(Eigen::Vector2d(double(j - ring) * step, double(i - ring) * step));
+        coarse.at<cv::Vec2d>(i, j) = cv::Vec2d(s.x(), s.y());
+      }
+  });
+  // Separable Keys cubic convolution (a = -1/2: exact for quadratics, C1); the TPS is smooth, so the
+  // interpolation error is far below a pixel (tested against direct evaluation).
+  const auto taps = [step](int pixel, int& first, double weights[4]) {
+    const double u = double(pixel) / step + ring;
+    first = static_cast<int>(std::floor(u)) - 1;
+    const double t = u - std::floor(u);
+    weights[0] = ((-0.5 * t + 1.0) * t - 0.5) * t;
+    weights[1] = (1.5 * t - 2.5) * t * t + 1.0;
+    weights[2] = ((-1.5 * t + 2.0) * t + 0.5) * t;
+    weights[3] = (0.5 * t - 0.5) * t * t;
+  };
+  cv::Mat along_x(rows, target_size.width, CV_64FC2);
+  for (int x = 0; x < target_size.width; ++x) {
+    int first;
+    double w[4];
+    taps(x, first, w);
+    for (int i = 0; i < rows; ++i) {
+      const cv::Vec2d* row = coarse.ptr<cv::Vec2d>(i) + first;
+      along_x.at<cv::Vec2d>(i, x) = w[0] * row[0] + w[1] * row[1] + w[2] * row[2] + w[3] * row[3];
+    }
+  }
+  map.create(target_size, CV_32FC2);
+  cv::parallel_for_(cv::Range(0, target_size.height), [&](const cv::Range& range) {
+    for (int y = range.start; y < range.end; ++y) {
+      int first;
+      double w[4];
+      taps(y, first, w);
+      const cv::Vec2d *r0 = along_x.ptr<cv::Vec2d>(first), *r1 = along_x.ptr<cv::Vec2d>(first + 1),
+                      *r2 = along_x.ptr<cv::Vec2d>(first + 2), *r3 = along_x.ptr<cv::Vec2d>(first + 3);
+      cv::Vec2f* out = map.ptr<cv::Vec2f>(y);
+      for (int x = 0; x < target_size.width; ++x) {
+        const cv::Vec2d value = w[0] * r0[x] + w[1] * r1[x] + w[2] * r2[x] + w[3] * r3[x];
+        out[x] = cv::Vec2f(float(value[0]), float(value[1]));
+      }
+    }
+  });
+  // The kernel's second derivative is singular (logarithmically) at the points, so near points with large
+  // weights the interpolation can be off by a pixel. Each grid cell is probed at five places; cells that miss
+  // the exact spline by more than the tolerance are evaluated pixel by pixel.
+  const int cells_x = (target_size.width + step - 1) / step, cells_y = (target_size.height + step - 1) / step;
+  cv::parallel_for_(cv::Range(0, cells_x * cells_y), [&](const cv::Range& range) {
+    for (int cell = range.start; cell < range.end; ++cell) {
+      const int x0 = (cell % cells_x) * step, y0 = (cell / cells_x) * step;
+      const int x1 = std::min(x0 + step, target_size.width), y1 = std::min(y0 + step, target_size.height);
+      const int probes[5][2] = {{(x0 + x1) / 2, (y0 + y1) / 2}, {x0 + (x1 - x0) / 4, y0 + (y1 - y0) / 4},
+                                {x0 + 3 * (x1 - x0) / 4, y0 + (y1 - y0) / 4}, {x0 + (x1 - x0) / 4, y0 + 3 * (y1 - y0) / 4},
+                                {x0 + 3 * (x1 - x0) / 4, y0 + 3 * (y1 - y0) / 4}};
+      bool exact_enough = true;
+      for (const auto& probe : probes) {
+        const Eigen::Vector2d value = spline(Eigen::Vector2d(probe[0], probe[1]));
+        const cv::Vec2f approximate = map.at<cv::Vec2f>(probe[1], probe[0]);
+        if (std::abs(value.x() - approximate[0]) > options.tolerance ||
+            std::abs(value.y() - approximate[1]) > options.tolerance) {
+          exact_enough = false;
+          break;
+        }
+      }
+      if (exact_enough) continue;
+      for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) {
+          const Eigen::Vector2d value = spline(Eigen::Vector2d(x, y));
+          map.at<cv::Vec2f>(y, x) = cv::Vec2f(float(value.x()), float(value.y()));
+        }
+    }
+  });
+}
+
+void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target) {
+  if (source.empty() || source.depth() != CV_32F) throw InvalidArgument("remap: source must be a float32 image");
+  if (map.type() != CV_32FC2) throw InvalidArgument("remap: map must be CV_32FC2");
+  if (target.data == source.data && !target.empty()) throw InvalidArgument("remap: target must not alias source");
+  cv::remap(source, target, map, cv::noArray(), cv::INTER_LANCZOS4, cv::BORDER_REPLICATE);
+}
+
+void merge_close_points(const Points& target, const Points& source, double min_distance, double max_stretch,
+                        Points& merged_target, Points& merged_source) {
+  if (target.rows() != source.rows()) throw InvalidArgument("merge_close_points: point counts differ");
+  const Eigen::Index n = target.rows();
+  // Union-find over "close on one side and stretched by more than max_stretch".
+  std::vector<Eigen::Index> parent(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) parent[size_t(i)] = i;
+  const auto root = [&](Eigen::Index i) {
+    while (parent[size_t(i)] != i) i = parent[size_t(i)] = parent[size_t(parent[size_t(i)])];
+    return i;
+  };
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = i + 1; j < n; ++j) {
+      const double a = (target.row(i) - target.row(j)).norm(), b = (source.row(i) - source.row(j)).norm();
+      const double shorter = std::min(a, b), longer = std::max(a, b);
+      if (shorter < min_distance && longer > max_stretch * shorter) parent[size_t(root(j))] = root(i);
+    }
+  std::vector<Eigen::Index> group_of(static_cast<size_t>(n), -1), group_size;
+  std::vector<Eigen::RowVector2d> target_sum, source_sum;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Eigen::Index& group = group_of[size_t(root(i))];
+    if (group < 0) {
+      group = static_cast<Eigen::Index>(group_size.size());
+      group_size.push_back(0);
+      target_sum.emplace_back(0, 0);
+      source_sum.emplace_back(0, 0);
+    }
+    ++group_size[size_t(group)];
+    target_sum[size_t(group)] += target.row(i);
+    source_sum[size_t(group)] += source.row(i);
+  }
+  const Eigen::Index m = static_cast<Eigen::Index>(group_size.size());
+  merged_target.resize(m, 2);
+  merged_source.resize(m, 2);
+  for (Eigen::Index g = 0; g < m; ++g) {
+    merged_target.row(g) = target_sum[size_t(g)] / double(group_size[size_t(g)]);
+    merged_source.row(g) = source_sum[size_t(g)] / double(group_size[size_t(g)]);
+  }
+}
+
+Points border_points(cv::Size size, int count_per_side) {
+  if (count_per_side < 2) throw InvalidArgument("border points: count_per_side must be >= 2");
+  const double w = size.width - 1, h = size.height - 1;
+  const Eigen::Vector2d corners[5] = {{0, 0}, {w, 0}, {w, h}, {0, h}, {0, 0}};
+  Points points(4 * count_per_side, 2);
+  for (int side = 0; side < 4; ++side)
+    for (int i = 0; i < count_per_side; ++i) {
+      const double t = double(i) / count_per_side;
+      points.row(side * count_per_side + i) = ((1 - t) * corners[side] + t * corners[side + 1]).transpose();
+    }
+  return points;
+}
+
+}  // namespace facesynth

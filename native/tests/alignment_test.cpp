@@ -1,0 +1,145 @@
+#include <facesynth/alignment.h>
+#include <facesynth/errors.h>
+#include <facesynth/face_layout.h>
+#include <facesynth/landmark_detector.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "test_support.h"
+
+namespace facesynth {
+namespace {
+
+Similarity make_similarity(double scale, double angle, double tx, double ty) {
+  Similarity s;
+  s << scale * std::cos(angle), -scale * std::sin(angle), tx, scale * std::sin(angle), scale * std::cos(angle), ty;
+  return s;
+}
+
+// A real face with its dlib points, detected once for the whole suite.
+struct Face {
+  cv::Mat image;
+  Points points;
+};
+const Face& sample_face() {
+  static const Face face = [] {
+    Face f;
+    f.image = read_image(testing::sample_faces()[0]).pixels;
+    f.points = LandmarkDetector().detect(f.image, "sample");
+    return f;
+  }();
+  return face;
+}
+
+double masked_mean_abs_difference(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  cv::Mat difference;
+  cv::absdiff(a, b, difference);
+  const cv::Scalar mean = cv::mean(difference, mask);
+  return (mean[0] + mean[1] + mean[2]) / a.channels();
+}
+
+TEST(FitSimilarity, RecoversAKnownTransformExactly) {
+  const Points from = sample_face().points;
+  const Similarity truth = make_similarity(1.3, 0.2, 15, -40);
+  const Similarity fitted = fit_similarity(from, apply_similarity(truth, from));
+  EXPECT_LT((fitted - truth).cwiseAbs().maxCoeff(), 1e-9);
+  const Points round_trip = apply_similarity(invert_similarity(fitted), apply_similarity(fitted, from));
+  EXPECT_LT((round_trip - from).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_THROW(fit_similarity(Points::Zero(5, 2), from.topRows(5)), InvalidArgument);
+  EXPECT_THROW(fit_similarity(from.topRows(1), from.topRows(1)), InvalidArgument);
+}
+
+TEST(AlignToNeutral, UndoesPureHeadMotion) {
+  const Face& face = sample_face();
+  // The prototype: the neutral seen with the head moved (rotated, scaled, shifted).
+  const Similarity motion = make_similarity(0.9, 0.12, 30, -10);
+  cv::Mat moved;
+  cv::Mat affine(2, 3, CV_64F);
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 3; ++c) affine.at<double>(r, c) = motion(r, c);
+  cv::warpAffine(face.image, moved, affine, face.image.size(), cv::INTER_LANCZOS4, cv::BORDER_REPLICATE);
+  const Points moved_points = apply_similarity(motion, face.points);
+
+  AlignmentOptions options;
+  options.equalize_colours = false;
+  const AlignedPrototype aligned = align_to_neutral(moved, moved_points, face.image, face.points, options);
+  EXPECT_LT((aligned.points - face.points).cwiseAbs().maxCoeff(), 1e-6);
+  const cv::Mat mask = face_mask(face.points, face.image.size());
+  EXPECT_LT(masked_mean_abs_difference(aligned.image, face.image, mask), 0.01);
+  // No expression: the motion field vanishes.
+  std::vector<cv::Mat> components;
+  cv::split(aligned.motion, components);
+  EXPECT_LT(cv::norm(components[0], cv::NORM_INF, mask), 0.05);
+  EXPECT_LT(cv::norm(components[1], cv::NORM_INF, mask), 0.05);
+}
+
+TEST(AlignToNeutral, UndoesAKnownExpressionAndRecordsItsMotion) {
+  const Face& face = sample_face();
+  // The "expression": mouth corners and brows displaced, the rest of the face fixed.
+  Points expressed = face.points;
+  for (int i : {48, 54}) expressed(i, 0) += (i == 48 ? -8 : 8), expressed(i, 1) -= 6;
+  for (int i = 17; i <= 26; ++i) expressed(i, 1) -= 7;
+  const cv::Size size = face.image.size();
+  Points target(expressed.rows() + 24, 2), source(expressed.rows() + 24, 2);
+  target << expressed, border_points(size, 6);
+  source << face.points, border_points(size, 6);
+  cv::Mat map, prototype;
+  warp_map(target, source, size, {}, map);
+  remap_image(face.image, map, prototype);
+
+  AlignmentOptions options;
+  options.equalize_colours = false;
+  const AlignedPrototype aligned = align_to_neutral(prototype, expressed, face.image, face.points, options);
+  const cv::Mat mask = face_mask(face.points, size);
+  EXPECT_LT(masked_mean_abs_difference(aligned.image, face.image, mask), 0.015);
+  // The motion at a moved point is (about) its displacement with head motion removed.
+  for (int i : {48, 54, 19, 24}) {
+    const cv::Vec2f m = aligned.motion.at<cv::Vec2f>(cvRound(face.points(i, 1)), cvRound(face.points(i, 0)));
+    const Eigen::Vector2d expected = (aligned.points.row(i) - face.points.row(i)).transpose();
+    EXPECT_NEAR(m[0], expected.x(), 1.0) << "point " << i;
+    EXPECT_NEAR(m[1], expected.y(), 1.0) << "point " << i;
+  }
+}
+
+TEST(AlignToNeutral, EqualisesColours) {
+  const Face& face = sample_face();
+  cv::Mat darker = face.image * 0.7 + 0.05;
+  const AlignedPrototype aligned = align_to_neutral(darker, face.points, face.image, face.points);
+  const cv::Mat skin = skin_mask(face.points, face.image.size());
+  EXPECT_LT(masked_mean_abs_difference(aligned.image, face.image, skin), 0.01);
+  AlignmentOptions off;
+  off.equalize_colours = false;
+  const AlignedPrototype unequalised = align_to_neutral(darker, face.points, face.image, face.points, off);
+  EXPECT_GT(masked_mean_abs_difference(unequalised.image, face.image, skin), 0.05);
+}
+
+TEST(AlignToNeutral, RefusesMismatchedInputs) {
+  const Face& face = sample_face();
+  EXPECT_THROW(align_to_neutral(face.image, face.points.topRows(60), face.image, face.points), InvalidArgument);
+  cv::Mat gray;
+  cv::cvtColor(face.image, gray, cv::COLOR_RGB2GRAY);
+  EXPECT_THROW(align_to_neutral(gray, face.points, face.image, face.points), InvalidArgument);
+}
+
+TEST(MatchHistograms, MakesMaskedQuantilesEqualAndKeepsOrder) {
+  cv::Mat reference(200, 200, CV_32FC1), image(200, 200, CV_32FC1);
+  cv::RNG rng(4);
+  rng.fill(reference, cv::RNG::NORMAL, 0.5, 0.1);
+  rng.fill(image, cv::RNG::UNIFORM, 0.0, 0.3);
+  const cv::Mat mask(200, 200, CV_8UC1, cv::Scalar(255));
+  const cv::Mat before = image.clone();
+  match_histograms(reference, mask, mask, image);
+  cv::Scalar mean_ref, std_ref, mean_img, std_img;
+  cv::meanStdDev(reference, mean_ref, std_ref);
+  cv::meanStdDev(image, mean_img, std_img);
+  EXPECT_NEAR(mean_img[0], mean_ref[0], 0.005);
+  EXPECT_NEAR(std_img[0], std_ref[0], 0.005);
+  // Monotone: the order of any two pixels is kept.
+  for (int i = 0; i < 1000; ++i) {
+    const int a = rng.uniform(0, 40000), b = rng.uniform(0, 40000);
+    if (before.at<float>(a) < before.at<float>(b)) EXPECT_LE(image.at<float>(a), image.at<float>(b));
+  }
+}
+
+}  // namespace
+}  // namespace facesynth

@@ -1,0 +1,66 @@
+"""Tests of the facesynth command line (build/bin/facesynth) on real photos."""
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import facesynth
+
+CLI = os.environ.get("FACESYNTH_CLI", "build/bin/facesynth")
+
+
+def run(*args):
+    return subprocess.run([CLI, *map(str, args)], capture_output=True, text=True, timeout=300)
+
+
+def test_usage_errors_exit_2():
+    assert run().returncode == 2
+    result = run("frobnicate")
+    assert result.returncode == 2 and "unknown command" in result.stderr
+    assert run("landmarks").returncode == 2
+    assert run("align", "somewhere").returncode == 2  # -o missing
+    assert run("pyramid", "x.png", "-o", "/tmp/x", "--levels", "three").returncode == 2
+
+
+def test_other_errors_exit_1_with_one_line_naming_the_file(tmp_path):
+    result = run("landmarks", tmp_path / "missing.jpg")
+    assert result.returncode == 1
+    assert result.stderr.count("\n") == 1 and "missing.jpg" in result.stderr
+    result = run("align", tmp_path / "no-set", "-o", tmp_path / "out")
+    assert result.returncode == 1 and "no-set" in result.stderr
+
+
+def test_landmarks_writes_pts_into_a_folder_or_stdout(sample_faces, tmp_path):
+    result = run("landmarks", sample_faces[0], sample_faces[1], "-o", tmp_path)
+    assert result.returncode == 0, result.stderr
+    points = facesynth.read_pts(tmp_path / (sample_faces[0].stem + ".pts"))
+    assert points.shape == (68, 2)
+    printed = run("landmarks", sample_faces[0])
+    assert printed.returncode == 0 and printed.stdout.startswith("version: 1\nn_points: 68\n{")
+
+
+def test_align_writes_aligned_prototypes(sample_faces, tmp_path):
+    folder = tmp_path / "set"
+    folder.mkdir()
+    for face in sample_faces[:3]:
+        shutil.copy(face, folder)
+    result = run("align", folder, "-o", tmp_path / "out")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in folder.iterdir()) == sorted(f.name for f in sample_faces[:3])  # untouched
+    for face in sample_faces[:3]:
+        aligned = facesynth.read_image(tmp_path / "out" / "aligned" / (face.stem + ".png"))
+        assert aligned.shape == (576, 720, 3)
+        assert (tmp_path / "out" / "motion" / (face.stem + ".png")).exists()
+    neutral = facesynth.read_image(sample_faces[0])
+    aligned_neutral = facesynth.read_image(tmp_path / "out" / "aligned" / (sample_faces[0].stem + ".png"))
+    assert np.abs(aligned_neutral - neutral).mean() < 0.01
+
+
+def test_pyramid_reports_exact_reconstruction(sample_faces, tmp_path):
+    result = run("pyramid", sample_faces[0], "-o", tmp_path, "--levels", "4")
+    assert result.returncode == 0, result.stderr
+    error = float(result.stdout.split(":")[1])
+    assert error < 1e-4
+    assert (tmp_path / "band_l3_o3.png").exists() and (tmp_path / "highpass_o0.png").exists()

@@ -1,0 +1,51 @@
+// Shared test helpers: real sample photos, temporary folders, synthetic faces.
+#pragma once
+
+#include <facesynth/image_io.h>
+#include <facesynth/points.h>
+
+#include <filesystem>
+#include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <random>
+#include <string>
+#include <vector>
+
+namespace facesynth::testing {
+
+inline std::filesystem::path sample_faces_folder() { return FACESYNTH_SAMPLE_FACES; }
+
+// The 11 franck_*.jpg stills (720 by 576, one man talking); a missing folder fails the test loudly, since
+// scripts/test runs scripts/install-deps first.
+inline std::vector<std::filesystem::path> sample_faces() {
+  std::vector<std::filesystem::path> paths;
+  std::error_code error;
+  for (const auto& entry : std::filesystem::directory_iterator(sample_faces_folder(), error))
+    if (entry.path().filename().string().rfind("franck_", 0) == 0 && entry.path().extension() == ".jpg")
+      paths.push_back(entry.path());
+  std::sort(paths.begin(), paths.end());
+  EXPECT_EQ(paths.size(), 11u) << "sample faces missing in " << sample_faces_folder() << ": run scripts/install-deps";
+  return paths;
+}
+
+// A fresh empty folder under the system temp folder, removed when the object dies.
+class TemporaryFolder {
+ public:
+  TemporaryFolder() {
+    std::random_device device;
+    path_ = std::filesystem::temp_directory_path() / ("facesynth-test-" + std::to_string(device()));
+    std::filesystem::create_directories(path_);
+  }
+  ~TemporaryFolder() {
+    std::error_code error;
+    std::filesystem::remove_all(path_, error);
+  }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline double max_abs_difference(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); }
+
+}  // namespace facesynth::testing

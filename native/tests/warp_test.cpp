@@ -1,0 +1,195 @@
+#include <facesynth/errors.h>
+#include <facesynth/alignment.h>
+#include <facesynth/face_layout.h>
+#include <facesynth/landmark_detector.h>
+#include <facesynth/warp.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "test_support.h"
+
+namespace facesynth {
+namespace {
+
+Points scattered_points(int count, cv::Size size, unsigned seed) {
+  cv::RNG rng(seed);
+  Points points(count, 2);
+  for (int i = 0; i < count; ++i) points.row(i) << rng.uniform(0.1, 0.9) * size.width, rng.uniform(0.1, 0.9) * size.height;
+  return points;
+}
+
+Points jittered(const Points& points, double sigma, unsigned seed) {
+  cv::RNG rng(seed);
+  Points moved = points;
+  for (Eigen::Index i = 0; i < moved.rows(); ++i) moved.row(i) += Eigen::RowVector2d(rng.gaussian(sigma), rng.gaussian(sigma));
+  return moved;
+}
+
+// Energy of the difference-of-Gaussians band (σ 0.5 minus σ 2): the fine detail a warp can blur.
+double detail_energy(const cv::Mat& image, const cv::Rect& inside) {
+  cv::Mat fine, coarse;
+  cv::GaussianBlur(image, fine, cv::Size(0, 0), 0.5);
+  cv::GaussianBlur(image, coarse, cv::Size(0, 0), 2.0);
+  const cv::Mat band = (fine - coarse)(inside);
+  return cv::norm(band, cv::NORM_L2SQR);
+}
+
+TEST(ThinPlateSpline, InterpolatesThePointsExactly) {
+  const Points from = scattered_points(40, {800, 600}, 1);
+  const Points to = jittered(from, 15, 2);
+  const ThinPlateSpline spline(from, to);
+  EXPECT_LT((spline(from) - to).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(ThinPlateSpline, ReproducesAffineMapsEverywhere) {
+  const Points from = scattered_points(20, {500, 500}, 3);
+  Eigen::Matrix2d linear;
+  linear << 1.1, 0.2, -0.15, 0.9;
+  const Eigen::RowVector2d shift(12.5, -7.0);
+  const Points to = (from * linear.transpose()).rowwise() + shift;
+  const ThinPlateSpline spline(from, to);
+  const Points probes = scattered_points(100, {900, 900}, 4).array() - 200;  // far outside the points too
+  const Points expected = (probes * linear.transpose()).rowwise() + shift;
+  EXPECT_LT((spline(probes) - expected).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(ThinPlateSpline, RefusesDegeneratePointSets) {
+  Points collinear(5, 2);
+  for (int i = 0; i < 5; ++i) collinear.row(i) << i, 2 * i;
+  EXPECT_THROW(ThinPlateSpline(collinear, collinear), InvalidArgument);
+  Points conflicting = scattered_points(6, {100, 100}, 5);
+  conflicting.row(5) = conflicting.row(0);
+  Points targets = conflicting;
+  targets(5, 0) += 10;
+  EXPECT_THROW(ThinPlateSpline(conflicting, targets), InvalidArgument);
+  EXPECT_NO_THROW(ThinPlateSpline(conflicting, conflicting));  // duplicated but consistent
+  Points with_nan = scattered_points(6, {100, 100}, 6);
+  with_nan(2, 1) = std::nan("");
+  EXPECT_THROW(ThinPlateSpline(with_nan, with_nan), InvalidArgument);
+  EXPECT_THROW(ThinPlateSpline(scattered_points(2, {100, 100}, 7), scattered_points(2, {100, 100}, 7)), InvalidArgument);
+}
+
+double worst_map_difference(const Points& target, const Points& source, cv::Size size, double merge = 0) {
+  WarpOptions direct, coarse;
+  direct.grid_step = 1;
+  direct.merge_distance = coarse.merge_distance = merge;
+  cv::Mat exact, fast, difference;
+  warp_map(target, source, size, direct, exact);
+  warp_map(target, source, size, coarse, fast);
+  cv::absdiff(exact, fast, difference);
+  return cv::norm(difference, cv::NORM_INF);
+}
+
+TEST(WarpMap, CoarseGridMatchesDirectEvaluationOnRealFaceMotion) {
+  // Real landmark motion: every sample frame's dlib points (plus forehead points and the pinned frame, as
+  // alignment uses them) mapped onto the first frame's.
+  const auto faces = testing::sample_faces();
+  const LandmarkDetector detector;
+  const cv::Mat first = read_image(faces[0]).pixels;
+  const Points neutral = detector.detect(first, "first");
+  const Points frame = border_points(first.size(), 6);
+  double worst = 0;
+  for (size_t i = 1; i < faces.size(); i += 2) {
+    const Points other = detector.detect(read_image(faces[i]).pixels, faces[i].string());
+    Points target(75 + frame.rows(), 2), source(75 + frame.rows(), 2);
+    target << with_forehead_points(neutral), frame;
+    source << with_forehead_points(other), apply_similarity(invert_similarity(fit_similarity(other, neutral)), frame);
+    const double merge = 0.02 * (neutral.colwise().maxCoeff() - neutral.colwise().minCoeff()).norm();
+    worst = std::max(worst, worst_map_difference(target, source, first.size(), merge));
+  }
+  RecordProperty("worst_map_error_px", std::to_string(worst));
+  EXPECT_LT(worst, 0.1);  // pixels, over the whole frame including its border
+}
+
+TEST(WarpMap, CoarseGridMatchesDirectEvaluationOnSmoothRandomWarps) {
+  const cv::Size size(640, 480);
+  const Points target = scattered_points(30, size, 8);
+  EXPECT_LT(worst_map_difference(target, jittered(target, 2, 9), size), 0.1);
+}
+
+// The smallest Jacobian determinant of a map, by central differences (<= 0: the warp folds).
+double smallest_jacobian(const cv::Mat& map) {
+  double smallest = 1e300;
+  for (int y = 1; y + 1 < map.rows; ++y)
+    for (int x = 1; x + 1 < map.cols; ++x) {
+      const cv::Vec2f dx = (map.at<cv::Vec2f>(y, x + 1) - map.at<cv::Vec2f>(y, x - 1)) * 0.5f;
+      const cv::Vec2f dy = (map.at<cv::Vec2f>(y + 1, x) - map.at<cv::Vec2f>(y - 1, x)) * 0.5f;
+      smallest = std::min(smallest, double(dx[0] * dy[1] - dx[1] * dy[0]));
+    }
+  return smallest;
+}
+
+TEST(MergeClosePoints, KeepsAClosedMouthOpeningFromFoldingTheWarp) {
+  // Inner lips 1.4 px apart in one face, 22 px apart in the other: without merging the TPS folds.
+  const cv::Size size(200, 200);
+  Points target = border_points(size, 4), source = target;
+  Points mouth_target(4, 2), mouth_source(4, 2);
+  mouth_target << 80, 100, 120, 100, 100, 99.3, 100, 100.7;
+  mouth_source << 80, 100, 120, 100, 100, 89, 100, 111;
+  Points all_target(target.rows() + 4, 2), all_source(target.rows() + 4, 2);
+  all_target << target, mouth_target;
+  all_source << source, mouth_source;
+  WarpOptions plain, merged;
+  merged.merge_distance = 4;
+  cv::Mat folded, smooth;
+  warp_map(all_target, all_source, size, plain, folded);
+  warp_map(all_target, all_source, size, merged, smooth);
+  EXPECT_LT(smallest_jacobian(folded), 0.0);
+  EXPECT_GT(smallest_jacobian(smooth), 0.0);
+  Points t, s;
+  merge_close_points(all_target, all_source, 4, 3, t, s);
+  ASSERT_EQ(t.rows(), all_target.rows() - 1);
+  EXPECT_NEAR(t(t.rows() - 1, 1), 100.0, 1e-9);  // the merged pair sits at its mean, on both sides
+  EXPECT_NEAR(s(s.rows() - 1, 1), 100.0, 1e-9);
+  // Close pairs that keep their distance are left alone.
+  merge_close_points(all_target, all_target.array() + 5.0, 4, 3, t, s);
+  EXPECT_EQ(t.rows(), all_target.rows());
+}
+
+TEST(WarpMap, IdentityPointsGiveTheIdentityWarp) {
+  const cv::Mat image = read_image(testing::sample_faces()[2]).pixels;
+  const Points points = scattered_points(30, image.size(), 10);
+  cv::Mat map, warped;
+  warp_map(points, points, image.size(), {}, map);
+  remap_image(image, map, warped);
+  EXPECT_LT(testing::max_abs_difference(warped, image), 1e-4);
+}
+
+TEST(RemapImage, LanczosKeepsFarMoreDetailThanBilinearOverAWarpAndBack) {
+  const cv::Mat image = read_image(testing::sample_faces()[4]).pixels;
+  const cv::Size size = image.size();
+  const Points target = scattered_points(40, size, 11);
+  const Points source = jittered(target, 6, 12);
+  cv::Mat forward_map, backward_map;
+  warp_map(target, source, size, {}, forward_map);
+  warp_map(source, target, size, {}, backward_map);
+  cv::Mat there, back, there_linear, back_linear;
+  remap_image(image, forward_map, there);
+  remap_image(there, backward_map, back);
+  cv::remap(image, there_linear, forward_map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::remap(there_linear, back_linear, backward_map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  const cv::Rect inside(size.width / 4, size.height / 4, size.width / 2, size.height / 2);
+  const double original = detail_energy(image, inside);
+  const double lanczos = detail_energy(back, inside) / original;
+  const double bilinear = detail_energy(back_linear, inside) / original;
+  RecordProperty("lanczos_detail_kept", std::to_string(lanczos));
+  RecordProperty("bilinear_detail_kept", std::to_string(bilinear));
+  EXPECT_GT(lanczos, 0.85);
+  EXPECT_GT(lanczos, bilinear + 0.1);
+}
+
+TEST(BorderPoints, CoverTheFrameCornersOnce) {
+  const Points points = border_points({101, 51}, 4);
+  ASSERT_EQ(points.rows(), 16);
+  int corners = 0;
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    const bool x_edge = points(i, 0) == 0 || points(i, 0) == 100, y_edge = points(i, 1) == 0 || points(i, 1) == 50;
+    EXPECT_TRUE(x_edge || y_edge);
+    corners += x_edge && y_edge;
+  }
+  EXPECT_EQ(corners, 4);
+  EXPECT_THROW(border_points({10, 10}, 1), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace facesynth
