@@ -15,6 +15,7 @@ add_library(facesynth_core STATIC
   src/landmark_detector.cpp
   src/points.cpp
   src/prototype_set.cpp
+  src/segmentation.cpp
   src/steerable_pyramid.cpp
   src/warp.cpp
 )

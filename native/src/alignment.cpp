@@ -33,47 +33,55 @@ Similarity invert_similarity(const Similarity& transform) {
   return inverse;
 }
 
-AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, const cv::Mat& neutral_image,
-                                  const Points& neutral_points, const AlignmentOptions& options) {
+AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points, cv::Size size,
+                             const AlignmentOptions& options) {
   if (points.rows() != neutral_points.rows())
     throw InvalidArgument("alignment: prototype has " + std::to_string(points.rows()) + " points, the neutral " +
                           std::to_string(neutral_points.rows()));
-  if (image.channels() != neutral_image.channels())
-    throw InvalidArgument("alignment: prototype has " + std::to_string(image.channels()) +
-                          " channels, the neutral " + std::to_string(neutral_image.channels()));
-  const cv::Size size = neutral_image.size();
-  AlignedPrototype aligned;
-  aligned.head_pose = fit_similarity(points, neutral_points);
-  aligned.points = apply_similarity(aligned.head_pose, points);
-
+  AlignmentWarp warp;
+  warp.head_pose = fit_similarity(points, neutral_points);
+  warp.points = apply_similarity(warp.head_pose, points);
   const Points frame = border_points(size, options.border_anchors_per_side);
   const Points neutral_all = with_forehead_points(neutral_points);
   const Points prototype_all = with_forehead_points(points);
   Points target(neutral_all.rows() + frame.rows(), 2), source(target.rows(), 2);
   target << neutral_all, frame;
-  source << prototype_all, apply_similarity(invert_similarity(aligned.head_pose), frame);
+  source << prototype_all, apply_similarity(invert_similarity(warp.head_pose), frame);
+  WarpOptions warp_options = options.warp;
+  warp_options.merge_distance = options.merge_fraction *
+                                (neutral_points.colwise().maxCoeff() - neutral_points.colwise().minCoeff()).norm();
+  warp_map(target, source, size, warp_options, warp.map);
+  return warp;
+}
 
-  WarpOptions warp = options.warp;
-  warp.merge_distance = options.merge_fraction *
-                        (neutral_points.colwise().maxCoeff() - neutral_points.colwise().minCoeff()).norm();
-  cv::Mat map;
-  warp_map(target, source, size, warp, map);
-  remap_image(image, map, aligned.image);
-
-  // Motion: where each neutral pixel's content sits in the head-motion-free prototype, relative to itself.
-  aligned.motion.create(size, CV_32FC2);
-  const Similarity& pose = aligned.head_pose;
-  for (int y = 0; y < size.height; ++y) {
-    const cv::Vec2f* from = map.ptr<cv::Vec2f>(y);
-    cv::Vec2f* motion = aligned.motion.ptr<cv::Vec2f>(y);
-    for (int x = 0; x < size.width; ++x) {
+cv::Mat motion_field(const AlignmentWarp& warp) {
+  cv::Mat motion(warp.map.size(), CV_32FC2);
+  const Similarity& pose = warp.head_pose;
+  for (int y = 0; y < motion.rows; ++y) {
+    const cv::Vec2f* from = warp.map.ptr<cv::Vec2f>(y);
+    cv::Vec2f* out = motion.ptr<cv::Vec2f>(y);
+    for (int x = 0; x < motion.cols; ++x) {
       const double sx = from[x][0], sy = from[x][1];
-      motion[x] = cv::Vec2f(float(pose(0, 0) * sx + pose(0, 1) * sy + pose(0, 2) - x),
-                            float(pose(1, 0) * sx + pose(1, 1) * sy + pose(1, 2) - y));
+      out[x] = cv::Vec2f(float(pose(0, 0) * sx + pose(0, 1) * sy + pose(0, 2) - x),
+                         float(pose(1, 0) * sx + pose(1, 1) * sy + pose(1, 2) - y));
     }
   }
+  return motion;
+}
+
+AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, const cv::Mat& neutral_image,
+                                  const Points& neutral_points, const AlignmentOptions& options) {
+  if (image.channels() != neutral_image.channels())
+    throw InvalidArgument("alignment: prototype has " + std::to_string(image.channels()) +
+                          " channels, the neutral " + std::to_string(neutral_image.channels()));
+  const AlignmentWarp warp = alignment_warp(points, neutral_points, neutral_image.size(), options);
+  AlignedPrototype aligned;
+  aligned.head_pose = warp.head_pose;
+  aligned.points = warp.points;
+  remap_image(image, warp.map, aligned.image);
+  aligned.motion = motion_field(warp);
   if (options.equalize_colours) {
-    const cv::Mat skin = skin_mask(neutral_points, size);
+    const cv::Mat skin = skin_mask(neutral_points, neutral_image.size());
     match_histograms(neutral_image, skin, skin, aligned.image);
   }
   return aligned;

@@ -101,6 +101,18 @@ void write_pts(const std::filesystem::path& path, const Points& points) {
   write_file_atomically(path, format_pts(points));
 }
 
+Points mirror_points(const Points& points, int image_width, const std::vector<std::pair<int, int>>& symmetric_pairs) {
+  Points mirrored = points;
+  mirrored.col(0) = (image_width - 1.0) - points.col(0).array();
+  for (const auto& [i, j] : symmetric_pairs) {
+    if (i < 0 || j < 0 || i >= points.rows() || j >= points.rows())
+      throw InvalidArgument("mirror_points: symmetric pair (" + std::to_string(i) + ", " + std::to_string(j) +
+                            ") out of range for " + std::to_string(points.rows()) + " points");
+    mirrored.row(i).swap(mirrored.row(j));
+  }
+  return mirrored;
+}
+
 void check_finite(const Points& points, const std::string& what) {
   for (Eigen::Index i = 0; i < points.rows(); ++i)
     if (!std::isfinite(points(i, 0)) || !std::isfinite(points(i, 1)))

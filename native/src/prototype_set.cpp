@@ -43,14 +43,12 @@ void validate_points(const Prototype& prototype, const fs::path& points_source) 
       throw InvalidArgument(where + ": point " + std::to_string(i) + " (" + std::to_string(p(i, 0)) + ", " +
                             std::to_string(p(i, 1)) + ") lies far outside the " + std::to_string(int(w)) + " by " +
                             std::to_string(int(h)) + " image");
-  for (Eigen::Index i = 0; i < p.rows(); ++i)
-    for (Eigen::Index j = i + 1; j < p.rows(); ++j)
-      if ((p.row(i) - p.row(j)).squaredNorm() < 1e-12)
-        throw InvalidArgument(where + ": points " + std::to_string(i) + " and " + std::to_string(j) +
-                              " are at the same position");
+  // Coincident points are legitimate (dlib puts a closed mouth's inner lips on the same pixel of a small
+  // image); the warp merges them. Only a set without area is refused.
   if (p.rows() < 3) throw InvalidArgument(where + ": needs at least 3 points, has " + std::to_string(p.rows()));
   Eigen::MatrixXd centred = p.rowwise() - p.colwise().mean();
   const auto singular = Eigen::JacobiSVD<Eigen::MatrixXd>(centred).singularValues();
+  if (!(singular(0) > 0)) throw InvalidArgument(where + ": all points are at the same position");
   if (singular(1) < 1e-6 * singular(0)) throw InvalidArgument(where + ": all points are collinear");
 }
 

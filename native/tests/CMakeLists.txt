@@ -13,6 +13,7 @@ add_executable(facesynth_tests
   landmark_detector_test.cpp
   points_test.cpp
   prototype_set_test.cpp
+  segmentation_test.cpp
   steerable_pyramid_test.cpp
   warp_test.cpp
 )

@@ -126,7 +126,7 @@ TEST(PrototypeSet, RejectsInconsistentSetsNamingTheFile) {
   }
   const std::pair<Points, const char*> bad_points[] = {
       {(Points(5, 2) << 1, 1, 2, 2, 3, 3, 4, 4, 5, 5).finished(), "collinear"},
-      {(Points(5, 2) << 1, 1, 1, 1, 3, 9, 4, 4, 5, 1).finished(), "same position"},
+      {(Points(5, 2) << 3, 3, 3, 3, 3, 3, 3, 3, 3, 3).finished(), "same position"},
       {(Points(5, 2) << 1, 1, 900, 1, 3, 9, 4, 4, 5, 1).finished(), "far outside"},
   };
   for (const auto& [points, fragment] : bad_points) {
@@ -142,6 +142,15 @@ TEST(PrototypeSet, RejectsInconsistentSetsNamingTheFile) {
     write_file_atomically(folder.path() / "b.pts", "version: 1\nn_points: 5\n{\n1 2\n}\n");
     expect_error<FileError>(folder.path(), "b.pts");
   }
+}
+
+TEST(PrototypeSet, AcceptsCoincidentPointsAsDlibWritesThem) {
+  testing::TemporaryFolder folder;
+  add_prototype(folder.path(), "a", triangle_points(0));
+  Points closed_mouth = triangle_points(1);
+  closed_mouth.row(4) = closed_mouth.row(3);
+  add_prototype(folder.path(), "b", closed_mouth);
+  EXPECT_EQ(load_prototype_set(folder.path()).prototypes[1].points, closed_mouth);
 }
 
 TEST(PrototypeSet, DetectsMissingPointsWithDlibWithoutWritingToTheFolder) {

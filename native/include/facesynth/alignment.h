@@ -37,6 +37,20 @@ struct AlignedPrototype {
   Similarity head_pose;  // prototype image -> neutral frame similarity that was removed
 };
 
+// The geometric part of alignment, from the points alone (no pixels): the backward map into the prototype
+// image, the head pose removed, and the head-motion-free points. align_to_neutral resamples with it;
+// segmentation uses it for mirrored prototypes, whose images it never needs.
+struct AlignmentWarp {
+  cv::Mat map;           // H by W, CV_32FC2: prototype-image position of each neutral pixel
+  Similarity head_pose;  // prototype image -> neutral frame
+  Points points;         // N by 2: prototype points in the neutral frame
+};
+AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points, cv::Size neutral_size,
+                             const AlignmentOptions& options = {});
+
+// The motion field of an alignment warp: H by W, CV_32FC2, head_pose(map(x)) - x.
+cv::Mat motion_field(const AlignmentWarp& warp);
+
 // Aligns `image` (H' by W' by C, CV_32F, with feature points `points`, N by 2) to the neutral face
 // (`neutral_image`, H by W by C, with `neutral_points`, N by 2): the similarity fit of the points removes head
 // motion, then one TPS warp (landmarks, the virtual forehead points of the 68 layout, and the frame border

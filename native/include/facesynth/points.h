@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace facesynth {
 
@@ -33,6 +35,10 @@ std::string format_pts(const Points& points);
 
 // Writes `points` as a .pts file atomically (a temporary beside it, then rename).
 void write_pts(const std::filesystem::path& path, const Points& points);
+
+// The points of the left-right mirrored image (x -> image_width - 1 - x), with each symmetric pair (i, j)
+// swapped so index i still names the same anatomical point. Throws InvalidArgument for indices out of range.
+Points mirror_points(const Points& points, int image_width, const std::vector<std::pair<int, int>>& symmetric_pairs);
 
 // Throws InvalidArgument unless every coordinate is finite; `what` names the point set in the message.
 void check_finite(const Points& points, const std::string& what);
