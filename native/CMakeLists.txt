@@ -2,6 +2,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(dlib REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 
@@ -13,6 +14,8 @@ add_library(facesynth_core STATIC
   src/file_io.cpp
   src/image_io.cpp
   src/landmark_detector.cpp
+  src/model.cpp
+  src/model_file.cpp
   src/points.cpp
   src/prototype_set.cpp
   src/segmentation.cpp
@@ -25,11 +28,11 @@ target_compile_options(facesynth_core PRIVATE -Wall -Wextra $<$<CXX_COMPILER_ID:
 target_compile_definitions(facesynth_core PUBLIC FACESYNTH_VERSION="${PROJECT_VERSION}")
 target_link_libraries(facesynth_core
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F)
+  PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F ZLIB::ZLIB)
 
 # --- the command-line tool -------------------------------------------------------------------------------------
 add_executable(facesynth cli/main.cpp)
-target_link_libraries(facesynth PRIVATE facesynth_core)
+target_link_libraries(facesynth PRIVATE facesynth_core nlohmann_json::nlohmann_json)
 target_compile_options(facesynth PRIVATE -Wall -Wextra)
 
 if(FACESYNTH_BUILD_PYTHON)

@@ -5,6 +5,8 @@
 #include <facesynth/face_layout.h>
 #include <facesynth/image_io.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/model.h>
+#include <facesynth/model_file.h>
 #include <facesynth/points.h>
 #include <facesynth/prototype_set.h>
 #include <facesynth/steerable_pyramid.h>
@@ -12,9 +14,12 @@
 #include <filesystem>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <optional>
 #include <opencv2/imgproc.hpp>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <unistd.h>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -32,6 +37,11 @@ commands:
       aligns every prototype to the neutral face; writes DIR/aligned/<stem>.png, DIR/motion/<stem>.png
       (motion field: hue = direction, brightness = magnitude), DIR/face_mask.png, DIR/<stem>.pts and
       DIR/montage.png (rows: the prototypes, aligned to the neutral, their motion).
+  analyze PROTOTYPE_DIR -o MODEL [--neutral STEM] [--regions auto|N] [--grid G] [--levels L]
+          [--orientations K] [--json]
+      the offline stage: alignment, segmentation, pyramid layers and statistics, saved as MODEL.
+  info MODEL [--regions-image OUT.png] [--json]
+      sizes, prototypes, regions and memory of a model; optionally its region map over the neutral.
   pyramid IMAGE -o DIR [--levels L] [--orientations K]
       steerable pyramid of IMAGE's luminance; writes every band (contrast-stretched) and the
       reconstruction error.
@@ -230,6 +240,93 @@ int run_pyramid(const Arguments& args) {
 
 }  // namespace
 
+// A progress bar on a terminal, one line per stage otherwise (logs, pipes).
+ProgressCallback progress_printer() {
+  const bool terminal = ::isatty(STDERR_FILENO);
+  auto last_stage = std::make_shared<std::string>();
+  return [terminal, last_stage](double fraction, const std::string& stage) {
+    if (terminal) {
+      const int filled = static_cast<int>(fraction * 30 + 0.5);
+      std::cerr << "\r[" << std::string(size_t(filled), '#') << std::string(size_t(30 - filled), ' ') << "] "
+                << static_cast<int>(fraction * 100 + 0.5) << "% " << stage << "      " << (fraction >= 1 ? "\n" : "")
+                << std::flush;
+    } else if (stage != *last_stage) {
+      std::cerr << "analyze: " << stage << " (" << static_cast<int>(fraction * 100 + 0.5) << "%)\n";
+    }
+    *last_stage = stage;
+  };
+}
+
+nlohmann::json model_summary(const Model& model) {
+  nlohmann::json prototypes = nlohmann::json::array();
+  for (const ModelPrototype& p : model.prototypes) prototypes.push_back(p.name);
+  nlohmann::json regions = nlohmann::json::array();
+  for (const auto& points : model.segmentation.region_points) regions.push_back(points);
+  return {{"width", model.image_size.width},
+          {"height", model.image_size.height},
+          {"channels", model.channels},
+          {"points", model.point_count()},
+          {"prototypes", prototypes},
+          {"neutral", model.prototypes[size_t(model.neutral_index)].name},
+          {"levels", model.layout.levels},
+          {"orientations", model.layout.orientations},
+          {"grid", model.grid},
+          {"regions", model.segmentation.region_count},
+          {"region_points", regions},
+          {"mean_within_region_correlation", model.segmentation.mean_within_correlation},
+          {"resident_bytes", model.resident_bytes()},
+          {"prototype_bytes", model.prototype_bytes},
+          {"memory_ratio", double(model.resident_bytes()) / double(std::max<long long>(1, model.prototype_bytes))}};
+}
+
+void print_summary(const nlohmann::json& summary, bool json) {
+  if (json) {
+    std::cout << summary.dump(2) << "\n";
+    return;
+  }
+  std::cout << "size " << summary["width"] << " x " << summary["height"] << ", " << summary["channels"]
+            << " channel(s), " << summary["points"] << " points\n"
+            << "prototypes " << summary["prototypes"].size() << " (neutral " << summary["neutral"].get<std::string>()
+            << ")\n"
+            << "pyramid " << summary["levels"] << " levels x " << summary["orientations"] << " orientations, grid "
+            << summary["grid"] << "\n"
+            << "regions " << summary["regions"] << " (mean within-region correlation "
+            << summary["mean_within_region_correlation"].get<double>() << ")\n"
+            << "memory " << summary["resident_bytes"].get<long long>() / 1e6 << " MB resident = "
+            << summary["memory_ratio"].get<double>() << " x the 8-bit prototype bytes\n";
+}
+
+int run_analyze(const Arguments& args) {
+  if (args.positional.size() != 1) throw UsageError("analyze needs exactly one PROTOTYPE_DIR");
+  const auto out = args.get("-o");
+  if (!out) throw UsageError("-o MODEL is required");
+  AnalysisOptions options;
+  options.levels = args.get_int("--levels", options.levels);
+  options.orientations = args.get_int("--orientations", options.orientations);
+  options.segmentation.grid = args.get_int("--grid", options.segmentation.grid);
+  const std::string regions = args.get("--regions").value_or("auto");
+  if (regions != "auto") options.segmentation.regions = args.get_int("--regions", 0);
+  PrototypeSetOptions set_options;
+  set_options.neutral = args.get("--neutral");
+  const PrototypeSet set = load_prototype_set(args.positional[0], set_options);
+  const Model model = analyze(set, options, progress_printer());
+  save_model(model, *out);
+  print_summary(model_summary(model), args.has("--json"));
+  return 0;
+}
+
+int run_info(const Arguments& args) {
+  if (args.positional.size() != 1) throw UsageError("info needs exactly one MODEL");
+  const Model model = load_model(args.positional[0]);
+  if (const auto image = args.get("--regions-image")) {
+    cv::Mat neutral;
+    model.neutral_image.convertTo(neutral, CV_32F);
+    write_image(*image, region_map_image(model.segmentation, neutral));
+  }
+  print_summary(model_summary(model), args.has("--json"));
+  return 0;
+}
+
 int main(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "-h" || std::string(argv[1]) == "--help") {
     std::cout << kUsage;
@@ -239,6 +336,10 @@ int main(int argc, char** argv) {
   try {
     if (command == "landmarks") return run_landmarks(Arguments(argc, argv, 2, {"-o", "--shape-predictor"}, {"--in-place"}));
     if (command == "align") return run_align(Arguments(argc, argv, 2, {"-o", "--neutral"}, {"--no-equalize"}));
+    if (command == "analyze")
+      return run_analyze(Arguments(argc, argv, 2, {"-o", "--neutral", "--regions", "--grid", "--levels", "--orientations"},
+                                   {"--json"}));
+    if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));
     if (command == "version") {
       std::cout << "facesynth " << FACESYNTH_VERSION << "\n";

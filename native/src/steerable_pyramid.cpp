@@ -241,6 +241,14 @@ void PyramidLayout::validate() const {
                           std::to_string(image_size.height) + " image, got " + std::to_string(levels));
 }
 
+cv::Size PyramidLayout::layer_size(int layer) const {
+  if (layer < 0 || layer >= layer_count())
+    throw InvalidArgument("steerable pyramid: layer must be in [0, " + std::to_string(layer_count()) + ")");
+  if (layer == 0) return level_size(0);
+  if (layer == levels + 1) return level_size(levels - 1);
+  return level_size(std::max(0, layer - 2));
+}
+
 cv::Size PyramidLayout::level_size(int level) const {
   cv::Size size = image_size;
   for (int j = 0; j < level; ++j) size = {(size.width + 1) / 2, (size.height + 1) / 2};
@@ -348,6 +356,51 @@ cv::Mat SteerablePyramid::reconstruct() const {
   cv::Mat image;
   reconstruct(image);
   return image;
+}
+
+namespace {
+
+// The squared radial response of layer `layer` at log-radius ρ (see level_contributions).
+double layer_response(const PyramidLayout& layout, int layer, double rho) {
+  if (layer == 0) return std::pow(highpass0(rho, 0), 2);
+  double pass = std::pow(lowpass0(rho, 0), 2);
+  const int level = layer - 1;
+  for (int j = 0; j < std::min(level, layout.levels); ++j) pass *= std::pow(band_lowpass(rho, j), 2);
+  return level < layout.levels ? pass * std::pow(band_radial(rho, level), 2) : pass;
+}
+
+}  // namespace
+
+void level_contributions(const cv::Mat& image, const PyramidLayout& layout, std::vector<cv::Mat>& layers) {
+  layout.validate();
+  if (image.type() != CV_32FC1 || image.size() != layout.image_size)
+    throw InvalidArgument("level_contributions: image must be CV_32FC1 of the layout's size");
+  cv::Mat spectrum, scratch;
+  detail::forward_fft(image, spectrum);
+  const float normalisation = 1.0f / layout.image_size.area();
+  layers.resize(static_cast<size_t>(layout.layer_count()));
+  for (int g = 0; g < layout.layer_count(); ++g) {
+    const cv::Size grid = layout.layer_size(g);
+    crop_spectrum(spectrum, layout.image_size, grid, scratch);
+    for (int row = 0; row < scratch.rows; ++row) {
+      Complex* bins = scratch.ptr<Complex>(row);
+      for (int column = 0; column < scratch.cols; ++column)
+        bins[column] *= normalisation *
+                        float(layer_response(layout, g, bin_geometry(row, column, grid, layout.image_size).log_radius));
+    }
+    detail::inverse_fft(scratch, grid, layers[size_t(g)]);
+  }
+}
+
+void upsample_layer(const cv::Mat& layer, const PyramidLayout& layout, int index, cv::Mat& out) {
+  const cv::Size grid = layout.layer_size(index);
+  if (layer.type() != CV_32FC1 || layer.size() != grid)
+    throw InvalidArgument("upsample_layer: layer must be CV_32FC1 of its layer_size");
+  cv::Mat spectrum, padded;
+  detail::forward_fft(layer, spectrum);
+  spectrum *= 1.0 / grid.area();
+  pad_spectrum(spectrum, grid, layout.image_size, padded);
+  detail::inverse_fft(padded, layout.image_size, out);
 }
 
 namespace {

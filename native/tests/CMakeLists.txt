@@ -11,6 +11,8 @@ add_executable(facesynth_tests
   file_io_test.cpp
   image_io_test.cpp
   landmark_detector_test.cpp
+  model_file_test.cpp
+  model_test.cpp
   points_test.cpp
   prototype_set_test.cpp
   segmentation_test.cpp

@@ -42,7 +42,25 @@ struct PyramidLayout {
   static int max_levels(cv::Size size);
   // Number of sub-bands: K high-pass orientation bands + levels * K bands + 1 lowpass.
   int subband_count() const { return (levels + 1) * orientations + 1; }
+
+  // Layers (see level_contributions): 0 the high-pass residual, 1 + j level j, levels + 1 the lowpass.
+  int layer_count() const { return levels + 2; }
+  // The grid a layer is sampled on: the coarsest on which it is still 2x oversampled (level j's contribution
+  // has no frequency above r = 2^-j, so it lives on grid max(0, j - 1); the lowpass on grid levels - 1).
+  cv::Size layer_size(int layer) const;
 };
+
+// What each level adds to the image when the pyramid collapses, all orientations together: with S = F(x),
+//   layer 0 (high-pass) = F⁻¹[H0² S],   layer 1 + j = F⁻¹[B_j² L_{j-1}² … L0² S],
+//   layer levels + 1 (lowpass) = F⁻¹[L_{levels-1}² … L0² S],
+// radial filters that sum to one, so the layers sum to the image exactly (after upsample_layer). Each layer
+// is sampled on layout.layer_size(layer). image: H by W CV_32FC1; layers: layer_count() matrices CV_32FC1.
+// Cost: one forward FFT and one inverse FFT per layer; no pyramid is built.
+void level_contributions(const cv::Mat& image, const PyramidLayout& layout, std::vector<cv::Mat>& layers);
+
+// Band-limited (exact, FFT zero-padding) upsampling of a layer to the full image size. layer: its
+// layer_size, CV_32FC1; out: H by W CV_32FC1.
+void upsample_layer(const cv::Mat& layer, const PyramidLayout& layout, int index, cv::Mat& out);
 
 class SteerablePyramid {
  public:

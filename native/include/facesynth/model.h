@@ -1,0 +1,73 @@
+// The model: everything online synthesis reads, produced once by the offline analysis (paper Fig. 1, left).
+//
+// Per prototype it keeps, instead of the 17 sub-bands of its steerable pyramid, the pyramid's *layers*:
+// what the high-pass residual, each level and the lowpass contribute to the image when the pyramid
+// collapses (steerable_pyramid.h, level_contributions). Collapse is linear, so synthesis can choose a tile of
+// a level from a prototype by taking that prototype's layer there — no FFT at synthesis time — and a
+// prototype is exactly the sum of its layers. Layers are float16 on the coarsest grid that keeps them 2x
+// oversampled: for 3 levels 3.3 planes per channel, 6.6 bytes per pixel-channel, within the budget of 8
+// times the 8-bit prototype bytes. The sub-bands themselves are kept only as their statistics: the standard
+// deviation of every high sub-band in every grid cell, σ(P_i^f, k), on the luminance.
+#pragma once
+
+#include <facesynth/alignment.h>
+#include <facesynth/points.h>
+#include <facesynth/progress.h>
+#include <facesynth/prototype_set.h>
+#include <facesynth/segmentation.h>
+#include <facesynth/steerable_pyramid.h>
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+namespace facesynth {
+
+struct AnalysisOptions {
+  AlignmentOptions alignment;
+  SegmentationOptions segmentation;
+  int levels = 3;
+  int orientations = 4;
+  bool mirror_for_segmentation = true;  // include mirrored prototypes in the correlation (paper §3.2)
+};
+
+struct ModelPrototype {
+  std::string name;
+  Points points;             // N by 2, as given, in the prototype's own image
+  Points aligned_points;     // N by 2, in the neutral frame with head motion removed
+  Similarity head_pose;      // prototype image -> neutral frame
+  std::vector<cv::Mat> layers;  // channels * layer_count, index c * layer_count + g: layout.layer_size(g), CV_16F
+  std::vector<cv::Mat> sigma;   // high sub-bands f in [0, subband_count - 1): G by G CV_32F, σ(P_i^f, k)
+};
+
+struct Model {
+  cv::Size image_size;       // the neutral's
+  int channels = 0;          // 1 or 3
+  int source_depth = CV_8U;  // of the prototype files: CV_8U, CV_16U or CV_32F
+  PyramidLayout layout;
+  int grid = 0;
+  Points neutral_points;     // N by 2
+  std::vector<std::pair<int, int>> symmetric_pairs;
+  std::vector<std::string> point_names;
+  int neutral_index = 0;
+  cv::Mat neutral_image;     // H by W by C, CV_16F: the neutral as loaded (outside the face it is the output)
+  cv::Mat face_mask;         // H by W CV_8U
+  Segmentation segmentation;
+  std::vector<ModelPrototype> prototypes;
+  long long prototype_bytes = 0;  // Σ H_i W_i C of the prototype images as 8-bit: the memory yardstick
+
+  int point_count() const { return static_cast<int>(neutral_points.rows()); }
+  // Bytes of pixel data held (layers, statistics, neutral, masks): what a loaded model keeps resident.
+  long long resident_bytes() const;
+  // A prototype's channel c reassembled from its layers (exact up to float16): H by W CV_32FC1.
+  cv::Mat reassemble(int prototype, int channel) const;
+};
+
+// The offline analysis of a loaded prototype set: alignment, colour equalisation, motion and segmentation,
+// layers and statistics. Progress goes to `progress` (stages "prototype i/m NAME", "segment", "done").
+Model analyze(const PrototypeSet& set, const AnalysisOptions& options = {}, const ProgressCallback& progress = {});
+
+// Luminance of an H by W by C image (C = 1: itself; C = 3: Rec. 709 weights), CV_32FC1.
+cv::Mat luminance(const cv::Mat& image);
+
+}  // namespace facesynth

@@ -1,0 +1,31 @@
+// The model file: one versioned binary file holding a Model (model.h). No pickle, no code, ever: plain
+// little-endian numbers and arrays, each section checksummed.
+//
+//   header (64 bytes): magic "FACESYNTH-MODEL\n" | u32 format version | u32 header bytes (64) |
+//                      u64 section count | u64 file bytes | u32 CRC-32 of the section table | 20 reserved
+//   section table: per section  u32 kind | u32 index | u64 offset | u64 bytes | u32 CRC-32 | u32 reserved
+//   sections: kind 1 "model" (sizes, options, neutral points, names, pairs), 2 neutral image,
+//             3 face mask, 4 segmentation, 5 prototype (one per prototype, index = its number)
+//
+// Loading checks, before using or allocating anything large: the magic, the version (a future version is
+// refused by name), that the file is exactly as long as the header says, every section's bounds and
+// checksum, and every count and size against the limits below and against each other. A truncated,
+// corrupted, foreign or future-version file gets a FileError naming the file and the problem.
+#pragma once
+
+#include <facesynth/model.h>
+
+#include <filesystem>
+
+namespace facesynth {
+
+constexpr unsigned kModelFormatVersion = 1;
+constexpr int kMaxPrototypes = 4096;
+
+// Writes `model` atomically (temporary file beside `path`, then rename). FileError on failure.
+void save_model(const Model& model, const std::filesystem::path& path);
+
+// Reads and validates a model file. FileError on any problem.
+Model load_model(const std::filesystem::path& path);
+
+}  // namespace facesynth

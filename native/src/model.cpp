@@ -1,0 +1,132 @@
+#include <facesynth/errors.h>
+#include <facesynth/face_layout.h>
+#include <facesynth/model.h>
+
+#include <opencv2/imgproc.hpp>
+
+namespace facesynth {
+namespace {
+
+// Standard deviation of `band` in every cell of a G by G grid laid over it (cells scale with the band).
+cv::Mat cell_deviation(const cv::Mat& band, int grid) {
+  cv::Mat sigma(grid, grid, CV_32FC1);
+  for (int r = 0; r < grid; ++r)
+    for (int c = 0; c < grid; ++c) {
+      const int y0 = r * band.rows / grid, y1 = std::max(y0 + 1, (r + 1) * band.rows / grid);
+      const int x0 = c * band.cols / grid, x1 = std::max(x0 + 1, (c + 1) * band.cols / grid);
+      cv::Scalar mean, deviation;
+      cv::meanStdDev(band(cv::Range(y0, std::min(y1, band.rows)), cv::Range(x0, std::min(x1, band.cols))), mean,
+                     deviation);
+      sigma.at<float>(r, c) = float(deviation[0]);
+    }
+  return sigma;
+}
+
+void report(const ProgressCallback& progress, double fraction, const std::string& stage) {
+  if (progress) progress(fraction, stage);
+}
+
+}  // namespace
+
+cv::Mat luminance(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  if (image.channels() != 3 || image.depth() != CV_32F)
+    throw InvalidArgument("luminance: image must be float32 with 1 or 3 channels");
+  cv::Mat y;
+  cv::transform(image, y, cv::Matx13f(0.2126f, 0.7152f, 0.0722f));
+  return y;
+}
+
+long long Model::resident_bytes() const {
+  long long bytes = static_cast<long long>(neutral_image.total() * neutral_image.elemSize() + face_mask.total() +
+                                           segmentation.cell_labels.total() * 4);
+  for (const ModelPrototype& p : prototypes) {
+    for (const cv::Mat& layer : p.layers) bytes += static_cast<long long>(layer.total() * layer.elemSize());
+    for (const cv::Mat& s : p.sigma) bytes += static_cast<long long>(s.total() * s.elemSize());
+  }
+  return bytes;
+}
+
+cv::Mat Model::reassemble(int prototype, int channel) const {
+  if (prototype < 0 || prototype >= static_cast<int>(prototypes.size()) || channel < 0 || channel >= channels)
+    throw InvalidArgument("reassemble: prototype or channel out of range");
+  cv::Mat sum = cv::Mat::zeros(image_size, CV_32FC1), layer, full;
+  for (int g = 0; g < layout.layer_count(); ++g) {
+    prototypes[size_t(prototype)].layers[size_t(channel * layout.layer_count() + g)].convertTo(layer, CV_32F);
+    if (layer.size() == image_size) sum += layer;
+    else upsample_layer(layer, layout, g, full), sum += full;
+  }
+  return sum;
+}
+
+Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const ProgressCallback& progress) {
+  if (set.prototypes.size() < 2)
+    throw InvalidArgument("analysis: a prototype set needs at least 2 prototypes, got " +
+                          std::to_string(set.prototypes.size()));
+  const Prototype& neutral = set.neutral();
+  Model model;
+  model.image_size = neutral.image.size();
+  model.channels = neutral.image.channels();
+  model.source_depth = neutral.source_depth;
+  model.layout = PyramidLayout{model.image_size, options.levels, options.orientations};
+  model.layout.validate();
+  model.grid = options.segmentation.grid;
+  model.neutral_points = neutral.points;
+  model.symmetric_pairs = set.metadata.symmetric_pairs;
+  model.point_names = set.metadata.point_names;
+  model.neutral_index = static_cast<int>(set.neutral_index);
+  neutral.image.convertTo(model.neutral_image, CV_16F);
+  model.face_mask = face_mask(neutral.points, model.image_size);
+  const cv::Mat cells = face_cells(model.face_mask, model.grid);
+
+  const size_t m = set.prototypes.size();
+  const int F = model.layout.subband_count();
+  std::vector<cv::Mat> cell_motions;
+  for (size_t i = 0; i < m; ++i) {
+    const std::string stage = "prototype " + std::to_string(i + 1) + "/" + std::to_string(m) + " " + set.prototypes[i].name;
+    report(progress, 0.9 * double(i) / double(m), stage);
+    const Prototype& source = set.prototypes[i];
+    model.prototype_bytes += static_cast<long long>(source.image.total()) * source.image.channels();
+    ModelPrototype prototype;
+    prototype.name = source.name;
+    prototype.points = source.points;
+    cv::Mat aligned_image;
+    if (i == set.neutral_index) {
+      aligned_image = source.image;  // aligned to itself: no resampling, no tone curve
+      prototype.aligned_points = source.points;
+      prototype.head_pose << 1, 0, 0, 0, 1, 0;
+    } else {
+      const AlignedPrototype aligned =
+          align_to_neutral(source.image, source.points, neutral.image, neutral.points, options.alignment);
+      aligned_image = aligned.image;
+      prototype.aligned_points = aligned.points;
+      prototype.head_pose = aligned.head_pose;
+      cell_motions.push_back(cell_motion(aligned.motion, model.grid));
+      if (options.mirror_for_segmentation && !set.metadata.symmetric_pairs.empty()) {
+        const Points mirrored = mirror_points(source.points, source.image.cols, set.metadata.symmetric_pairs);
+        cell_motions.push_back(cell_motion(
+            motion_field(alignment_warp(mirrored, neutral.points, model.image_size, options.alignment)), model.grid));
+      }
+    }
+    report(progress, 0.9 * (double(i) + 0.5) / double(m), stage);
+    std::vector<cv::Mat> planes, layers;
+    cv::split(aligned_image, planes);
+    for (const cv::Mat& plane : planes) {
+      level_contributions(plane, model.layout, layers);
+      for (const cv::Mat& layer : layers) {
+        cv::Mat half;
+        layer.convertTo(half, CV_16F);
+        prototype.layers.push_back(half);
+      }
+    }
+    const SteerablePyramid pyramid(luminance(aligned_image), model.layout.levels, model.layout.orientations);
+    for (int f = 0; f + 1 < F; ++f) prototype.sigma.push_back(cell_deviation(pyramid.subband(f), model.grid));
+    model.prototypes.push_back(std::move(prototype));
+  }
+  report(progress, 0.9, "segment");
+  model.segmentation = segment_face(cell_motions, cells, neutral.points, model.image_size, options.segmentation);
+  report(progress, 1.0, "done");
+  return model;
+}
+
+}  // namespace facesynth

@@ -1,0 +1,131 @@
+#include <facesynth/errors.h>
+#include <facesynth/landmark_detector.h>
+#include <facesynth/model.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "test_support.h"
+
+namespace facesynth {
+namespace {
+
+// A real prototype set: four sample stills at half size with their dlib points, loaded once.
+const PrototypeSet& small_set() {
+  static const PrototypeSet set = [] {
+    static testing::TemporaryFolder folder;
+    const LandmarkDetector detector;
+    const auto faces = testing::sample_faces();
+    for (size_t i : {0u, 3u, 6u, 9u}) {
+      cv::Mat half;
+      cv::resize(read_image(faces[i]).pixels, half, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+      const auto stem = faces[i].stem().string();
+      write_image(folder.path() / (stem + ".png"), half);
+      write_pts(folder.path() / (stem + ".pts"), detector.detect(half, stem));
+    }
+    return load_prototype_set(folder.path());
+  }();
+  return set;
+}
+
+const Model& small_model() {
+  static const Model model = [] {
+    AnalysisOptions options;
+    options.segmentation.grid = 32;
+    return analyze(small_set(), options);
+  }();
+  return model;
+}
+
+TEST(LevelContributions, SumToTheImageExactly) {
+  cv::Mat gray;
+  cv::cvtColor(read_image(testing::sample_faces()[2]).pixels, gray, cv::COLOR_RGB2GRAY);
+  for (const cv::Size size : {cv::Size(720, 576), cv::Size(301, 257)}) {
+    const cv::Mat image = gray(cv::Rect(cv::Point(0, 0), size)).clone();
+    const PyramidLayout layout{size, 3, 4};
+    std::vector<cv::Mat> layers;
+    level_contributions(image, layout, layers);
+    ASSERT_EQ(layers.size(), 5u);
+    cv::Mat sum = cv::Mat::zeros(size, CV_32FC1), full;
+    for (int g = 0; g < 5; ++g) {
+      EXPECT_EQ(layers[size_t(g)].size(), layout.layer_size(g));
+      upsample_layer(layers[size_t(g)], layout, g, full);
+      sum += full;
+    }
+    EXPECT_LT(testing::max_abs_difference(sum, image), 1e-4) << size;
+    // And each layer is what collapsing only that level's bands gives.
+    const SteerablePyramid pyramid(image);
+    SteerablePyramid only_level_one(pyramid.layout());
+    for (int k = 0; k < 4; ++k) only_level_one.band(1, k) = pyramid.band(1, k).clone();
+    upsample_layer(layers[2], layout, 2, full);
+    EXPECT_LT(testing::max_abs_difference(full, only_level_one.reconstruct()), 1e-4) << size;
+  }
+}
+
+TEST(Analysis, KeepsEveryPrototypeExactlyAsItsLayers) {
+  const Model& model = small_model();
+  ASSERT_EQ(model.prototypes.size(), 4u);
+  EXPECT_EQ(model.channels, 3);
+  EXPECT_EQ(model.prototypes[size_t(model.neutral_index)].name, "franck_01829");
+  // The neutral is stored unresampled, so its layers give back the photo (to float16 precision).
+  const cv::Mat neutral = small_set().neutral().image;
+  std::vector<cv::Mat> planes;
+  cv::split(neutral, planes);
+  for (int c = 0; c < 3; ++c)
+    EXPECT_LT(testing::max_abs_difference(model.reassemble(model.neutral_index, c), planes[size_t(c)]), 2e-3) << c;
+}
+
+TEST(Analysis, StaysWithinTheMemoryBudget) {
+  const Model& model = small_model();
+  EXPECT_EQ(model.prototype_bytes, 4LL * 360 * 288 * 3);
+  const double ratio = double(model.resident_bytes()) / double(model.prototype_bytes);
+  RecordProperty("memory_ratio", std::to_string(ratio));
+  EXPECT_LE(ratio, 8.0);
+}
+
+TEST(Analysis, SegmentsTheFaceIntoRegionsWithControllingPoints) {
+  const Model& model = small_model();
+  EXPECT_GE(model.segmentation.region_count, 2);
+  for (const auto& points : model.segmentation.region_points) EXPECT_GE(points.size(), 3u);
+  EXPECT_EQ(model.segmentation.cell_labels.size(), cv::Size(32, 32));
+  // Head-motion-free points of the neutral are its own points.
+  const ModelPrototype& neutral = model.prototypes[size_t(model.neutral_index)];
+  EXPECT_EQ(neutral.aligned_points, neutral.points);
+  for (const ModelPrototype& p : model.prototypes) {
+    EXPECT_EQ(p.sigma.size(), 16u);
+    EXPECT_EQ(p.layers.size(), 15u);
+  }
+}
+
+TEST(Analysis, ReportsProgressMonotonicallyToOne) {
+  std::vector<double> fractions;
+  std::vector<std::string> stages;
+  AnalysisOptions options;
+  options.segmentation.grid = 16;
+  options.segmentation.regions = 2;
+  analyze(small_set(), options, [&](double fraction, const std::string& stage) {
+    fractions.push_back(fraction);
+    stages.push_back(stage);
+  });
+  ASSERT_FALSE(fractions.empty());
+  EXPECT_TRUE(std::is_sorted(fractions.begin(), fractions.end()));
+  EXPECT_EQ(fractions.back(), 1.0);
+  EXPECT_NE(std::find(stages.begin(), stages.end(), "segment"), stages.end());
+}
+
+TEST(Analysis, IsDeterministic) {
+  AnalysisOptions options;
+  options.segmentation.grid = 32;
+  const Model again = analyze(small_set(), options);
+  const Model& model = small_model();
+  EXPECT_EQ(cv::norm(again.segmentation.cell_labels, model.segmentation.cell_labels, cv::NORM_INF), 0.0);
+  for (size_t i = 0; i < model.prototypes.size(); ++i)
+    for (size_t g = 0; g < model.prototypes[i].layers.size(); ++g) {
+      cv::Mat a, b;
+      again.prototypes[i].layers[g].convertTo(a, CV_32F);
+      model.prototypes[i].layers[g].convertTo(b, CV_32F);
+      EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+    }
+}
+
+}  // namespace
+}  // namespace facesynth
