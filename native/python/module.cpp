@@ -4,6 +4,8 @@
 #include <facesynth/errors.h>
 #include <facesynth/image_io.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/model.h>
+#include <facesynth/model_file.h>
 #include <facesynth/points.h>
 #include <facesynth/steerable_pyramid.h>
 
@@ -12,6 +14,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <cstring>
 #include <memory>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -113,6 +116,56 @@ class PyPyramid {
   bool squeeze_ = true;
 };
 
+// A loaded or analysed model, shared immutably so later synthesis can run from several threads.
+class PyModel {
+ public:
+  explicit PyModel(Model model) : model_(std::make_shared<const Model>(std::move(model))) {}
+
+  static PyModel analyze(const std::filesystem::path& directory, std::optional<std::string> neutral,
+                         const py::object& regions, int grid, int levels, int orientations, py::object progress) {
+    PrototypeSetOptions set_options;
+    set_options.neutral = std::move(neutral);
+    AnalysisOptions options;
+    options.segmentation.grid = grid;
+    options.levels = levels;
+    options.orientations = orientations;
+    if (!regions.is_none() && !(py::isinstance<py::str>(regions) && regions.cast<std::string>() == "auto")) {
+      if (!py::isinstance<py::int_>(regions)) throw InvalidArgument("regions must be 'auto', None or an int");
+      options.segmentation.regions = regions.cast<int>();
+    }
+    ProgressCallback callback;
+    if (!progress.is_none()) {
+      callback = [progress](double fraction, const std::string& stage) {
+        py::gil_scoped_acquire acquire;  // called from the analysing thread, which released the GIL
+        progress(fraction, stage);
+      };
+    }
+    py::gil_scoped_release release;
+    const PrototypeSet set = load_prototype_set(directory, set_options);
+    return PyModel(facesynth::analyze(set, options, callback));
+  }
+
+  static PyModel load(const std::filesystem::path& path) {
+    py::gil_scoped_release release;
+    return PyModel(load_model(path));
+  }
+  void save(const std::filesystem::path& path) const {
+    py::gil_scoped_release release;
+    save_model(*model_, path);
+  }
+  py::array regions() const {
+    const cv::Mat labels = model_->segmentation.pixel_labels();
+    py::array_t<int32_t> array({labels.rows, labels.cols});
+    std::memcpy(array.mutable_data(), labels.data, labels.total() * sizeof(int32_t));
+    return array;
+  }
+  py::tuple shape() const { return py::make_tuple(model_->image_size.height, model_->image_size.width, model_->channels); }
+  const Model& get() const { return *model_; }
+
+ private:
+  std::shared_ptr<const Model> model_;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_facesynth, m) {
@@ -155,6 +208,42 @@ levels: 1 .. floor(log2(min(H, W))) - 2. orientations: 1 .. 16. Periodic boundar
             const cv::Size s = p.layout().level_size(level);
             return py::make_tuple(s.height, s.width);
           }, py::arg("level"), "(H, W) of the bands of `level` (level == levels: the lowpass).");
+
+  py::class_<PyModel>(m, "Model", R"doc(
+A facesynth model: the offline analysis of one face's prototype set (alignment, regions, pyramid layers and
+statistics). Create with Model.analyze(directory, ...) or Model.load(path); save with model.save(path).
+)doc")
+      .def_static("analyze", &PyModel::analyze, py::arg("directory"), py::kw_only(), py::arg("neutral") = py::none(),
+                  py::arg("regions") = "auto", py::arg("grid") = 64, py::arg("levels") = 3, py::arg("orientations") = 4,
+                  py::arg("progress") = py::none(),
+                  "Analyses a prototype folder (images + .pts; missing .pts are detected with dlib).\n"
+                  "progress: optional callable(fraction, stage), called from the analysing thread.")
+      .def_static("load", &PyModel::load, py::arg("path"), "Loads and validates a model file (OSError when bad).")
+      .def("save", &PyModel::save, py::arg("path"), "Saves the model atomically.")
+      .def("regions", &PyModel::regions, "Region label of every pixel, int32 (H, W); -1 outside the face.")
+      .def_property_readonly("shape", &PyModel::shape, "(H, W, C) of the neutral image and of every output.")
+      .def_property_readonly("n_points", [](const PyModel& m) { return m.get().point_count(); })
+      .def_property_readonly("neutral_points", [](const PyModel& m) { return to_array(m.get().neutral_points); })
+      .def_property_readonly("prototype_names", [](const PyModel& m) {
+        std::vector<std::string> names;
+        for (const auto& p : m.get().prototypes) names.push_back(p.name);
+        return names;
+      })
+      .def_property_readonly("prototype_points", [](const PyModel& m) {
+        py::list points;
+        for (const auto& p : m.get().prototypes) points.append(to_array(p.points));
+        return points;
+      }, "The prototypes' points as given, one (N, 2) array each.")
+      .def_property_readonly("neutral", [](const PyModel& m) { return m.get().prototypes[size_t(m.get().neutral_index)].name; })
+      .def_property_readonly("region_points", [](const PyModel& m) { return m.get().segmentation.region_points; },
+                             "Per region, the indices of its controlling feature points.")
+      .def_property_readonly("resident_bytes", [](const PyModel& m) { return m.get().resident_bytes(); })
+      .def("__repr__", [](const PyModel& m) {
+        const Model& model = m.get();
+        return "<facesynth.Model " + std::to_string(model.image_size.width) + "x" + std::to_string(model.image_size.height) +
+               "x" + std::to_string(model.channels) + ", " + std::to_string(model.prototypes.size()) + " prototypes, " +
+               std::to_string(model.segmentation.region_count) + " regions>";
+      });
 
   m.def("read_image", [](const std::filesystem::path& path) {
         ImageFile file;

@@ -71,6 +71,7 @@ Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const Pro
   model.layout = PyramidLayout{model.image_size, options.levels, options.orientations};
   model.layout.validate();
   model.grid = options.segmentation.grid;
+  model.options = options;
   model.neutral_points = neutral.points;
   model.symmetric_pairs = set.metadata.symmetric_pairs;
   model.point_names = set.metadata.point_names;
@@ -83,8 +84,8 @@ Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const Pro
   const int F = model.layout.subband_count();
   std::vector<cv::Mat> cell_motions;
   for (size_t i = 0; i < m; ++i) {
-    const std::string stage = "prototype " + std::to_string(i + 1) + "/" + std::to_string(m) + " " + set.prototypes[i].name;
-    report(progress, 0.9 * double(i) / double(m), stage);
+    const std::string which = set.prototypes[i].name + " (" + std::to_string(i + 1) + "/" + std::to_string(m) + ")";
+    report(progress, 0.9 * double(i) / double(m), "align " + which);
     const Prototype& source = set.prototypes[i];
     model.prototype_bytes += static_cast<long long>(source.image.total()) * source.image.channels();
     ModelPrototype prototype;
@@ -108,7 +109,7 @@ Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const Pro
             motion_field(alignment_warp(mirrored, neutral.points, model.image_size, options.alignment)), model.grid));
       }
     }
-    report(progress, 0.9 * (double(i) + 0.5) / double(m), stage);
+    report(progress, 0.9 * (double(i) + 0.5) / double(m), "decompose " + which);
     std::vector<cv::Mat> planes, layers;
     cv::split(aligned_image, planes);
     for (const cv::Mat& plane : planes) {

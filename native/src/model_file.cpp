@@ -93,6 +93,18 @@ std::vector<Section> encode(const Model& model) {
     for (const auto& name : model.point_names) w.put_string(name);
     w.put<uint32_t>(static_cast<uint32_t>(model.symmetric_pairs.size()));
     for (const auto& [i, j] : model.symmetric_pairs) w.put<int32_t>(i), w.put<int32_t>(j);
+    const AnalysisOptions& o = model.options;  // recorded for `info` and reproducibility
+    w.put<int32_t>(o.alignment.border_anchors_per_side);
+    w.put<double>(o.alignment.merge_fraction);
+    w.put<int32_t>(o.alignment.equalize_colours ? 1 : 0);
+    w.put<int32_t>(o.alignment.warp.grid_step);
+    w.put<int32_t>(o.segmentation.regions.value_or(0));
+    w.put<int32_t>(o.segmentation.min_regions);
+    w.put<int32_t>(o.segmentation.max_regions);
+    w.put<double>(o.segmentation.k1);
+    w.put<double>(o.segmentation.k2);
+    w.put<uint32_t>(o.segmentation.seed);
+    w.put<int32_t>(o.mirror_for_segmentation ? 1 : 0);
     sections.push_back({kModel, 0, std::move(w.bytes())});
   }
   {
@@ -343,6 +355,22 @@ Model load_model(const fs::path& path) {
       const int b = r.get_int(0, model.point_count() - 1, "pair index");
       model.symmetric_pairs.emplace_back(a, b);
     }
+    AnalysisOptions& o = model.options;
+    o.levels = model.layout.levels;
+    o.orientations = model.layout.orientations;
+    o.segmentation.grid = model.grid;
+    o.alignment.border_anchors_per_side = r.get_int(2, 1 << 16, "border anchors");
+    o.alignment.merge_fraction = r.get_finite("merge fraction");
+    o.alignment.equalize_colours = r.get_int(0, 1, "equalize flag") == 1;
+    o.alignment.warp.grid_step = r.get_int(1, 64, "warp grid step");
+    const int fixed_regions = r.get_int(0, model.grid * model.grid, "fixed region count");
+    if (fixed_regions > 0) o.segmentation.regions = fixed_regions;
+    o.segmentation.min_regions = r.get_int(1, 1 << 16, "min regions");
+    o.segmentation.max_regions = r.get_int(1, 1 << 16, "max regions");
+    o.segmentation.k1 = r.get_finite("k1");
+    o.segmentation.k2 = r.get_finite("k2");
+    o.segmentation.seed = r.get<uint32_t>();
+    o.mirror_for_segmentation = r.get_int(0, 1, "mirror flag") == 1;
     r.finish();
     if (section_count != 4 + prototype_count) r.fail("section count does not match the prototype count");
     model.prototypes.resize(prototype_count);

@@ -50,6 +50,8 @@ Model tiny_model() {
     model.prototypes.push_back(p);
   }
   model.prototype_bytes = 2LL * 40 * 32 * 3;
+  model.options.segmentation.k1 = 0.0125;
+  model.options.segmentation.regions = 2;
   return model;
 }
 
@@ -89,6 +91,9 @@ TEST(ModelFile, RoundTripsEveryField) {
                           model.prototypes[1].layers[g].total() * 2), 0);
   EXPECT_EQ(cv::norm(back.prototypes[1].sigma[7], model.prototypes[1].sigma[7], cv::NORM_INF), 0.0);
   EXPECT_EQ(back.resident_bytes(), model.resident_bytes());
+  EXPECT_EQ(back.options.segmentation.k1, 0.0125);
+  EXPECT_EQ(back.options.segmentation.regions, 2);
+  EXPECT_EQ(back.options.alignment.merge_fraction, model.options.alignment.merge_fraction);
 }
 
 TEST(ModelFile, RefusesTruncationAtEverySectionBoundaryAndEverywhereElse) {

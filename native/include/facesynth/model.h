@@ -55,6 +55,7 @@ struct Model {
   Segmentation segmentation;
   std::vector<ModelPrototype> prototypes;
   long long prototype_bytes = 0;  // Σ H_i W_i C of the prototype images as 8-bit: the memory yardstick
+  AnalysisOptions options;        // what the analysis ran with
 
   int point_count() const { return static_cast<int>(neutral_points.rows()); }
   // Bytes of pixel data held (layers, statistics, neutral, masks): what a loaded model keeps resident.
@@ -64,7 +65,8 @@ struct Model {
 };
 
 // The offline analysis of a loaded prototype set: alignment, colour equalisation, motion and segmentation,
-// layers and statistics. Progress goes to `progress` (stages "prototype i/m NAME", "segment", "done").
+// layers and statistics. Progress goes to `progress` (stages "align NAME (i/m)",
+// "decompose NAME (i/m)", "segment", "done").
 Model analyze(const PrototypeSet& set, const AnalysisOptions& options = {}, const ProgressCallback& progress = {});
 
 // Luminance of an H by W by C image (C = 1: itself; C = 3: Rec. 709 weights), CV_32FC1.

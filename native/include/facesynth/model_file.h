@@ -4,7 +4,7 @@
 //   header (64 bytes): magic "FACESYNTH-MODEL\n" | u32 format version | u32 header bytes (64) |
 //                      u64 section count | u64 file bytes | u32 CRC-32 of the section table | 20 reserved
 //   section table: per section  u32 kind | u32 index | u64 offset | u64 bytes | u32 CRC-32 | u32 reserved
-//   sections: kind 1 "model" (sizes, options, neutral points, names, pairs), 2 neutral image,
+//   sections: kind 1 "model" (sizes, neutral points, names, pairs, analysis options), 2 neutral image,
 //             3 face mask, 4 segmentation, 5 prototype (one per prototype, index = its number)
 //
 // Loading checks, before using or allocating anything large: the magic, the version (a future version is

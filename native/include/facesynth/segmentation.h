@@ -39,7 +39,8 @@ struct SegmentationOptions {
   int grid = 64;                    // G
   std::optional<int> regions;       // fixed region count; empty: eq. (5)
   int min_regions = 2, max_regions = 20;
-  double k1 = 0.02, k2 = 1.0;       // eq. (5) weights: one more region must buy 2% more within-region correlation
+  double k1 = 0.01, k2 = 1.0;       // eq. (5): a region more must raise the mean within-region correlation by
+                                    // 0.01; gives 11-14 regions on 6-11 real prototypes (the paper: 12)
   int min_piece_cells = 0;          // 0: 1% of the face cells (at least 4)
   double point_tolerance = 1.0;     // cells
   int min_region_points = 3;

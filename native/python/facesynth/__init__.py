@@ -5,6 +5,7 @@ Blender's embedded Python. Long calls release the GIL; bad arguments raise Value
 """
 from ._facesynth import (  # noqa: F401
     FileError,
+    Model,
     SteerablePyramid,
     __version__,
     align,
@@ -17,6 +18,7 @@ from ._facesynth import (  # noqa: F401
 
 __all__ = [
     "FileError",
+    "Model",
     "SteerablePyramid",
     "__version__",
     "align",

@@ -1,5 +1,5 @@
 from os import PathLike
-from typing import Optional, Tuple, TypedDict, Union
+from typing import Callable, List, Literal, Optional, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -9,6 +9,39 @@ _Path = Union[str, PathLike]
 _Image = npt.ArrayLike  # float (H, W) or (H, W, C)
 
 class FileError(OSError): ...
+
+class Model:
+    @staticmethod
+    def analyze(
+        directory: _Path,
+        *,
+        neutral: Optional[str] = None,
+        regions: Union[Literal["auto"], int, None] = "auto",
+        grid: int = 64,
+        levels: int = 3,
+        orientations: int = 4,
+        progress: Optional[Callable[[float, str], None]] = None,
+    ) -> "Model": ...
+    @staticmethod
+    def load(path: _Path) -> "Model": ...
+    def save(self, path: _Path) -> None: ...
+    def regions(self) -> npt.NDArray[np.int32]: ...
+    @property
+    def shape(self) -> Tuple[int, int, int]: ...
+    @property
+    def n_points(self) -> int: ...
+    @property
+    def neutral_points(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def prototype_names(self) -> List[str]: ...
+    @property
+    def prototype_points(self) -> List[npt.NDArray[np.float64]]: ...
+    @property
+    def neutral(self) -> str: ...
+    @property
+    def region_points(self) -> List[List[int]]: ...
+    @property
+    def resident_bytes(self) -> int: ...
 
 class SteerablePyramid:
     def __init__(self, image: _Image, levels: int = 3, orientations: int = 4) -> None: ...

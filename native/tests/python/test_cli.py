@@ -64,3 +64,24 @@ def test_pyramid_reports_exact_reconstruction(sample_faces, tmp_path):
     error = float(result.stdout.split(":")[1])
     assert error < 1e-4
     assert (tmp_path / "band_l3_o3.png").exists() and (tmp_path / "highpass_o0.png").exists()
+
+
+def test_analyze_and_info(sample_faces, tmp_path):
+    folder = tmp_path / "set"
+    folder.mkdir()
+    for face in sample_faces[:3]:
+        shutil.copy(face, folder)
+    result = run("analyze", folder, "-o", tmp_path / "face.fsm", "--grid", "32", "--json")
+    assert result.returncode == 0, result.stderr
+    import json
+
+    summary = json.loads(result.stdout)
+    assert summary["prototypes"] == [f.stem for f in sample_faces[:3]] and summary["regions"] >= 2
+    assert summary["memory_ratio"] <= 8
+    assert "segment" in result.stderr  # plain stage lines when stderr is not a terminal
+    info = run("info", tmp_path / "face.fsm", "--regions-image", tmp_path / "regions.png")
+    assert info.returncode == 0 and "regions" in info.stdout
+    assert facesynth.read_image(tmp_path / "regions.png").shape == (576, 720, 3)
+    assert run("analyze", folder, "-o", tmp_path / "x.fsm", "--regions", "lots").returncode == 2
+    bad = run("info", folder / (sample_faces[0].name))
+    assert bad.returncode == 1 and "not a facesynth model file" in bad.stderr

@@ -1,0 +1,76 @@
+"""Tests of facesynth.Model (offline analysis, model files) on real photos."""
+import numpy as np
+import pytest
+
+import facesynth
+
+
+@pytest.fixture(scope="module")
+def prototype_folder(sample_faces, tmp_path_factory):
+    """Four sample stills at half size (360 x 288), points found by dlib at analysis time."""
+    folder = tmp_path_factory.mktemp("set")
+    for face in sample_faces[::3]:
+        image = facesynth.read_image(face)
+        half = image.reshape(288, 2, 360, 2, 3).mean(axis=(1, 3))
+        facesynth.write_image(folder / (face.stem + ".png"), half)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def model(prototype_folder):
+    return facesynth.Model.analyze(prototype_folder, grid=32)
+
+
+def test_analyze_describes_the_set(model, sample_faces):
+    assert model.shape == (288, 360, 3)
+    assert model.n_points == 68
+    assert model.prototype_names == [f.stem for f in sample_faces[::3]]
+    assert model.neutral == sample_faces[0].stem
+    assert len(model.prototype_points) == 4 and model.prototype_points[1].shape == (68, 2)
+    assert model.neutral_points.shape == (68, 2)
+    regions = model.regions()
+    assert regions.shape == (288, 360) and regions.dtype == np.int32
+    assert regions.max() + 1 == len(model.region_points) >= 2
+    assert (regions[0, 0] == -1) and (regions[150, 180] >= 0)
+    assert model.resident_bytes <= 8 * 4 * 288 * 360 * 3
+
+
+def test_save_load_round_trip(model, tmp_path):
+    model.save(tmp_path / "face.fsm")
+    loaded = facesynth.Model.load(tmp_path / "face.fsm")
+    assert loaded.shape == model.shape
+    assert loaded.prototype_names == model.prototype_names
+    assert np.array_equal(loaded.regions(), model.regions())
+    assert loaded.region_points == model.region_points
+
+
+def test_progress_reaches_one_and_can_cancel(prototype_folder):
+    seen = []
+    facesynth.Model.analyze(prototype_folder, grid=16, regions=2, progress=lambda f, s: seen.append((f, s)))
+    assert seen[-1] == (1.0, "done") and any(s == "segment" for _, s in seen)
+
+    def cancel(fraction, stage):
+        raise RuntimeError("cancelled by the user")
+
+    with pytest.raises(RuntimeError, match="cancelled by the user"):
+        facesynth.Model.analyze(prototype_folder, grid=16, progress=cancel)
+
+
+def test_bad_inputs_raise_clear_python_errors(tmp_path, prototype_folder, model):
+    with pytest.raises(OSError, match="no such folder"):
+        facesynth.Model.analyze(tmp_path / "missing")
+    with pytest.raises(ValueError, match="at least 2"):
+        facesynth.Model.analyze(tmp_path)
+    with pytest.raises(ValueError, match="levels"):
+        facesynth.Model.analyze(prototype_folder, levels=9)
+    with pytest.raises(ValueError, match="regions"):
+        facesynth.Model.analyze(prototype_folder, regions="many")
+    (tmp_path / "junk.fsm").write_bytes(b"not a model at all")
+    with pytest.raises(OSError, match="not a facesynth model file"):
+        facesynth.Model.load(tmp_path / "junk.fsm")
+    model.save(tmp_path / "good.fsm")
+    data = bytearray((tmp_path / "good.fsm").read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    (tmp_path / "bad.fsm").write_bytes(bytes(data))
+    with pytest.raises(OSError, match="checksum"):
+        facesynth.Model.load(tmp_path / "bad.fsm")
