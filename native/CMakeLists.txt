@@ -18,6 +18,7 @@ add_library(facesynth_core STATIC
   src/model_file.cpp
   src/points.cpp
   src/prototype_set.cpp
+  src/region_weights.cpp
   src/segmentation.cpp
   src/steerable_pyramid.cpp
   src/warp.cpp

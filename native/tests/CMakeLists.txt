@@ -15,6 +15,7 @@ add_executable(facesynth_tests
   model_test.cpp
   points_test.cpp
   prototype_set_test.cpp
+  region_weights_test.cpp
   segmentation_test.cpp
   steerable_pyramid_test.cpp
   warp_test.cpp

@@ -1,0 +1,115 @@
+#include <facesynth/errors.h>
+#include <facesynth/region_weights.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "test_support.h"
+
+namespace facesynth {
+namespace {
+
+double objective(const Eigen::MatrixXd& Q, const Eigen::VectorXd& c, const Eigen::VectorXd& w) {
+  return 0.5 * w.dot(Q * w) - c.dot(w);
+}
+
+// The exact optimum by enumeration: every support, its equality-constrained optimum, keep the best feasible.
+Eigen::VectorXd brute_force(const Eigen::MatrixXd& Q, const Eigen::VectorXd& c) {
+  const int m = int(c.size());
+  Eigen::VectorXd best;
+  double best_value = std::numeric_limits<double>::infinity();
+  for (int mask = 1; mask < (1 << m); ++mask) {
+    std::vector<int> support;
+    for (int i = 0; i < m; ++i)
+      if (mask & (1 << i)) support.push_back(i);
+    const int s = int(support.size());
+    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(s + 1, s + 1);
+    Eigen::VectorXd rhs(s + 1);
+    for (int a = 0; a < s; ++a) {
+      for (int b = 0; b < s; ++b) kkt(a, b) = Q(support[a], support[b]);
+      kkt(a, s) = kkt(s, a) = 1;
+      rhs(a) = c(support[a]);
+    }
+    rhs(s) = 1;
+    const Eigen::VectorXd solution = kkt.fullPivLu().solve(rhs);
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(m);
+    for (int a = 0; a < s; ++a) w(support[a]) = solution(a);
+    if (w.minCoeff() < -1e-12) continue;
+    if (objective(Q, c, w) < best_value) best_value = objective(Q, c, w), best = w;
+  }
+  return best;
+}
+
+TEST(SimplexQp, MatchesBruteForceAndMeetsKktTolerance) {
+  std::mt19937 random(11);
+  std::normal_distribution<double> normal;
+  for (int trial = 0; trial < 300; ++trial) {
+    const int m = 1 + trial % 7, n = 1 + trial % 5;
+    Eigen::MatrixXd A(n, m);
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < m; ++j) A(i, j) = normal(random);
+    Eigen::VectorXd b(n);
+    for (int i = 0; i < n; ++i) b(i) = 2 * normal(random);
+    const Eigen::MatrixXd Q = A.transpose() * A + 1e-3 * Eigen::MatrixXd::Identity(m, m);
+    const Eigen::VectorXd c = A.transpose() * b;
+    const Eigen::VectorXd w = simplex_qp(Q, c);
+    EXPECT_NEAR(w.sum(), 1.0, 1e-12);
+    EXPECT_GE(w.minCoeff(), 0.0);
+    EXPECT_LT(simplex_qp_kkt_violation(Q, c, w), 1e-8) << "trial " << trial;
+    EXPECT_LT((w - brute_force(Q, c)).cwiseAbs().maxCoeff(), 1e-8) << "trial " << trial;
+  }
+}
+
+// Prototype point sets: a neutral and expressions moving some points.
+std::vector<Points> prototypes_of(const Points& neutral, int count, unsigned seed) {
+  std::mt19937 random(seed);
+  std::normal_distribution<double> normal(0, 6);
+  std::vector<Points> sets{neutral};
+  for (int i = 1; i < count; ++i) {
+    Points p = neutral;
+    for (Eigen::Index k = 0; k < p.rows(); ++k) p.row(k) += Eigen::RowVector2d(normal(random), normal(random));
+    sets.push_back(p);
+  }
+  return sets;
+}
+
+TEST(RegionWeights, RecoverAPrototypeFromItsOwnPoints) {
+  Points neutral(12, 2);
+  for (int k = 0; k < 12; ++k) neutral.row(k) << 100 + 20 * (k % 4), 100 + 25 * (k / 4);
+  const auto sets = prototypes_of(neutral, 6, 3);
+  const std::vector<std::vector<int>> regions = {{0, 1, 2, 3, 4, 5}, {6, 7, 8, 9, 10, 11}};
+  for (int i = 0; i < 6; ++i) {
+    const Eigen::MatrixXd w = region_weights(sets[size_t(i)], sets, regions);
+    for (int r = 0; r < 2; ++r) EXPECT_GT(w(r, i), 0.9) << "prototype " << i << " region " << r;
+  }
+}
+
+TEST(RegionWeights, AreUniqueAndContinuousWhenUnderdetermined) {
+  // 2 points (4 numbers) and 12 prototypes: many exact solutions; the ridge picks one, continuously.
+  Points neutral(2, 2);
+  neutral << 0, 0, 10, 0;
+  const auto sets = prototypes_of(neutral, 12, 5);
+  const std::vector<std::vector<int>> regions = {{0, 1}};
+  Points target = 0.3 * sets[2] + 0.7 * sets[7];
+  const Eigen::MatrixXd base = region_weights(target, sets, regions);
+  for (double epsilon : {1e-2, 1e-3, 1e-4}) {
+    Points moved = target;
+    moved(0, 0) += epsilon;
+    const double change = (region_weights(moved, sets, regions) - base).cwiseAbs().maxCoeff();
+    EXPECT_LT(change, 50 * epsilon) << epsilon;  // Lipschitz: O(ε), not a jump
+  }
+}
+
+TEST(RegionWeights, RefuseMismatchedPoints) {
+  Points neutral(3, 2);
+  neutral << 0, 0, 1, 0, 0, 1;
+  const auto sets = prototypes_of(neutral, 3, 6);
+  EXPECT_THROW(region_weights(neutral.topRows(2), sets, {{0, 1}}), InvalidArgument);
+  Points bad = neutral;
+  bad(1, 1) = std::nan("");
+  EXPECT_THROW(region_weights(bad, sets, {{0, 1}}), InvalidArgument);
+  EXPECT_THROW(region_weights(neutral, sets, {{0, 7}}), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace facesynth
