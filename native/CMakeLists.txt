@@ -21,6 +21,7 @@ add_library(facesynth_core STATIC
   src/region_weights.cpp
   src/segmentation.cpp
   src/steerable_pyramid.cpp
+  src/synthesis.cpp
   src/warp.cpp
 )
 target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

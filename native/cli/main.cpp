@@ -10,6 +10,7 @@
 #include <facesynth/points.h>
 #include <facesynth/prototype_set.h>
 #include <facesynth/steerable_pyramid.h>
+#include <facesynth/synthesis.h>
 
 #include <filesystem>
 #include <iostream>
@@ -40,6 +41,10 @@ commands:
   analyze PROTOTYPE_DIR -o MODEL [--neutral STEM] [--regions auto|N] [--grid G] [--levels L]
           [--orientations K] [--json]
       the offline stage: alignment, segmentation, pyramid layers and statistics, saved as MODEL.
+  synthesize MODEL --points TARGET.pts -o OUT [--method multilayer|blendshape] [--threshold 0.65]
+          [--no-post-warp] [--json]
+      the expression at TARGET's points (image coordinates), in the neutral's size; OUT's format from its
+      extension (.png 8-bit, .tif 16-bit, .exr float).
   info MODEL [--regions-image OUT.png] [--json]
       sizes, prototypes, regions and memory of a model; optionally its region map over the neutral.
   pyramid IMAGE -o DIR [--levels L] [--orientations K]
@@ -315,6 +320,53 @@ int run_analyze(const Arguments& args) {
   return 0;
 }
 
+double get_double(const Arguments& args, const std::string& option, double fallback) {
+  const auto text = args.get(option);
+  if (!text) return fallback;
+  try {
+    size_t used = 0;
+    const double value = std::stod(*text, &used);
+    if (used != text->size()) throw std::invalid_argument("");
+    return value;
+  } catch (const std::exception&) {
+    throw UsageError(option + " takes a number, got '" + *text + "'");
+  }
+}
+
+int run_synthesize(const Arguments& args) {
+  if (args.positional.size() != 1) throw UsageError("synthesize needs exactly one MODEL");
+  const auto points_path = args.get("--points");
+  const auto out = args.get("-o");
+  if (!points_path || !out) throw UsageError("--points TARGET.pts and -o OUT are required");
+  SynthesisOptions options;
+  const std::string method = args.get("--method").value_or("multilayer");
+  if (method == "blendshape") options.method = SynthesisMethod::blendshape;
+  else if (method != "multilayer") throw UsageError("--method is multilayer or blendshape, got '" + method + "'");
+  options.threshold = get_double(args, "--threshold", options.threshold);
+  options.post_warp = !args.has("--no-post-warp");
+  const auto model = std::make_shared<const Model>(load_model(args.positional[0]));
+  const Points points = read_pts(*points_path);
+  const Synthesizer synthesizer(model);
+  cv::Mat image;
+  synthesizer.synthesize(points, options, image);
+  const fs::path target(*out);
+  const std::string extension = target.extension().string();
+  const int depth = extension == ".exr" ? CV_32F : (extension == ".tif" || extension == ".tiff") ? CV_16U : CV_8U;
+  write_image(target, image, depth);
+  if (args.has("--json")) {
+    const Eigen::MatrixXd w = synthesizer.weights(points, options);
+    nlohmann::json weights = nlohmann::json::array();
+    for (Eigen::Index r = 0; r < w.rows(); ++r) {
+      nlohmann::json region = nlohmann::json::array();
+      for (Eigen::Index i = 0; i < w.cols(); ++i) region.push_back(w(r, i));
+      weights.push_back(region);
+    }
+    std::cout << nlohmann::json{{"output", target.string()}, {"method", method}, {"region_weights", weights}}.dump(2)
+              << "\n";
+  }
+  return 0;
+}
+
 int run_info(const Arguments& args) {
   if (args.positional.size() != 1) throw UsageError("info needs exactly one MODEL");
   const Model model = load_model(args.positional[0]);
@@ -339,6 +391,9 @@ int main(int argc, char** argv) {
     if (command == "analyze")
       return run_analyze(Arguments(argc, argv, 2, {"-o", "--neutral", "--regions", "--grid", "--levels", "--orientations"},
                                    {"--json"}));
+    if (command == "synthesize")
+      return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold"},
+                                      {"--no-post-warp", "--json"}));
     if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));
     if (command == "version") {

@@ -18,6 +18,7 @@ add_executable(facesynth_tests
   region_weights_test.cpp
   segmentation_test.cpp
   steerable_pyramid_test.cpp
+  synthesis_test.cpp
   warp_test.cpp
 )
 target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main)

@@ -4,37 +4,11 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "sample_model.h"
 #include "test_support.h"
 
 namespace facesynth {
 namespace {
-
-// A real prototype set: four sample stills at half size with their dlib points, loaded once.
-const PrototypeSet& small_set() {
-  static const PrototypeSet set = [] {
-    static testing::TemporaryFolder folder;
-    const LandmarkDetector detector;
-    const auto faces = testing::sample_faces();
-    for (size_t i : {0u, 3u, 6u, 9u}) {
-      cv::Mat half;
-      cv::resize(read_image(faces[i]).pixels, half, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
-      const auto stem = faces[i].stem().string();
-      write_image(folder.path() / (stem + ".png"), half);
-      write_pts(folder.path() / (stem + ".pts"), detector.detect(half, stem));
-    }
-    return load_prototype_set(folder.path());
-  }();
-  return set;
-}
-
-const Model& small_model() {
-  static const Model model = [] {
-    AnalysisOptions options;
-    options.segmentation.grid = 32;
-    return analyze(small_set(), options);
-  }();
-  return model;
-}
 
 TEST(LevelContributions, SumToTheImageExactly) {
   cv::Mat gray;
@@ -62,12 +36,12 @@ TEST(LevelContributions, SumToTheImageExactly) {
 }
 
 TEST(Analysis, KeepsEveryPrototypeExactlyAsItsLayers) {
-  const Model& model = small_model();
+  const Model& model = testing::small_model();
   ASSERT_EQ(model.prototypes.size(), 4u);
   EXPECT_EQ(model.channels, 3);
   EXPECT_EQ(model.prototypes[size_t(model.neutral_index)].name, "franck_01829");
   // The neutral is stored unresampled, so its layers give back the photo (to float16 precision).
-  const cv::Mat neutral = small_set().neutral().image;
+  const cv::Mat neutral = testing::small_set().neutral().image;
   std::vector<cv::Mat> planes;
   cv::split(neutral, planes);
   for (int c = 0; c < 3; ++c)
@@ -75,7 +49,7 @@ TEST(Analysis, KeepsEveryPrototypeExactlyAsItsLayers) {
 }
 
 TEST(Analysis, StaysWithinTheMemoryBudget) {
-  const Model& model = small_model();
+  const Model& model = testing::small_model();
   EXPECT_EQ(model.prototype_bytes, 4LL * 360 * 288 * 3);
   const double ratio = double(model.resident_bytes()) / double(model.prototype_bytes);
   RecordProperty("memory_ratio", std::to_string(ratio));
@@ -83,7 +57,7 @@ TEST(Analysis, StaysWithinTheMemoryBudget) {
 }
 
 TEST(Analysis, SegmentsTheFaceIntoRegionsWithControllingPoints) {
-  const Model& model = small_model();
+  const Model& model = testing::small_model();
   EXPECT_GE(model.segmentation.region_count, 2);
   for (const auto& points : model.segmentation.region_points) EXPECT_GE(points.size(), 3u);
   EXPECT_EQ(model.segmentation.cell_labels.size(), cv::Size(32, 32));
@@ -102,7 +76,7 @@ TEST(Analysis, ReportsProgressMonotonicallyToOne) {
   AnalysisOptions options;
   options.segmentation.grid = 16;
   options.segmentation.regions = 2;
-  analyze(small_set(), options, [&](double fraction, const std::string& stage) {
+  analyze(testing::small_set(), options, [&](double fraction, const std::string& stage) {
     fractions.push_back(fraction);
     stages.push_back(stage);
   });
@@ -115,8 +89,8 @@ TEST(Analysis, ReportsProgressMonotonicallyToOne) {
 TEST(Analysis, IsDeterministic) {
   AnalysisOptions options;
   options.segmentation.grid = 32;
-  const Model again = analyze(small_set(), options);
-  const Model& model = small_model();
+  const Model again = analyze(testing::small_set(), options);
+  const Model& model = testing::small_model();
   EXPECT_EQ(cv::norm(again.segmentation.cell_labels, model.segmentation.cell_labels, cv::NORM_INF), 0.0);
   for (size_t i = 0; i < model.prototypes.size(); ++i)
     for (size_t g = 0; g < model.prototypes[i].layers.size(); ++g) {

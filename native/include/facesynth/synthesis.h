@@ -1,0 +1,68 @@
+// Online synthesis (paper §4.2-4.5, Fig. 1 right): new feature points in, the expression image out.
+//
+//   1. Head motion: a similarity fit of the new points to the neutral's removes it; the rest is expression.
+//   2. Weights: per region, eq. (10) (region_weights.h).
+//   3. Lowest band (the lowpass layer, model.h): blended per pixel with W_i(x) = Σ_R f_R(x) w_i^R, where f_R
+//      are the region maps feathered by a Gaussian of `feather_cells` cells and normalised to sum to one,
+//      so region borders never show (eq. 9).
+//   4. High bands (the high-pass layer and every level's layer): per grid cell k of region R, the expected
+//      deviations Sigma_f = Σ_i w_i^R σ(P_i^f, k) (eq. 11) are matched by each prototype's σ(P_i^f, k) over
+//      the layer's orientations jointly, d_i = Σ_f |Sigma_f − σ_i^f| / Σ_f Sigma_f, and the closest prototype's
+//      layer is taken there (eq. 12). Orientations of a level are chosen together so a wrinkle is never
+//      spliced from two prototypes. When the region's largest weight exceeds `threshold` (0.65, §4.5) the
+//      dominant prototype's layer is taken instead (maximum-effect enhancement).
+//      Temporal stability rule: both choices are made continuous — the match is a softmin with temperature
+//      `selection_softness` (relative σ distance; ≈ argmin away from near-ties) and the threshold switch a
+//      smoothstep `threshold_softness` wide — so a smooth path of points gives a smooth sequence of images,
+//      with no frame depending on the one before. Neighbouring cells cross-fade over the half-cell around their
+//      border (a C1 ramp), so tiles show no blocks. Outside the face the neutral is taken, through the same feathering.
+//   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry and the
+//      result is post-warped to the new points with the alignment's warp (warp.h), head pose included,
+//      resampled once with Lanczos-4.
+//
+// Method "blendshape" (Zhang et al.): the same per-pixel weights W_i(x) blend every layer — i.e. the whole
+// aligned images — then the same post-warp. Colour: the choice of tiles is made on luminance statistics and
+// applied to every channel, so detail never shifts hue.
+#pragma once
+
+#include <facesynth/model.h>
+#include <facesynth/region_weights.h>
+
+#include <Eigen/Core>
+#include <memory>
+#include <opencv2/core.hpp>
+
+namespace facesynth {
+
+enum class SynthesisMethod { multilayer, blendshape };
+
+struct SynthesisOptions {
+  SynthesisMethod method = SynthesisMethod::multilayer;
+  double threshold = 0.65;           // maximum-effect enhancement (§4.5)
+  double threshold_softness = 0.05;  // the switch ramps over [threshold - s, threshold + s]
+  double selection_softness = 0.005; // softmin temperature of the σ match (relative σ distance)
+  bool post_warp = true;             // false: the expression texture in the neutral geometry (paper Fig. 7)
+  RegionWeightOptions weights;
+};
+
+class Synthesizer {
+ public:
+  // Precomputes what does not depend on the points (feathered region maps at every layer's resolution).
+  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = 1.5);
+
+  const Model& model() const { return *model_; }
+
+  // Region weights for `points` (N by 2, image coordinates): R by m.
+  Eigen::MatrixXd weights(const Points& points, const SynthesisOptions& options = {}) const;
+
+  // The expression at `points` (N by 2, image coordinates, the model's point layout): out is H by W by C
+  // CV_32F (the neutral's size and channels). A preallocated `out` of that size and type is written in
+  // place. Thread-safe: any number of threads may synthesise from one Synthesizer.
+  void synthesize(const Points& points, const SynthesisOptions& options, cv::Mat& out) const;
+
+ private:
+  std::shared_ptr<const Model> model_;
+  std::vector<std::vector<cv::Mat>> feather_;  // [layer][region + 1] at layer_size: f_R; last = outside face
+};
+
+}  // namespace facesynth

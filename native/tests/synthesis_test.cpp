@@ -1,0 +1,133 @@
+#include <facesynth/errors.h>
+#include <facesynth/synthesis.h>
+
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+#include "sample_model.h"
+#include "test_support.h"
+
+namespace facesynth {
+namespace {
+
+std::shared_ptr<const Model> shared_model() {
+  static const auto model = std::make_shared<const Model>(testing::small_model());
+  return model;
+}
+
+const Synthesizer& synthesizer() {
+  static const Synthesizer instance(shared_model());
+  return instance;
+}
+
+double mean_abs_difference(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  cv::Mat difference;
+  cv::absdiff(a, b, difference);
+  const cv::Scalar mean = cv::mean(difference, mask);
+  return (mean[0] + mean[1] + mean[2]) / 3;
+}
+
+// Energy of the difference-of-Gaussians band (σ 0.5 minus σ 2) inside a mask: fine detail.
+double detail_energy(const cv::Mat& image, const cv::Mat& mask) {
+  cv::Mat gray = luminance(image), fine, coarse;
+  cv::GaussianBlur(gray, fine, cv::Size(0, 0), 0.5);
+  cv::GaussianBlur(gray, coarse, cv::Size(0, 0), 2.0);
+  const cv::Mat band = fine - coarse;
+  return cv::norm(band, cv::NORM_L2SQR, mask);
+}
+
+TEST(Synthesis, ReproducesTheNeutralAtItsOwnPoints) {
+  const Model& model = *shared_model();
+  cv::Mat out;
+  synthesizer().synthesize(model.neutral_points, {}, out);
+  ASSERT_EQ(out.size(), model.image_size);
+  ASSERT_EQ(out.type(), CV_32FC3);
+  const cv::Mat& neutral = testing::small_set().neutral().image;
+  const cv::Mat& mask = model.face_mask;
+  EXPECT_LT(mean_abs_difference(out, neutral, mask), 0.02);
+  // The detail is the neutral's own, not a blur of it.
+  EXPECT_GT(detail_energy(out, mask), 0.85 * detail_energy(neutral, mask));
+}
+
+TEST(Synthesis, ReproducesEachPrototypeInTheNeutralGeometry) {
+  const Model& model = *shared_model();
+  SynthesisOptions options;
+  options.post_warp = false;
+  for (int i = 0; i < int(model.prototypes.size()); ++i) {
+    cv::Mat out;
+    synthesizer().synthesize(model.prototypes[size_t(i)].points, options, out);
+    std::vector<cv::Mat> planes;
+    for (int c = 0; c < 3; ++c) planes.push_back(model.reassemble(i, c));
+    cv::Mat aligned;
+    cv::merge(planes, aligned);
+    EXPECT_LT(mean_abs_difference(out, aligned, model.face_mask), 0.02) << model.prototypes[size_t(i)].name;
+  }
+}
+
+TEST(Synthesis, MultilayerKeepsMoreDetailThanBlendShape) {
+  const Model& model = *shared_model();
+  // Halfway between two expressions the blend shape mixes their detail away; multi-layer picks it.
+  // (The sample stills are compressed video: 1.05-1.26 more fine-band energy over all six pairs.)
+  SynthesisOptions blend;
+  blend.method = SynthesisMethod::blendshape;
+  for (size_t a = 0; a < 4; ++a)
+    for (size_t b = a + 1; b < 4; ++b) {
+      const Points halfway = 0.5 * (model.prototypes[a].points + model.prototypes[b].points);
+      cv::Mat multilayer, blendshape;
+      synthesizer().synthesize(halfway, {}, multilayer);
+      synthesizer().synthesize(halfway, blend, blendshape);
+      const double ratio = detail_energy(multilayer, model.face_mask) / detail_energy(blendshape, model.face_mask);
+      EXPECT_GT(ratio, 1.03) << "prototypes " << a << " and " << b;
+    }
+}
+
+TEST(Synthesis, IsSmoothAlongASmoothPathOfPoints) {
+  // The largest per-step mean change along a path between two prototypes: within 3x the blend shape's.
+  const Model& model = *shared_model();
+  const Points& a = model.prototypes[1].points;
+  const Points& b = model.prototypes[3].points;
+  double largest[2] = {0, 0};
+  for (int method = 0; method < 2; ++method) {
+    SynthesisOptions options;
+    options.method = method ? SynthesisMethod::blendshape : SynthesisMethod::multilayer;
+    cv::Mat previous, current;
+    for (int step = 0; step <= 40; ++step) {
+      const double t = step / 40.0;
+      synthesizer().synthesize((1 - t) * a + t * b, options, current);
+      if (step > 0) largest[method] = std::max(largest[method], mean_abs_difference(current, previous, model.face_mask));
+      current.copyTo(previous);
+    }
+  }
+  RecordProperty("largest_step_multilayer", std::to_string(largest[0]));
+  RecordProperty("largest_step_blendshape", std::to_string(largest[1]));
+  EXPECT_LE(largest[0], 3 * largest[1]);
+}
+
+TEST(Synthesis, WritesIntoAPreallocatedBufferAndIsThreadSafe) {
+  const Model& model = *shared_model();
+  const Points target = 0.3 * model.prototypes[1].points + 0.7 * model.prototypes[2].points;
+  cv::Mat serial;
+  synthesizer().synthesize(target, {}, serial);
+  cv::Mat buffer(model.image_size, CV_32FC3);
+  const uchar* data = buffer.data;
+  synthesizer().synthesize(target, {}, buffer);
+  EXPECT_EQ(buffer.data, data);
+  EXPECT_EQ(cv::norm(buffer, serial, cv::NORM_INF), 0.0);
+  std::vector<cv::Mat> results(4);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) threads.emplace_back([&, t] { synthesizer().synthesize(target, {}, results[size_t(t)]); });
+  for (auto& thread : threads) thread.join();
+  for (const cv::Mat& r : results) EXPECT_EQ(cv::norm(r, serial, cv::NORM_INF), 0.0);
+}
+
+TEST(Synthesis, RefusesBadPoints) {
+  const Model& model = *shared_model();
+  cv::Mat out;
+  EXPECT_THROW(synthesizer().synthesize(model.neutral_points.topRows(10), {}, out), InvalidArgument);
+  Points bad = model.neutral_points;
+  bad(3, 0) = std::nan("");
+  EXPECT_THROW(synthesizer().synthesize(bad, {}, out), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace facesynth
