@@ -8,6 +8,7 @@
 #include <facesynth/model_file.h>
 #include <facesynth/points.h>
 #include <facesynth/steerable_pyramid.h>
+#include <facesynth/synthesis.h>
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -119,7 +120,58 @@ class PyPyramid {
 // A loaded or analysed model, shared immutably so later synthesis can run from several threads.
 class PyModel {
  public:
-  explicit PyModel(Model model) : model_(std::make_shared<const Model>(std::move(model))) {}
+  explicit PyModel(Model model)
+      : model_(std::make_shared<const Model>(std::move(model))), synthesizer_(std::make_shared<Synthesizer>(model_)) {}
+
+  static SynthesisOptions options_for(const std::string& method, double threshold) {
+    SynthesisOptions options;
+    if (method == "blendshape") options.method = SynthesisMethod::blendshape;
+    else if (method != "multilayer") throw InvalidArgument("method must be 'multilayer' or 'blendshape', got '" + method + "'");
+    if (!(threshold >= 0 && threshold <= 1)) throw InvalidArgument("threshold must be in [0, 1]");
+    options.threshold = threshold;
+    return options;
+  }
+
+  py::array synthesize(const DoubleArray& points, const std::string& method, double threshold, py::object out) const {
+    const Points p = points_from(points, "points");
+    const SynthesisOptions options = options_for(method, threshold);
+    const Model& m = *model_;
+    const py::ssize_t h = m.image_size.height, w = m.image_size.width, c = m.channels;
+    py::array_t<float> result;
+    if (out.is_none()) {
+      result = py::array_t<float>({h, w, c});
+    } else {
+      // Written in place: must be exactly (H, W, C) float32 and C-contiguous — no silent copy.
+      if (!py::isinstance<py::array_t<float>>(out)) throw InvalidArgument("out must be a float32 numpy array");
+      result = out.cast<py::array_t<float>>();
+      const auto info = result.request();
+      if (info.ndim != 3 || info.shape[0] != h || info.shape[1] != w || info.shape[2] != c)
+        throw InvalidArgument("out must have shape (" + std::to_string(h) + ", " + std::to_string(w) + ", " +
+                              std::to_string(c) + ")");
+      if (!(result.flags() & py::array::c_style) || !result.writeable())
+        throw InvalidArgument("out must be a writeable C-contiguous array");
+    }
+    cv::Mat target(int(h), int(w), CV_32FC(int(c)), result.mutable_data());
+    {
+      py::gil_scoped_release release;
+      synthesizer_->synthesize(p, options, target);
+    }
+    return result;
+  }
+
+  py::array weights(const DoubleArray& points) const {
+    const Points p = points_from(points, "points");
+    Eigen::MatrixXd w;
+    {
+      py::gil_scoped_release release;
+      w = synthesizer_->weights(p, {});
+    }
+    py::array_t<double> array({static_cast<py::ssize_t>(w.rows()), static_cast<py::ssize_t>(w.cols())});
+    auto view = array.mutable_unchecked<2>();
+    for (Eigen::Index r = 0; r < w.rows(); ++r)
+      for (Eigen::Index i = 0; i < w.cols(); ++i) view(r, i) = w(r, i);
+    return array;
+  }
 
   static PyModel analyze(const std::filesystem::path& directory, std::optional<std::string> neutral,
                          const py::object& regions, int grid, int levels, int orientations, py::object progress) {
@@ -164,6 +216,7 @@ class PyModel {
 
  private:
   std::shared_ptr<const Model> model_;
+  std::shared_ptr<const Synthesizer> synthesizer_;
 };
 
 }  // namespace
@@ -220,6 +273,14 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
                   "progress: optional callable(fraction, stage), called from the analysing thread.")
       .def_static("load", &PyModel::load, py::arg("path"), "Loads and validates a model file (OSError when bad).")
       .def("save", &PyModel::save, py::arg("path"), "Saves the model atomically.")
+      .def("synthesize", &PyModel::synthesize, py::arg("points"), py::arg("method") = "multilayer",
+           py::arg("threshold") = 0.65, py::arg("out") = py::none(),
+           "The expression at `points` ((N, 2), image coordinates): float32 (H, W, C).\n"
+           "method: 'multilayer' or 'blendshape'; threshold: maximum-effect enhancement (0.65).\n"
+           "out: optional preallocated C-contiguous float32 (H, W, C) array, written in place and returned.\n"
+           "Releases the GIL; safe to call from several threads on one model.")
+      .def("weights", &PyModel::weights, py::arg("points"),
+           "Region blend weights for `points`: float64 (regions, prototypes), each row on the simplex.")
       .def("regions", &PyModel::regions, "Region label of every pixel, int32 (H, W); -1 outside the face.")
       .def_property_readonly("shape", &PyModel::shape, "(H, W, C) of the neutral image and of every output.")
       .def_property_readonly("n_points", [](const PyModel& m) { return m.get().point_count(); })

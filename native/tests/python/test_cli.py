@@ -85,3 +85,28 @@ def test_analyze_and_info(sample_faces, tmp_path):
     assert run("analyze", folder, "-o", tmp_path / "x.fsm", "--regions", "lots").returncode == 2
     bad = run("info", folder / (sample_faces[0].name))
     assert bad.returncode == 1 and "not a facesynth model file" in bad.stderr
+
+
+def test_synthesize_both_methods_and_formats(sample_faces, tmp_path):
+    folder = tmp_path / "set"
+    folder.mkdir()
+    for face in sample_faces[:3]:
+        shutil.copy(face, folder)
+    assert run("analyze", folder, "-o", tmp_path / "face.fsm", "--grid", "32").returncode == 0
+    assert run("landmarks", sample_faces[5], "-o", tmp_path).returncode == 0
+    target = tmp_path / (sample_faces[5].stem + ".pts")
+    for method, name in [("multilayer", "ml.png"), ("blendshape", "bs.tif"), ("multilayer", "ml.exr")]:
+        result = run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / name, "--method", method)
+        assert result.returncode == 0, result.stderr
+        image = facesynth.read_image(tmp_path / name)
+        assert image.shape == (576, 720, 3)
+    json_result = run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "j.png", "--json")
+    assert json_result.returncode == 0 and "region_weights" in json_result.stdout
+    assert run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "x.png",
+               "--method", "magic").returncode == 2
+    assert run("synthesize", tmp_path / "face.fsm", "-o", tmp_path / "x.png").returncode == 2
+    wrong = tmp_path / "wrong.pts"
+    wrong.write_text("version: 1\nn_points: 3\n{\n1 2\n3 4\n5 7\n}\n")
+    result = run("synthesize", tmp_path / "face.fsm", "--points", wrong, "-o", tmp_path / "x.png")
+    assert result.returncode == 1 and "3 points given" in result.stderr
+    assert not (tmp_path / "x.png").exists()

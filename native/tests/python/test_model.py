@@ -74,3 +74,54 @@ def test_bad_inputs_raise_clear_python_errors(tmp_path, prototype_folder, model)
     (tmp_path / "bad.fsm").write_bytes(bytes(data))
     with pytest.raises(OSError, match="checksum"):
         facesynth.Model.load(tmp_path / "bad.fsm")
+
+
+def test_synthesize_into_a_preallocated_buffer(model):
+    points = 0.5 * (model.prototype_points[1] + model.prototype_points[2])
+    image = model.synthesize(points)
+    assert image.shape == model.shape and image.dtype == np.float32
+    out = np.zeros(model.shape, np.float32)
+    returned = model.synthesize(points, out=out)
+    assert returned is out or np.shares_memory(returned, out)
+    assert np.array_equal(out, image)
+    blend = model.synthesize(points, method="blendshape")
+    assert not np.array_equal(blend, image)
+    weights = model.weights(points)
+    assert weights.shape == (len(model.region_points), 4)
+    assert np.allclose(weights.sum(axis=1), 1) and weights.min() >= 0
+
+
+def test_synthesize_rejects_bad_arguments(model):
+    points = model.neutral_points
+    with pytest.raises(ValueError, match="points"):
+        model.synthesize(points[:10])
+    with pytest.raises(ValueError, match="method"):
+        model.synthesize(points, method="magic")
+    with pytest.raises(ValueError, match="shape"):
+        model.synthesize(points, out=np.zeros((10, 10, 3), np.float32))
+    with pytest.raises(ValueError, match="float32"):
+        model.synthesize(points, out=np.zeros(model.shape, np.float64))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        model.synthesize(points, out=np.zeros(model.shape[::-1], np.float32).transpose(2, 1, 0))
+    nan_points = points.copy()
+    nan_points[0, 0] = np.nan
+    with pytest.raises(ValueError, match="non-finite"):
+        model.synthesize(nan_points)
+
+
+def test_concurrent_synthesis_matches_serial(model):
+    import threading
+
+    points = 0.3 * model.prototype_points[0] + 0.7 * model.prototype_points[3]
+    serial = model.synthesize(points)
+    results = [None] * 4
+
+    def work(i):
+        results[i] = model.synthesize(points)
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert all(np.array_equal(r, serial) for r in results)
