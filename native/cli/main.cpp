@@ -87,15 +87,25 @@ struct Arguments {
     return found == options.end() ? std::nullopt : std::optional<std::string>(found->second);
   }
   int get_int(const std::string& option, int fallback) const {
+    return get_number(option, fallback, "a whole number", [](const std::string& t, size_t* used) { return std::stoi(t, used); });
+  }
+  double get_double(const std::string& option, double fallback) const {
+    return get_number(option, fallback, "a number", [](const std::string& t, size_t* used) { return std::stod(t, used); });
+  }
+
+ private:
+  // Parses the whole value of `option` with `parse` (std::stoi / std::stod); a usage error otherwise.
+  template <typename T, typename Parse>
+  T get_number(const std::string& option, T fallback, const char* kind, Parse parse) const {
     const auto text = get(option);
     if (!text) return fallback;
     try {
       size_t used = 0;
-      const int value = std::stoi(*text, &used);
-      if (used != text->size()) throw std::invalid_argument("");
+      const T value = parse(*text, &used);
+      if (used != text->size()) throw std::invalid_argument("trailing text");
       return value;
     } catch (const std::exception&) {
-      throw UsageError(option + " takes a whole number, got '" + *text + "'");
+      throw UsageError(option + " takes " + kind + ", got '" + *text + "'");
     }
   }
 };
@@ -320,19 +330,6 @@ int run_analyze(const Arguments& args) {
   return 0;
 }
 
-double get_double(const Arguments& args, const std::string& option, double fallback) {
-  const auto text = args.get(option);
-  if (!text) return fallback;
-  try {
-    size_t used = 0;
-    const double value = std::stod(*text, &used);
-    if (used != text->size()) throw std::invalid_argument("");
-    return value;
-  } catch (const std::exception&) {
-    throw UsageError(option + " takes a number, got '" + *text + "'");
-  }
-}
-
 int run_synthesize(const Arguments& args) {
   if (args.positional.size() != 1) throw UsageError("synthesize needs exactly one MODEL");
   const auto points_path = args.get("--points");
@@ -342,7 +339,7 @@ int run_synthesize(const Arguments& args) {
   const std::string method = args.get("--method").value_or("multilayer");
   if (method == "blendshape") options.method = SynthesisMethod::blendshape;
   else if (method != "multilayer") throw UsageError("--method is multilayer or blendshape, got '" + method + "'");
-  options.threshold = get_double(args, "--threshold", options.threshold);
+  options.threshold = args.get_double("--threshold", options.threshold);
   options.post_warp = !args.has("--no-post-warp");
   const auto model = std::make_shared<const Model>(load_model(args.positional[0]));
   const Points points = read_pts(*points_path);
