@@ -2,7 +2,9 @@
 // naming the file and the problem).
 #include <facesynth/alignment.h>
 #include <facesynth/errors.h>
+#include <facesynth/evaluation.h>
 #include <facesynth/face_layout.h>
+#include <facesynth/file_io.h>
 #include <facesynth/image_io.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/model.h>
@@ -45,6 +47,9 @@ commands:
           [--no-post-warp] [--json]
       the expression at TARGET's points (image coordinates), in the neutral's size; OUT's format from its
       extension (.png 8-bit, .tif 16-bit, .exr float).
+  evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [--json]
+      leave-one-out: each non-neutral prototype synthesised from the others by both methods; writes
+      report.json, report.md, <stem>.png montages and figures.png.
   info MODEL [--regions-image OUT.png] [--json]
       sizes, prototypes, regions and memory of a model; optionally its region map over the neutral.
   pyramid IMAGE -o DIR [--levels L] [--orientations K]
@@ -266,7 +271,7 @@ ProgressCallback progress_printer() {
                 << static_cast<int>(fraction * 100 + 0.5) << "% " << stage << "      " << (fraction >= 1 ? "\n" : "")
                 << std::flush;
     } else if (stage != *last_stage) {
-      std::cerr << "analyze: " << stage << " (" << static_cast<int>(fraction * 100 + 0.5) << "%)\n";
+      std::cerr << "facesynth: " << stage << " (" << static_cast<int>(fraction * 100 + 0.5) << "%)\n";
     }
     *last_stage = stage;
   };
@@ -364,6 +369,20 @@ int run_synthesize(const Arguments& args) {
   return 0;
 }
 
+int run_evaluate(const Arguments& args) {
+  if (args.positional.size() != 1) throw UsageError("evaluate needs exactly one PROTOTYPE_DIR");
+  const auto out = args.get("-o");
+  if (!out) throw UsageError("-o REPORT_DIR is required");
+  PrototypeSetOptions set_options;
+  set_options.neutral = args.get("--neutral");
+  const PrototypeSet set = load_prototype_set(args.positional[0], set_options);
+  const auto results = evaluate_leave_one_out(set, {}, progress_printer());
+  write_evaluation_report(results, *out);
+  if (args.has("--json")) std::cout << read_file(fs::path(*out) / "report.json", 1 << 24);
+  else std::cout << read_file(fs::path(*out) / "report.md", 1 << 24);
+  return 0;
+}
+
 int run_info(const Arguments& args) {
   if (args.positional.size() != 1) throw UsageError("info needs exactly one MODEL");
   const Model model = load_model(args.positional[0]);
@@ -391,6 +410,7 @@ int main(int argc, char** argv) {
     if (command == "synthesize")
       return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold"},
                                       {"--no-post-warp", "--json"}));
+    if (command == "evaluate") return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral"}, {"--json"}));
     if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));
     if (command == "version") {

@@ -110,3 +110,29 @@ def test_synthesize_both_methods_and_formats(sample_faces, tmp_path):
     result = run("synthesize", tmp_path / "face.fsm", "--points", wrong, "-o", tmp_path / "x.png")
     assert result.returncode == 1 and "3 points given" in result.stderr
     assert not (tmp_path / "x.png").exists()
+
+
+def test_evaluate_writes_a_leave_one_out_report(sample_faces, tmp_path):
+    import json
+
+    folder = tmp_path / "set"
+    folder.mkdir()
+    for face in sample_faces[:3]:
+        shutil.copy(face, folder)
+    result = run("evaluate", folder, "-o", tmp_path / "report", "--json")
+    assert result.returncode == 0, result.stderr
+    report = json.loads((tmp_path / "report" / "report.json").read_text())
+    assert [p["name"] for p in report["prototypes"]] == [f.stem for f in sample_faces[1:3]]
+    for method in ("multilayer", "blendshape"):
+        mean = report["mean"][method]
+        assert 0 < mean["ssim"] <= 1 and 0 < mean["blurred_ssim"] <= 1 and mean["psnr"] > 10
+        assert mean["detail_ratio"] > 0 and mean["equivalent_blur"] >= 0
+    assert json.loads(result.stdout) == report
+    for name in ["report.md", "figures.png"] + [f.stem + ".png" for f in sample_faces[1:3]]:
+        assert (tmp_path / "report" / name).exists(), name
+    two = tmp_path / "two"
+    two.mkdir()
+    for face in sample_faces[:2]:
+        shutil.copy(face, two)
+    too_few = run("evaluate", two, "-o", tmp_path / "r2")
+    assert too_few.returncode == 1 and "at least 3" in too_few.stderr

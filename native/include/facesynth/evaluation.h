@@ -1,0 +1,55 @@
+// Leave-one-out evaluation (paper §5's cross-validation, made objective): every non-neutral prototype is held
+// out, a model is analysed from the others, and the held-out photo is synthesised at its own points by both
+// methods and compared with it.
+//
+// Figures, all on luminance (Rec. 709) inside the held-out face's mask (face_layout.h, its own points):
+//   SSIM          Wang et al. 2004, Gaussian window σ 1.5, K1 = 0.01, K2 = 0.03, dynamic range 1
+//   blurred SSIM  the same after blurring both images with a Gaussian of σ 1.5: shape and shading without
+//                 the fine detail, which plain SSIM punishes when present but not pixel-aligned
+//   PSNR          10 log10(1 / MSE)
+//   detail ratio  energy of the difference-of-Gaussians band (σ 0.5 minus σ 2) of the synthesis over the
+//                 truth's: 1 = as much fine detail as the truth
+//   equivalent blur  the Gaussian σ whose blurring of the truth loses as much of that band's energy as the
+//                 synthesis has lost (0 when it lost none): the objective twin of the paper's detail scale
+// The truth's colours are first matched to the neutral's on the skin (the prototypes were, by alignment),
+// so colour equalisation is not scored as an error.
+#pragma once
+
+#include <facesynth/model.h>
+#include <facesynth/progress.h>
+#include <facesynth/synthesis.h>
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace facesynth {
+
+struct ImageScores {
+  double ssim = 0, blurred_ssim = 0, psnr = 0, detail_ratio = 0, equivalent_blur = 0;
+};
+
+// Scores of `image` against `truth` (both H by W by C, CV_32F, same size) inside `mask` (CV_8U).
+ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask);
+
+struct HeldOutResult {
+  std::string name;
+  ImageScores multilayer, blendshape;
+  cv::Mat truth, multilayer_image, blendshape_image;  // H by W by C, CV_32F (truth colour-matched)
+  cv::Mat mask;                                        // H by W CV_8U: the held-out face
+};
+
+struct EvaluationOptions {
+  AnalysisOptions analysis;
+  SynthesisOptions synthesis;
+};
+
+// Leave-one-out over a loaded set. Needs at least 3 prototypes (2 remain for each model).
+std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const EvaluationOptions& options = {},
+                                                  const ProgressCallback& progress = {});
+
+// Writes report.json, report.md, <stem>.png montages (truth | blend shape | multi-layer | detail crops) and
+// figures.png (per-prototype detail ratio and SSIM, both methods) into `folder` (created if missing).
+void write_evaluation_report(const std::vector<HeldOutResult>& results, const std::filesystem::path& folder);
+
+}  // namespace facesynth

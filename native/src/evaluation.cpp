@@ -1,0 +1,224 @@
+#include <facesynth/alignment.h>
+#include <facesynth/errors.h>
+#include <facesynth/evaluation.h>
+#include <facesynth/face_layout.h>
+#include <facesynth/file_io.h>
+#include <facesynth/image_io.h>
+
+#include <cmath>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+namespace facesynth {
+namespace fs = std::filesystem;
+namespace {
+
+cv::Mat blurred(const cv::Mat& image, double sigma) {
+  if (sigma <= 0) return image.clone();
+  cv::Mat out;
+  cv::GaussianBlur(image, out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REFLECT);
+  return out;
+}
+
+double masked_mean(const cv::Mat& values, const cv::Mat& mask) { return cv::mean(values, mask)[0]; }
+
+double ssim(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
+  constexpr double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
+  const cv::Mat mu_a = blurred(a, 1.5), mu_b = blurred(b, 1.5);
+  const cv::Mat var_a = blurred(a.mul(a), 1.5) - mu_a.mul(mu_a);
+  const cv::Mat var_b = blurred(b.mul(b), 1.5) - mu_b.mul(mu_b);
+  const cv::Mat cov = blurred(a.mul(b), 1.5) - mu_a.mul(mu_b);
+  cv::Mat numerator = (2 * mu_a.mul(mu_b) + c1).mul(2 * cov + c2);
+  cv::Mat denominator = (mu_a.mul(mu_a) + mu_b.mul(mu_b) + c1).mul(var_a + var_b + c2);
+  cv::Mat map;
+  cv::divide(numerator, denominator, map);
+  return masked_mean(map, mask);
+}
+
+double detail_energy(const cv::Mat& gray, const cv::Mat& mask) {
+  const cv::Mat band = blurred(gray, 0.5) - blurred(gray, 2.0);
+  return masked_mean(band.mul(band), mask);
+}
+
+}  // namespace
+
+ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask) {
+  if (image.size() != truth.size() || image.type() != truth.type() || mask.size() != image.size())
+    throw InvalidArgument("score_image: image, truth and mask must have one size and type");
+  if (cv::countNonZero(mask) == 0) throw InvalidArgument("score_image: empty mask");
+  const cv::Mat a = luminance(image), b = luminance(truth);
+  ImageScores s;
+  s.ssim = ssim(a, b, mask);
+  s.blurred_ssim = ssim(blurred(a, 1.5), blurred(b, 1.5), mask);
+  cv::Mat difference = a - b;
+  s.psnr = 10 * std::log10(1.0 / std::max(masked_mean(difference.mul(difference), mask), 1e-12));
+  const double truth_energy = std::max(detail_energy(b, mask), 1e-20), energy = detail_energy(a, mask);
+  s.detail_ratio = energy / truth_energy;
+  if (s.detail_ratio < 1) {
+    double low = 0, high = 8;  // bisection: energy of the blurred truth falls monotonically with σ
+    for (int i = 0; i < 30; ++i) {
+      const double mid = 0.5 * (low + high);
+      (detail_energy(blurred(b, mid), mask) > energy ? low : high) = mid;
+    }
+    s.equivalent_blur = 0.5 * (low + high);
+  }
+  return s;
+}
+
+std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const EvaluationOptions& options,
+                                                  const ProgressCallback& progress) {
+  if (set.prototypes.size() < 3)
+    throw InvalidArgument("evaluation: leave-one-out needs at least 3 prototypes, got " +
+                          std::to_string(set.prototypes.size()));
+  std::vector<HeldOutResult> results;
+  const size_t folds = set.prototypes.size() - 1;
+  const Prototype& neutral = set.neutral();
+  for (size_t t = 0, fold = 0; t < set.prototypes.size(); ++t) {
+    if (t == set.neutral_index) continue;
+    const Prototype& held = set.prototypes[t];
+    if (progress) progress(double(fold) / double(folds), "leave out " + held.name);
+    PrototypeSet rest = set;
+    rest.prototypes.erase(rest.prototypes.begin() + long(t));
+    if (rest.neutral_index > t) --rest.neutral_index;
+    const auto model = std::make_shared<const Model>(analyze(rest, options.analysis));
+    const Synthesizer synthesizer(model);
+    HeldOutResult result;
+    result.name = held.name;
+    // The output has the neutral's size; a held-out photo of another size is compared in that frame.
+    held.image.copyTo(result.truth);
+    if (result.truth.size() != neutral.image.size()) cv::resize(result.truth, result.truth, neutral.image.size());
+    const Points scaled = held.points.array().rowwise() *
+                          Eigen::Array<double, 1, 2>(double(neutral.image.cols) / held.image.cols,
+                                                     double(neutral.image.rows) / held.image.rows);
+    result.mask = face_mask(scaled, neutral.image.size());
+    // Match the truth's colours to the neutral's, as alignment matched the prototypes'.
+    match_histograms(neutral.image, skin_mask(neutral.points, neutral.image.size()),
+                     skin_mask(scaled, neutral.image.size()), result.truth);
+    SynthesisOptions multilayer = options.synthesis, blendshape = options.synthesis;
+    multilayer.method = SynthesisMethod::multilayer;
+    blendshape.method = SynthesisMethod::blendshape;
+    synthesizer.synthesize(scaled, multilayer, result.multilayer_image);
+    synthesizer.synthesize(scaled, blendshape, result.blendshape_image);
+    result.multilayer = score_image(result.multilayer_image, result.truth, result.mask);
+    result.blendshape = score_image(result.blendshape_image, result.truth, result.mask);
+    results.push_back(std::move(result));
+    ++fold;
+  }
+  if (progress) progress(1.0, "done");
+  return results;
+}
+
+namespace {
+
+nlohmann::json scores_json(const ImageScores& s) {
+  return {{"ssim", s.ssim}, {"blurred_ssim", s.blurred_ssim}, {"psnr", s.psnr},
+          {"detail_ratio", s.detail_ratio}, {"equivalent_blur", s.equivalent_blur}};
+}
+
+ImageScores mean_of(const std::vector<HeldOutResult>& results, bool multilayer) {
+  ImageScores mean;
+  for (const auto& r : results) {
+    const ImageScores& s = multilayer ? r.multilayer : r.blendshape;
+    mean.ssim += s.ssim, mean.blurred_ssim += s.blurred_ssim, mean.psnr += s.psnr;
+    mean.detail_ratio += s.detail_ratio, mean.equivalent_blur += s.equivalent_blur;
+  }
+  const double n = double(std::max<size_t>(1, results.size()));
+  mean.ssim /= n, mean.blurred_ssim /= n, mean.psnr /= n, mean.detail_ratio /= n, mean.equivalent_blur /= n;
+  return mean;
+}
+
+cv::Mat as_rgb(const cv::Mat& image) {
+  if (image.channels() == 3) return image;
+  cv::Mat rgb;
+  cv::cvtColor(image, rgb, cv::COLOR_GRAY2RGB);
+  return rgb;
+}
+
+// truth | blend shape | multi-layer over the face's box, then 3x detail crops of the box's centre.
+cv::Mat montage(const HeldOutResult& r) {
+  const cv::Rect box = cv::boundingRect(r.mask) & cv::Rect(cv::Point(0, 0), r.truth.size());
+  std::vector<cv::Mat> faces, crops;
+  const int side = std::max(8, std::min(box.width, box.height) / 4);
+  const cv::Rect detail(box.x + box.width / 2 - side / 2, box.y + box.height / 3 - side / 2, side, side);
+  for (const cv::Mat* image : {&r.truth, &r.blendshape_image, &r.multilayer_image}) {
+    cv::Mat face;
+    cv::resize(as_rgb(*image)(box), face, cv::Size(box.width * 400 / box.height, 400), 0, 0, cv::INTER_AREA);
+    faces.push_back(face);
+    cv::Mat crop;
+    cv::resize(as_rgb(*image)(detail & cv::Rect(cv::Point(0, 0), image->size())), crop, cv::Size(face.cols, face.cols),
+               0, 0, cv::INTER_NEAREST);
+    crops.push_back(crop);
+  }
+  cv::Mat top, bottom, all;
+  cv::hconcat(faces, top);
+  cv::hconcat(crops, bottom);
+  cv::vconcat(top, bottom, all);
+  cv::min(cv::max(all, 0.0), 1.0, all);
+  return all;
+}
+
+// A bar chart: per prototype, the detail ratio and SSIM of both methods.
+cv::Mat figures(const std::vector<HeldOutResult>& results) {
+  const int bar = 14, group = 5 * bar, height = 300, width = 60 + group * int(results.size());
+  cv::Mat chart(height * 2 + 40, width, CV_32FC3, cv::Scalar::all(1.0));
+  const cv::Scalar blend(0.55, 0.55, 0.55), multi(0.85, 0.35, 0.1);
+  for (int panel = 0; panel < 2; ++panel) {
+    const int base = (panel + 1) * height + panel * 20;
+    const double top = panel == 0 ? 1.5 : 1.0;
+    cv::line(chart, {50, base}, {width - 5, base}, cv::Scalar::all(0), 1);
+    const double one = base - (height - 30) * (1.0 / top);
+    if (panel == 0) cv::line(chart, {50, int(one)}, {width - 5, int(one)}, cv::Scalar(0.2, 0.6, 0.2), 1);
+    cv::putText(chart, panel == 0 ? "detail ratio (1 = truth)" : "SSIM", {55, base - height + 45},
+                cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar::all(0), 1);
+    for (size_t i = 0; i < results.size(); ++i) {
+      const double values[2] = {panel == 0 ? results[i].blendshape.detail_ratio : results[i].blendshape.ssim,
+                                panel == 0 ? results[i].multilayer.detail_ratio : results[i].multilayer.ssim};
+      for (int k = 0; k < 2; ++k) {
+        const int x = 60 + int(i) * group + k * (bar + 2);
+        const int h = int((height - 30) * std::clamp(values[k] / top, 0.0, 1.0));
+        cv::rectangle(chart, {x, base - h}, {x + bar, base}, k == 0 ? blend : multi, cv::FILLED);
+      }
+    }
+  }
+  cv::putText(chart, "grey: blend shape   orange: multi-layer", {55, 2 * height + 35}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+              cv::Scalar::all(0), 1);
+  return chart;
+}
+
+}  // namespace
+
+void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs::path& folder) {
+  std::error_code error;
+  fs::create_directories(folder, error);
+  if (error) throw FileError(folder, "cannot create the report folder: " + error.message());
+  nlohmann::json report = {{"prototypes", nlohmann::json::array()}};
+  std::ostringstream table;
+  table << std::fixed << std::setprecision(3)
+        << "| held out | method | SSIM | blurred SSIM | PSNR | detail ratio | equivalent blur |\n"
+        << "| --- | --- | --- | --- | --- | --- | --- |\n";
+  const auto row = [&](const std::string& name, const char* method, const ImageScores& s) {
+    table << "| " << name << " | " << method << " | " << s.ssim << " | " << s.blurred_ssim << " | " << s.psnr
+          << " | " << s.detail_ratio << " | " << s.equivalent_blur << " |\n";
+  };
+  for (const HeldOutResult& r : results) {
+    report["prototypes"].push_back(
+        {{"name", r.name}, {"multilayer", scores_json(r.multilayer)}, {"blendshape", scores_json(r.blendshape)}});
+    row(r.name, "multilayer", r.multilayer);
+    row(r.name, "blendshape", r.blendshape);
+    write_image(folder / (r.name + ".png"), montage(r));
+  }
+  const ImageScores mean_multi = mean_of(results, true), mean_blend = mean_of(results, false);
+  report["mean"] = {{"multilayer", scores_json(mean_multi)}, {"blendshape", scores_json(mean_blend)}};
+  row("**mean**", "multilayer", mean_multi);
+  row("**mean**", "blendshape", mean_blend);
+  write_file_atomically(folder / "report.json", report.dump(2) + "\n");
+  write_file_atomically(folder / "report.md",
+                        "# facesynth leave-one-out evaluation\n\nEach non-neutral prototype held out and synthesised "
+                        "at its own points from the others (see native/include/facesynth/evaluation.h for the "
+                        "figures' definitions).\n\n" + table.str());
+  write_image(folder / "figures.png", figures(results));
+}
+
+}  // namespace facesynth
