@@ -47,7 +47,7 @@ commands:
           [--no-post-warp] [--json]
       the expression at TARGET's points (image coordinates), in the neutral's size; OUT's format from its
       extension (.png 8-bit, .tif 16-bit, .exr float).
-  evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [--json]
+  evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [--threshold 0.65] [--candidate-weight 0] [--json]
       leave-one-out: each non-neutral prototype synthesised from the others by both methods; writes
       report.json, report.md, <stem>.png montages and figures.png.
   info MODEL [--regions-image OUT.png] [--json]
@@ -345,6 +345,7 @@ int run_synthesize(const Arguments& args) {
   if (method == "blendshape") options.method = SynthesisMethod::blendshape;
   else if (method != "multilayer") throw UsageError("--method is multilayer or blendshape, got '" + method + "'");
   options.threshold = args.get_double("--threshold", options.threshold);
+  options.candidate_weight = args.get_double("--candidate-weight", options.candidate_weight);
   options.post_warp = !args.has("--no-post-warp");
   const auto model = std::make_shared<const Model>(load_model(args.positional[0]));
   const Points points = read_pts(*points_path);
@@ -376,7 +377,10 @@ int run_evaluate(const Arguments& args) {
   PrototypeSetOptions set_options;
   set_options.neutral = args.get("--neutral");
   const PrototypeSet set = load_prototype_set(args.positional[0], set_options);
-  const auto results = evaluate_leave_one_out(set, {}, progress_printer());
+  EvaluationOptions options;
+  options.synthesis.threshold = args.get_double("--threshold", options.synthesis.threshold);
+  options.synthesis.candidate_weight = args.get_double("--candidate-weight", options.synthesis.candidate_weight);
+  const auto results = evaluate_leave_one_out(set, options, progress_printer());
   write_evaluation_report(results, *out);
   if (args.has("--json")) std::cout << read_file(fs::path(*out) / "report.json", 1 << 24);
   else std::cout << read_file(fs::path(*out) / "report.md", 1 << 24);
@@ -408,9 +412,10 @@ int main(int argc, char** argv) {
       return run_analyze(Arguments(argc, argv, 2, {"-o", "--neutral", "--regions", "--grid", "--levels", "--orientations"},
                                    {"--json"}));
     if (command == "synthesize")
-      return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold"},
+      return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight"},
                                       {"--no-post-warp", "--json"}));
-    if (command == "evaluate") return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral"}, {"--json"}));
+    if (command == "evaluate")
+      return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight"}, {"--json"}));
     if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));
     if (command == "version") {

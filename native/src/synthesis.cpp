@@ -3,6 +3,7 @@
 #include <facesynth/synthesis.h>
 
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 namespace facesynth {
@@ -100,10 +101,16 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
           for (int i = 0; i < prototypes; ++i)
             distance[size_t(i)] += std::abs(expected - m.prototypes[size_t(i)].sigma[size_t(f)].at<float>(k));
         }
-        const double closest = *std::min_element(distance.begin(), distance.end());
+        // Candidates: the prototypes that take part in the region's expression (weight at least
+        // `candidate_weight` of the largest), so a tile never comes from an unrelated expression.
+        const double strongest = w.row(region).maxCoeff();
+        double closest = std::numeric_limits<double>::infinity();
+        for (int i = 0; i < prototypes; ++i)
+          if (w(region, i) >= options.candidate_weight * strongest) closest = std::min(closest, distance[size_t(i)]);
         double sum = 0;
         for (int i = 0; i < prototypes; ++i) {
-          mix[size_t(i)] = std::exp(-(distance[size_t(i)] - closest) / expected_total / options.selection_softness);
+          const bool candidate = w(region, i) >= options.candidate_weight * strongest;
+          mix[size_t(i)] = candidate ? std::exp(-(distance[size_t(i)] - closest) / expected_total / options.selection_softness) : 0.0;
           sum += mix[size_t(i)];
         }
         for (double& value : mix) value /= sum;
