@@ -97,8 +97,10 @@ Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const Pro
       prototype.aligned_points = source.points;
       prototype.head_pose << 1, 0, 0, 0, 1, 0;
     } else {
-      const AlignedPrototype aligned =
-          align_to_neutral(source.image, source.points, neutral.image, neutral.points, options.alignment);
+      // Float prototypes (displacement maps) carry measurements, not exposure: their values are kept.
+      AlignmentOptions alignment = options.alignment;
+      alignment.equalize_colours = alignment.equalize_colours && source.source_depth != CV_32F;
+      const AlignedPrototype aligned = align_to_neutral(source.image, source.points, neutral.image, neutral.points, alignment);
       aligned_image = aligned.image;
       prototype.aligned_points = aligned.points;
       prototype.head_pose = aligned.head_pose;

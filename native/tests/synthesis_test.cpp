@@ -120,6 +120,50 @@ TEST(Synthesis, WritesIntoAPreallocatedBufferAndIsThreadSafe) {
   for (const cv::Mat& r : results) EXPECT_EQ(cv::norm(r, serial, cv::NORM_INF), 0.0);
 }
 
+// Single-channel float "displacement maps" in a UV layout with 16 feature points: a smooth bulge that the
+// points move, plus fine ridges (wrinkles) of each prototype's own, values far outside [0, 1].
+TEST(Synthesis, KeepsTheFloatRangeOfDisplacementMaps) {
+  testing::TemporaryFolder folder;
+  const cv::Size size(160, 128);
+  Points base(16, 2);
+  for (int k = 0; k < 16; ++k) base.row(k) << 40 + 25 * (k % 4), 30 + 22 * (k / 4);
+  std::vector<cv::Mat> maps;
+  for (int i = 0; i < 4; ++i) {
+    Points points = base;
+    for (int k = 0; k < 16; ++k) points.row(k) += Eigen::RowVector2d(3.0 * std::sin(i + k), 3.0 * std::cos(2 * i + k));
+    cv::Mat map(size, CV_32FC1);
+    const Eigen::RowVector2d centre = points.colwise().mean();
+    for (int y = 0; y < size.height; ++y)
+      for (int x = 0; x < size.width; ++x) {
+        const double r2 = (std::pow(x - centre.x(), 2) + std::pow(y - centre.y(), 2)) / 1500.0;
+        map.at<float>(y, x) = float(-2.0 + 8.0 * std::exp(-r2) + 0.4 * std::sin(0.9 * x + 1.7 * i) * std::sin(0.7 * y));
+      }
+    write_image(folder.path() / ("p" + std::to_string(i) + ".exr"), map, CV_32F);
+    write_pts(folder.path() / ("p" + std::to_string(i) + ".pts"), points);
+    maps.push_back(map);
+  }
+  AnalysisOptions options;
+  options.segmentation.grid = 16;
+  options.levels = 2;
+  const auto model = std::make_shared<const Model>(analyze(load_prototype_set(folder.path()), options));
+  ASSERT_EQ(model->channels, 1);
+  EXPECT_EQ(model->source_depth, CV_32F);
+  const Synthesizer displacement(model);
+  SynthesisOptions no_warp;
+  no_warp.post_warp = false;
+  cv::Mat out;
+  displacement.synthesize(model->prototypes[0].points, no_warp, out);  // the neutral, in its own geometry
+  ASSERT_EQ(out.type(), CV_32FC1);
+  double low, high;
+  cv::minMaxLoc(out, &low, &high);
+  EXPECT_LT(low, -1.0);  // no clamping to [0, 1]
+  EXPECT_GT(high, 5.0);
+  EXPECT_LT(cv::mean(cv::abs(out - maps[0]), model->face_mask)[0], 0.05);
+  testing::TemporaryFolder written;
+  write_image(written.path() / "out.exr", out, CV_32F);
+  EXPECT_EQ(cv::norm(read_image(written.path() / "out.exr").pixels, out, cv::NORM_INF), 0.0);
+}
+
 TEST(Synthesis, RefusesBadPoints) {
   const Model& model = *shared_model();
   cv::Mat out;

@@ -24,7 +24,7 @@
 namespace facesynth {
 
 struct AnalysisOptions {
-  AlignmentOptions alignment;
+  AlignmentOptions alignment;  // colour equalisation applies to 8/16-bit photos only, never to float maps
   SegmentationOptions segmentation;
   int levels = 3;
   int orientations = 4;
