@@ -4,6 +4,7 @@ project(facesynth VERSION 0.1.0 DESCRIPTION "Detail-preserving facial expression
 option(FACESYNTH_BUILD_TESTS "Build the GoogleTest and pytest suites" ON)
 option(FACESYNTH_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(FACESYNTH_BUILD_PYTHON "Build the pybind11 module (build/python/facesynth)" ON)
+option(FACESYNTH_BUILD_FUZZERS "Build the libFuzzer targets (needs clang; see scripts/fuzz)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

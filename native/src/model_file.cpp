@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
+#include <istream>
 #include <limits>
 #include <string>
 #include <vector>
@@ -27,6 +28,14 @@ bool little_endian() {
   std::memcpy(&first, &probe, 1);
   return first == 1;
 }
+
+// Fuzzing builds accept bad checksums so the fuzzer reaches the section parsers behind them (any mutation of
+// a real file breaks a CRC); every other check still applies. Never set in a product build.
+#ifdef FACESYNTH_FUZZING_IGNORE_CHECKSUMS
+constexpr bool kVerifyChecksums = false;
+#else
+constexpr bool kVerifyChecksums = true;
+#endif
 
 uint32_t crc32_of(const std::string& bytes) {
   uLong crc = crc32(0L, Z_NULL, 0);
@@ -268,13 +277,17 @@ void save_model(const Model& model, const fs::path& path) {
 }
 
 Model load_model(const fs::path& path) {
-  if (!little_endian()) throw std::runtime_error("model files are little-endian; this machine is not");
   std::error_code error;
   if (!fs::is_regular_file(path, error)) throw FileError(path, fs::exists(path) ? "not a regular file" : "no such file");
   const uint64_t actual_size = fs::file_size(path, error);
   if (error) throw FileError(path, "cannot read its size");
   std::ifstream stream(path, std::ios::binary);
   if (!stream) throw FileError(path, "cannot open");
+  return read_model(stream, actual_size, path);
+}
+
+Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& path) {
+  if (!little_endian()) throw std::runtime_error("model files are little-endian; this machine is not");
   std::string header(kHeaderBytes, '\0');
   stream.read(header.data(), std::streamsize(kHeaderBytes));
   if (stream.gcount() != std::streamsize(kHeaderBytes) || std::memcmp(header.data(), kMagic, sizeof kMagic) != 0)
@@ -297,7 +310,7 @@ Model load_model(const fs::path& path) {
   std::string table(kTableEntryBytes * section_count, '\0');
   stream.read(table.data(), std::streamsize(table.size()));
   if (stream.gcount() != std::streamsize(table.size())) head.fail("section table ends early");
-  if (crc32_of(table) != table_crc) throw FileError(path, "corrupt model file: section table checksum mismatch");
+  if (kVerifyChecksums && crc32_of(table) != table_crc) throw FileError(path, "corrupt model file: section table checksum mismatch");
 
   std::vector<TableEntry> entries;
   Reader rows(table, path, "section table");
@@ -319,7 +332,7 @@ Model load_model(const fs::path& path) {
     stream.seekg(std::streamoff(e.offset));
     stream.read(bytes.data(), std::streamsize(bytes.size()));
     if (stream.gcount() != std::streamsize(bytes.size())) throw FileError(path, "read failed");
-    if (crc32_of(bytes) != e.crc) throw FileError(path, std::string("corrupt model file: ") + name + " section checksum mismatch");
+    if (kVerifyChecksums && crc32_of(bytes) != e.crc) throw FileError(path, std::string("corrupt model file: ") + name + " section checksum mismatch");
     return bytes;
   };
 

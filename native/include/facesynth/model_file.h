@@ -15,7 +15,9 @@
 
 #include <facesynth/model.h>
 
+#include <cstdint>
 #include <filesystem>
+#include <istream>
 
 namespace facesynth {
 
@@ -27,5 +29,8 @@ void save_model(const Model& model, const std::filesystem::path& path);
 
 // Reads and validates a model file. FileError on any problem.
 Model load_model(const std::filesystem::path& path);
+
+// The same from a stream of `size` bytes (`name` is what error messages call it): the fuzzer's entry.
+Model read_model(std::istream& stream, std::uint64_t size, const std::filesystem::path& name);
 
 }  // namespace facesynth
