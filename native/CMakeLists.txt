@@ -9,6 +9,7 @@ pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 # --- the core: C++ only, no Python, no Blender --------------------------------------------------------------
 add_library(facesynth_core STATIC
   src/alignment.cpp
+  src/colour.cpp
   src/evaluation.cpp
   src/face_layout.cpp
   src/fft.cpp

@@ -1,6 +1,7 @@
 // facesynth command-line tool. Exit codes: 0 success, 2 usage error, 1 any other error (one line on stderr
 // naming the file and the problem).
 #include <facesynth/alignment.h>
+#include <facesynth/colour.h>
 #include <facesynth/errors.h>
 #include <facesynth/evaluation.h>
 #include <facesynth/face_layout.h>
@@ -159,13 +160,6 @@ cv::Mat motion_image(const cv::Mat& motion, double full_scale) {
   return rgb;
 }
 
-cv::Mat as_rgb(const cv::Mat& image) {
-  if (image.channels() == 3) return image;
-  cv::Mat rgb;
-  cv::cvtColor(image, rgb, cv::COLOR_GRAY2RGB);
-  return rgb;
-}
-
 // Rows of thumbnails 240 pixels high, side by side (images of differing sizes keep their aspect).
 cv::Mat montage(const std::vector<std::vector<cv::Mat>>& rows) {
   constexpr int kHeight = 240;
@@ -221,13 +215,6 @@ int run_align(const Arguments& args) {
   write_image(out / "montage.png", montage(rows));
   std::cout << out.string() << "\n";
   return 0;
-}
-
-cv::Mat luminance(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
-  return gray;
 }
 
 cv::Mat stretched(const cv::Mat& band) {

@@ -129,13 +129,6 @@ ImageScores mean_of(const std::vector<HeldOutResult>& results, bool multilayer) 
   return mean;
 }
 
-cv::Mat as_rgb(const cv::Mat& image) {
-  if (image.channels() == 3) return image;
-  cv::Mat rgb;
-  cv::cvtColor(image, rgb, cv::COLOR_GRAY2RGB);
-  return rgb;
-}
-
 // truth | blend shape | multi-layer over the face's box, then 3x detail crops of the box's centre.
 cv::Mat montage(const HeldOutResult& r) {
   const cv::Rect box = cv::boundingRect(r.mask) & cv::Rect(cv::Point(0, 0), r.truth.size());

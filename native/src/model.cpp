@@ -28,15 +28,6 @@ void report(const ProgressCallback& progress, double fraction, const std::string
 
 }  // namespace
 
-cv::Mat luminance(const cv::Mat& image) {
-  if (image.channels() == 1) return image;
-  if (image.channels() != 3 || image.depth() != CV_32F)
-    throw InvalidArgument("luminance: image must be float32 with 1 or 3 channels");
-  cv::Mat y;
-  cv::transform(image, y, cv::Matx13f(0.2126f, 0.7152f, 0.0722f));
-  return y;
-}
-
 long long Model::resident_bytes() const {
   long long bytes = static_cast<long long>(neutral_image.total() * neutral_image.elemSize() + face_mask.total() +
                                            segmentation.cell_labels.total() * 4);

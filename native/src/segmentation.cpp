@@ -1,3 +1,4 @@
+#include <facesynth/colour.h>
 #include <facesynth/errors.h>
 #include <facesynth/segmentation.h>
 
@@ -313,8 +314,7 @@ cv::Mat Segmentation::pixel_labels() const {
 
 cv::Mat region_map_image(const Segmentation& segmentation, const cv::Mat& image) {
   const cv::Mat labels = segmentation.pixel_labels();
-  cv::Mat base;
-  if (image.channels() == 1) cv::cvtColor(image, base, cv::COLOR_GRAY2RGB); else base = image.clone();
+  const cv::Mat base = as_rgb(image);
   if (base.size() != labels.size()) throw InvalidArgument("region_map_image: image must be the neutral's size");
   cv::Mat out = base.clone();
   for (int y = 0; y < out.rows; ++y)

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <facesynth/alignment.h>
+#include <facesynth/colour.h>
 #include <facesynth/points.h>
 #include <facesynth/progress.h>
 #include <facesynth/prototype_set.h>
@@ -68,8 +69,5 @@ struct Model {
 // layers and statistics. Progress goes to `progress` (stages "align NAME (i/m)",
 // "decompose NAME (i/m)", "segment", "done").
 Model analyze(const PrototypeSet& set, const AnalysisOptions& options = {}, const ProgressCallback& progress = {});
-
-// Luminance of an H by W by C image (C = 1: itself; C = 3: Rec. 709 weights), CV_32FC1.
-cv::Mat luminance(const cv::Mat& image);
 
 }  // namespace facesynth
