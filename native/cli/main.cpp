@@ -367,6 +367,7 @@ int run_evaluate(const Arguments& args) {
   EvaluationOptions options;
   options.synthesis.threshold = args.get_double("--threshold", options.synthesis.threshold);
   options.synthesis.candidate_weight = args.get_double("--candidate-weight", options.synthesis.candidate_weight);
+  options.synthesis.blended_levels = args.get_int("--blended-levels", options.synthesis.blended_levels);
   const auto results = evaluate_leave_one_out(set, options, progress_printer());
   write_evaluation_report(results, *out);
   if (args.has("--json")) std::cout << read_file(fs::path(*out) / "report.json", 1 << 24);
@@ -402,7 +403,8 @@ int main(int argc, char** argv) {
       return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight"},
                                       {"--no-post-warp", "--json"}));
     if (command == "evaluate")
-      return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight"}, {"--json"}));
+      return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight", "--blended-levels"},
+                                      {"--json"}));
     if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));
     if (command == "version") {

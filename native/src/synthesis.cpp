@@ -135,7 +135,7 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   for (int c = 0; c < C; ++c) planes[size_t(c)] = cv::Mat::zeros(m.image_size, CV_32FC1);
   for (int g = 0; g < L; ++g) {
     const cv::Size size = m.layout.layer_size(g);
-    const bool blend = g == L - 1 || options.method == SynthesisMethod::blendshape;
+    const bool blend = g >= L - 1 - options.blended_levels || options.method == SynthesisMethod::blendshape;
     // Per-pixel prototype weights at this layer's resolution.
     std::vector<cv::Mat> weight_maps(static_cast<size_t>(prototypes));
     if (blend) {

@@ -42,6 +42,7 @@ struct SynthesisOptions {
   double threshold_softness = 0.05;  // the switch ramps over [threshold - s, threshold + s]
   double selection_softness = 0.005; // softmin temperature of the σ match (relative σ distance)
   double candidate_weight = 0.0;     // σ-match candidates: prototypes with w_i >= this times the largest w
+  int blended_levels = 0;            // coarsest band levels blended like the lowpass (paper: 0)
   bool post_warp = true;             // false: the expression texture in the neutral geometry (paper Fig. 7)
   RegionWeightOptions weights;
 };
