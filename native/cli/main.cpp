@@ -45,10 +45,11 @@ commands:
           [--orientations K] [--json]
       the offline stage: alignment, segmentation, pyramid layers and statistics, saved as MODEL.
   synthesize MODEL --points TARGET.pts -o OUT [--method multilayer|blendshape] [--threshold 0.65]
-          [--no-post-warp] [--json]
+          [--candidate-weight 0] [--no-post-warp] [--json]
       the expression at TARGET's points (image coordinates), in the neutral's size; OUT's format from its
       extension (.png 8-bit, .tif 16-bit, .exr float).
-  evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [--threshold 0.65] [--candidate-weight 0] [--json]
+  evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [--threshold 0.65] [--candidate-weight 0]
+           [--blended-levels 0] [--json]
       leave-one-out: each non-neutral prototype synthesised from the others by both methods; writes
       report.json, report.md, <stem>.png montages and figures.png.
   info MODEL [--regions-image OUT.png] [--json]
