@@ -154,28 +154,34 @@ cv::Mat montage(const HeldOutResult& r) {
 
 // A bar chart: per prototype, the detail ratio and SSIM of both methods.
 cv::Mat figures(const std::vector<HeldOutResult>& results) {
-  const int bar = 14, group = 5 * bar, height = 300, width = 60 + group * int(results.size());
-  cv::Mat chart(height * 2 + 40, width, CV_32FC3, cv::Scalar::all(1.0));
+  const int bar = 14, group = 5 * bar, height = 300, width = std::max(480, 60 + group * int(results.size()));
+  cv::Mat chart(height * 2 + 60, width, CV_32FC3, cv::Scalar::all(1.0));
   const cv::Scalar blend(0.55, 0.55, 0.55), multi(0.85, 0.35, 0.1);
   for (int panel = 0; panel < 2; ++panel) {
     const int base = (panel + 1) * height + panel * 20;
     const double top = panel == 0 ? 1.5 : 1.0;
     cv::line(chart, {50, base}, {width - 5, base}, cv::Scalar::all(0), 1);
-    const double one = base - (height - 30) * (1.0 / top);
+    const double one = base - (height - 50) * (1.0 / top);
     if (panel == 0) cv::line(chart, {50, int(one)}, {width - 5, int(one)}, cv::Scalar(0.2, 0.6, 0.2), 1);
-    cv::putText(chart, panel == 0 ? "detail ratio (1 = truth)" : "SSIM", {55, base - height + 45},
+    cv::putText(chart, panel == 0 ? "detail ratio (green line: 1 = as much as the truth; top 1.5)" : "SSIM (top 1)",
+                {55, base - height + 30},
                 cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar::all(0), 1);
     for (size_t i = 0; i < results.size(); ++i) {
       const double values[2] = {panel == 0 ? results[i].blendshape.detail_ratio : results[i].blendshape.ssim,
                                 panel == 0 ? results[i].multilayer.detail_ratio : results[i].multilayer.ssim};
       for (int k = 0; k < 2; ++k) {
         const int x = 60 + int(i) * group + k * (bar + 2);
-        const int h = int((height - 30) * std::clamp(values[k] / top, 0.0, 1.0));
+        const int h = int((height - 50) * std::clamp(values[k] / top, 0.0, 1.0));
         cv::rectangle(chart, {x, base - h}, {x + bar, base}, k == 0 ? blend : multi, cv::FILLED);
       }
     }
   }
-  cv::putText(chart, "grey: blend shape   orange: multi-layer", {55, 2 * height + 35}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
+  for (size_t i = 0; i < results.size(); ++i) {  // the held-out prototype under each pair of bars
+    const std::string& name = results[i].name;
+    cv::putText(chart, name.size() > 8 ? name.substr(name.size() - 8) : name, {58 + int(i) * group, 2 * height + 36},
+                cv::FONT_HERSHEY_PLAIN, 0.8, cv::Scalar::all(0), 1);
+  }
+  cv::putText(chart, "grey: blend shape   orange: multi-layer", {55, 2 * height + 55}, cv::FONT_HERSHEY_SIMPLEX, 0.5,
               cv::Scalar::all(0), 1);
   return chart;
 }
