@@ -1,0 +1,43 @@
+#include <facesynth/errors.h>
+#include <facesynth/evaluation.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "test_support.h"
+
+namespace facesynth {
+namespace {
+
+TEST(ScoreImage, IsPerfectForTheTruthItself) {
+  const cv::Mat truth = read_image(testing::sample_faces()[0]).pixels;
+  const cv::Mat mask(truth.size(), CV_8UC1, cv::Scalar(255));
+  const ImageScores s = score_image(truth, truth, mask);
+  EXPECT_NEAR(s.ssim, 1.0, 1e-6);
+  EXPECT_NEAR(s.blurred_ssim, 1.0, 1e-6);
+  EXPECT_NEAR(s.detail_ratio, 1.0, 1e-9);
+  EXPECT_EQ(s.equivalent_blur, 0.0);
+  EXPECT_GT(s.psnr, 100);
+}
+
+TEST(ScoreImage, EquivalentBlurRecoversAKnownBlur) {
+  const cv::Mat truth = read_image(testing::sample_faces()[4]).pixels;
+  cv::Mat mask = cv::Mat::zeros(truth.size(), CV_8UC1);
+  mask(cv::Rect(200, 100, 300, 300)).setTo(255);
+  for (double sigma : {0.6, 1.0, 1.5}) {
+    cv::Mat soft;
+    cv::GaussianBlur(truth, soft, cv::Size(0, 0), sigma, sigma, cv::BORDER_REFLECT);
+    const ImageScores s = score_image(soft, truth, mask);
+    EXPECT_NEAR(s.equivalent_blur, sigma, 0.02) << sigma;
+    EXPECT_LT(s.detail_ratio, 1.0);
+    EXPECT_GT(s.blurred_ssim, s.ssim);  // blur hurts fine-scale SSIM more than coarse-scale SSIM
+  }
+}
+
+TEST(ScoreImage, RefusesMismatchedInputs) {
+  const cv::Mat a(10, 10, CV_32FC3, cv::Scalar::all(0.5));
+  EXPECT_THROW(score_image(a, cv::Mat(10, 11, CV_32FC3), cv::Mat(10, 10, CV_8UC1, cv::Scalar(255))), InvalidArgument);
+  EXPECT_THROW(score_image(a, a, cv::Mat::zeros(10, 10, CV_8UC1)), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace facesynth
