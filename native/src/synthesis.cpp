@@ -164,10 +164,17 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
         }
       }
     }
+    // Prototypes that contribute anywhere to this layer (decided once, not per channel).
+    std::vector<bool> used(static_cast<size_t>(prototypes));
+    for (int i = 0; i < prototypes; ++i) {
+      double largest = 0;
+      cv::minMaxLoc(weight_maps[size_t(i)], nullptr, &largest);
+      used[size_t(i)] = largest > 1e-6;
+    }
     for (int c = 0; c < C; ++c) {
       cv::Mat sum = cv::Mat::zeros(size, CV_32FC1);
       for (int i = 0; i < prototypes; ++i) {
-        if (cv::countNonZero(weight_maps[size_t(i)] > 1e-6) == 0) continue;
+        if (!used[size_t(i)]) continue;
         m.prototypes[size_t(i)].layers[size_t(c * L + g)].convertTo(layer32, CV_32F);
         sum += weight_maps[size_t(i)].mul(layer32);
       }
