@@ -103,19 +103,20 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
         }
         // Candidates: the prototypes that take part in the region's expression (weight at least
         // `candidate_weight` of the largest), so a tile never comes from an unrelated expression.
-        const double strongest = w.row(region).maxCoeff();
+        Eigen::Index dominant;
+        const double largest = w.row(region).maxCoeff(&dominant);
+        const auto candidate = [&](int i) { return w(region, i) >= options.candidate_weight * largest; };
         double closest = std::numeric_limits<double>::infinity();
         for (int i = 0; i < prototypes; ++i)
-          if (w(region, i) >= options.candidate_weight * strongest) closest = std::min(closest, distance[size_t(i)]);
+          if (candidate(i)) closest = std::min(closest, distance[size_t(i)]);
         double sum = 0;
         for (int i = 0; i < prototypes; ++i) {
-          const bool candidate = w(region, i) >= options.candidate_weight * strongest;
-          mix[size_t(i)] = candidate ? std::exp(-(distance[size_t(i)] - closest) / expected_total / options.selection_softness) : 0.0;
+          mix[size_t(i)] = candidate(i) ? std::exp(-(distance[size_t(i)] - closest) / expected_total /
+                                                   options.selection_softness)
+                                        : 0.0;
           sum += mix[size_t(i)];
         }
         for (double& value : mix) value /= sum;
-        Eigen::Index dominant;
-        const double largest = w.row(region).maxCoeff(&dominant);
         const double beta = smoothstep((largest - (options.threshold - options.threshold_softness)) /
                                        std::max(2 * options.threshold_softness, 1e-9));
         for (double& value : mix) value *= 1 - beta;
