@@ -3,6 +3,8 @@ find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(dlib REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 
@@ -14,6 +16,7 @@ add_library(facesynth_core STATIC
   src/face_layout.cpp
   src/fft.cpp
   src/file_io.cpp
+  src/image_decoders.cpp
   src/image_io.cpp
   src/landmark_detector.cpp
   src/model.cpp
@@ -32,7 +35,7 @@ target_compile_options(facesynth_core PRIVATE -Wall -Wextra $<$<CXX_COMPILER_ID:
 target_compile_definitions(facesynth_core PUBLIC FACESYNTH_VERSION="${PROJECT_VERSION}")
 target_link_libraries(facesynth_core
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F ZLIB::ZLIB)
+  PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F ZLIB::ZLIB PNG::PNG JPEG::JPEG)
 
 # --- the command-line tool -------------------------------------------------------------------------------------
 add_executable(facesynth cli/main.cpp)

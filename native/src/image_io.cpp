@@ -2,6 +2,8 @@
 #include <facesynth/file_io.h>
 #include <facesynth/image_io.h>
 
+#include "image_decoders.h"
+
 #include <algorithm>
 #include <cctype>
 #include <cstdlib>
@@ -38,15 +40,32 @@ ImageFile read_image(const fs::path& path) {
   configure_codecs();
   std::error_code error;
   if (!fs::is_regular_file(path, error)) throw FileError(path, fs::exists(path) ? "not a regular file" : "no such file");
+  // A file cannot hold more than 8 bytes per pixel-channel even uncompressed; the cap keeps a hostile file
+  // from being read whole into memory.
+  const std::string bytes = read_file(path, static_cast<std::uintmax_t>(kMaxImagePixels) * 16);
+  const detail::ImageFormat format = detail::sniff_image_format(bytes);
   cv::Mat raw;
   try {
-    raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+    switch (format) {
+      case detail::ImageFormat::kPng: raw = detail::decode_png(bytes, path, kMaxImagePixels); break;
+      case detail::ImageFormat::kJpeg: raw = detail::decode_jpeg(bytes, path, kMaxImagePixels); break;
+      case detail::ImageFormat::kExr:
+        detail::check_exr_header(bytes, path, kMaxImagePixels);
+        raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+        break;
+      case detail::ImageFormat::kTiff: raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED); break;
+      case detail::ImageFormat::kUnknown:
+        throw FileError(path, bytes.empty() ? "empty file" : "not a PNG, JPEG, TIFF or EXR image (unknown signature)");
+    }
   } catch (const cv::Exception& failure) {
-    throw FileError(path, "cannot decode image (" + failure.err + ")");
+    const bool too_large = failure.err.find("CV_IO_MAX_IMAGE_PIXELS") != std::string::npos;
+    throw FileError(path, too_large ? "header declares more than " + std::to_string(kMaxImagePixels) +
+                                          " pixels (refused before decoding)"
+                                    : "cannot decode image (" + failure.err + ")");
   }
-  if (raw.empty())
-    throw FileError(path, "cannot decode image: not a PNG/JPEG/TIFF/EXR, truncated, or larger than " +
-                              std::to_string(kMaxImagePixels) + " pixels");
+  if (raw.empty()) throw FileError(path, "cannot decode image: truncated or corrupt");
+  // OpenCV's TIFF and EXR codecs return BGR(A); the PNG and JPEG decoders above return RGB already.
+  const bool bgr = format == detail::ImageFormat::kTiff || format == detail::ImageFormat::kExr;
   ImageFile file;
   double scale = 1.0;
   switch (raw.depth()) {
@@ -59,8 +78,8 @@ ImageFile read_image(const fs::path& path) {
   switch (raw.channels()) {
     case 1: converted = raw; break;
     case 2: cv::extractChannel(raw, converted, 0); break;  // gray + alpha
-    case 3: cv::cvtColor(raw, converted, cv::COLOR_BGR2RGB); break;
-    case 4: cv::cvtColor(raw, converted, cv::COLOR_BGRA2RGB); break;
+    case 3: if (bgr) cv::cvtColor(raw, converted, cv::COLOR_BGR2RGB); else converted = raw; break;
+    case 4: cv::cvtColor(raw, converted, bgr ? cv::COLOR_BGRA2RGB : cv::COLOR_RGBA2RGB); break;
     default: throw FileError(path, "unsupported channel count " + std::to_string(raw.channels()));
   }
   converted.convertTo(file.pixels, CV_MAKETYPE(CV_32F, converted.channels()), scale);

@@ -23,7 +23,8 @@ add_executable(facesynth_tests
   synthesis_test.cpp
   warp_test.cpp
 )
-target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main)
+find_package(ZLIB REQUIRED)
+target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main ZLIB::ZLIB)
 target_compile_definitions(facesynth_tests PRIVATE FACESYNTH_SAMPLE_FACES="${FACESYNTH_SAMPLE_FACES}")
 target_include_directories(facesynth_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 gtest_discover_tests(facesynth_tests DISCOVERY_TIMEOUT 60)

@@ -3,6 +3,8 @@
 #include <facesynth/image_io.h>
 
 #include <fstream>
+#include <tuple>
+#include <zlib.h>
 
 #include "test_support.h"
 
@@ -53,31 +55,128 @@ TEST(ImageIo, ReadsTheSampleFacesAsRgb) {
   EXPECT_EQ(file.source_depth, CV_8U);
 }
 
-void expect_file_error(const std::filesystem::path& path) {
+// read_image must refuse `path` with a FileError naming the file and saying `problem`.
+void expect_file_error(const std::filesystem::path& path, const std::string& problem) {
   try {
     read_image(path);
-    FAIL() << "read " << path;
+    ADD_FAILURE() << "read " << path;
   } catch (const FileError& error) {
-    EXPECT_NE(std::string(error.what()).find(path.string()), std::string::npos) << error.what();
+    const std::string message = error.what();
+    EXPECT_NE(message.find(path.string()), std::string::npos) << message;
+    EXPECT_NE(message.find(problem), std::string::npos) << message << " (expected: " << problem << ")";
   }
+}
+
+void put_big_endian(std::string& bytes, size_t at, uint32_t value, int count) {
+  for (int i = 0; i < count; ++i) bytes[at + i] = static_cast<char>(value >> 8 * (count - 1 - i));
+}
+void put_little_endian(std::string& bytes, size_t at, uint32_t value, int count) {
+  for (int i = 0; i < count; ++i) bytes[at + i] = static_cast<char>(value >> 8 * i);
+}
+
+// Damages a file in place: the first `count` bytes from `at` inverted.
+std::string flipped(std::string bytes, size_t at, size_t count) {
+  for (size_t i = at; i < at + count && i < bytes.size(); ++i) bytes[i] = static_cast<char>(~bytes[i]);
+  return bytes;
 }
 
 TEST(ImageIo, NamesTheFileForMissingTruncatedCorruptAndHugeImages) {
   testing::TemporaryFolder folder;
-  expect_file_error(folder.path() / "missing.png");
-  write_file_atomically(folder.path() / "text.png", "this is not a picture");
-  expect_file_error(folder.path() / "text.png");
-  const std::string jpeg = read_file(testing::sample_faces().front(), 1 << 24);
-  write_file_atomically(folder.path() / "truncated.jpg", jpeg.substr(0, 200));
-  expect_file_error(folder.path() / "truncated.jpg");
-  // A PNG header declaring 100000 by 100000 pixels: refused from the header, before 30 GB are allocated.
-  write_image(folder.path() / "small.png", ramp({8, 8}, 1, 0, 1));
-  std::string png = read_file(folder.path() / "small.png", 1 << 20);
-  const unsigned char huge[8] = {0x00, 0x01, 0x86, 0xA0, 0x00, 0x01, 0x86, 0xA0};
-  png.replace(16, 8, reinterpret_cast<const char*>(huge), 8);
-  write_file_atomically(folder.path() / "huge.png", png);
-  expect_file_error(folder.path() / "huge.png");
-  expect_file_error(folder.path());
+  const auto file = [&](const std::string& name, const std::string& bytes) {
+    write_file_atomically(folder.path() / name, bytes);
+    return folder.path() / name;
+  };
+  const cv::Mat image = ramp({64, 48}, 3, 0, 1);
+  std::string png, jpeg, exr, tiff;
+  for (auto [name, bytes, depth] : {std::tuple{"a.png", &png, CV_8U}, std::tuple{"a.jpg", &jpeg, CV_8U},
+                                    std::tuple{"a.exr", &exr, CV_32F}, std::tuple{"a.tif", &tiff, CV_8U}}) {
+    write_image(folder.path() / name, image, depth);
+    *bytes = read_file(folder.path() / name, 1 << 24);
+  }
+  const std::string photo = read_file(testing::sample_faces().front(), 1 << 24);
+
+  expect_file_error(folder.path() / "missing.png", "no such file");
+  expect_file_error(folder.path(), "not a regular file");
+  expect_file_error(file("empty.png", ""), "empty file");
+  expect_file_error(file("text.png", "this is not a picture"), "not a PNG, JPEG, TIFF or EXR image");
+  // Truncated: libjpeg alone would fill the missing rows with gray and succeed.
+  expect_file_error(file("cut.jpg", photo.substr(0, photo.size() / 2)), "Premature end of JPEG file");
+  expect_file_error(file("cut-header.jpg", photo.substr(0, 200)), "corrupt JPEG");
+  expect_file_error(file("cut.png", png.substr(0, png.size() / 2)), "truncated");
+  expect_file_error(file("cut.exr", exr.substr(0, exr.size() - 10)), "truncated EXR");
+  expect_file_error(file("cut-header.exr", exr.substr(0, 40)), "truncated EXR");
+  // Corrupt: checksums (zlib and CRC in PNG) or the entropy-coded data (JPEG) give it away.
+  expect_file_error(file("bad.png", flipped(png, png.size() / 2, 16)), "corrupt PNG");
+  expect_file_error(file("bad.jpg", flipped(photo, photo.size() / 2, 64)), "corrupt JPEG");
+
+  // Headers declaring 100000 by 100000 pixels: refused from the header, before 30 GB are allocated.
+  std::string huge_png = png;
+  put_big_endian(huge_png, 16, 100000, 4);
+  put_big_endian(huge_png, 20, 100000, 4);
+  const uLong crc = crc32(crc32(0, nullptr, 0), reinterpret_cast<const Bytef*>(huge_png.data() + 12), 17);
+  put_big_endian(huge_png, 29, static_cast<uint32_t>(crc), 4);  // a valid IHDR, so only the size is wrong
+  expect_file_error(file("huge.png", huge_png), "header declares 100000 by 100000 pixels");
+  std::string huge_jpeg = jpeg;
+  const size_t sof = huge_jpeg.find("\xff\xc0");
+  ASSERT_NE(sof, std::string::npos);
+  put_big_endian(huge_jpeg, sof + 5, 60000, 2);
+  put_big_endian(huge_jpeg, sof + 7, 60000, 2);
+  expect_file_error(file("huge.jpg", huge_jpeg), "header declares 60000 by 60000 pixels");
+  std::string huge_exr = exr;
+  const size_t window = huge_exr.find("dataWindow");
+  ASSERT_NE(window, std::string::npos);
+  put_little_endian(huge_exr, window + 11 + 6 + 4 + 8, 99999, 4);   // xMax
+  put_little_endian(huge_exr, window + 11 + 6 + 4 + 12, 99999, 4);  // yMax
+  expect_file_error(file("huge.exr", huge_exr), "header declares 100000 by 100000 pixels");
+  // TIFF goes through OpenCV, which checks the same limit from the header.
+  write_image(folder.path() / "big.tif", cv::Mat(2, 70000, CV_32FC1, 0.5f), CV_8U);
+  std::string huge_tiff = read_file(folder.path() / "big.tif", 1 << 24);
+  const std::string width_tag("\x00\x01\x04\x00", 4);  // ImageWidth, type LONG (little-endian file)
+  const std::string height_tag("\x01\x01\x03\x00", 4);  // ImageLength, type SHORT
+  const size_t height_at = huge_tiff.find(height_tag);
+  ASSERT_NE(height_at, std::string::npos);
+  huge_tiff[height_at + 2] = 4;  // now LONG
+  put_little_endian(huge_tiff, height_at + 8, 70000, 4);
+  ASSERT_NE(huge_tiff.find(width_tag), std::string::npos);
+  expect_file_error(file("huge.tif", huge_tiff), "more than 268435456 pixels");
+}
+
+TEST(ImageIo, ReadsPalettedAndGrayAlphaPngs) {
+  // Hand-made 2 by 1 PNGs, as other programs write them: a palette image and gray + alpha.
+  testing::TemporaryFolder folder;
+  auto chunk = [](const std::string& type, const std::string& data) {
+    std::string out(4, '\0');
+    put_big_endian(out, 0, static_cast<uint32_t>(data.size()), 4);
+    out += type + data + std::string(4, '\0');
+    const uLong crc = crc32(crc32(0, nullptr, 0), reinterpret_cast<const Bytef*>(out.data() + 4), 4 + data.size());
+    put_big_endian(out, out.size() - 4, static_cast<uint32_t>(crc), 4);
+    return out;
+  };
+  auto png = [&](int color_type, const std::string& extra, const std::string& row) {
+    std::string header(13, '\0');
+    put_big_endian(header, 0, 2, 4);
+    put_big_endian(header, 4, 1, 4);
+    header[8] = 8;
+    header[9] = static_cast<char>(color_type);
+    std::string raw = std::string(1, '\0') + row;  // filter type 0
+    uLongf size = compressBound(raw.size());
+    std::string packed(size, '\0');
+    compress(reinterpret_cast<Bytef*>(packed.data()), &size, reinterpret_cast<const Bytef*>(raw.data()), raw.size());
+    packed.resize(size);
+    return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", header) + extra + chunk("IDAT", packed) +
+           chunk("IEND", "");
+  };
+  write_file_atomically(folder.path() / "palette.png",
+                        png(3, chunk("PLTE", std::string("\xff\x00\x00\x00\x00\xff", 6)), std::string("\x01\x00", 2)));
+  const ImageFile palette = read_image(folder.path() / "palette.png");
+  ASSERT_EQ(palette.pixels.type(), CV_32FC3);
+  EXPECT_EQ(palette.pixels.at<cv::Vec3f>(0, 0), cv::Vec3f(0, 0, 1));  // RGB order
+  EXPECT_EQ(palette.pixels.at<cv::Vec3f>(0, 1), cv::Vec3f(1, 0, 0));
+  write_file_atomically(folder.path() / "gray-alpha.png", png(4, "", std::string("\x33\xff\xcc\x00", 4)));
+  const ImageFile gray = read_image(folder.path() / "gray-alpha.png");
+  ASSERT_EQ(gray.pixels.type(), CV_32FC1);
+  EXPECT_FLOAT_EQ(gray.pixels.at<float>(0, 0), 0x33 / 255.0f);
+  EXPECT_FLOAT_EQ(gray.pixels.at<float>(0, 1), 0xcc / 255.0f);
 }
 
 TEST(ImageIo, RefusesUnwritableRequests) {
