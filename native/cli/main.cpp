@@ -316,6 +316,7 @@ int run_analyze(const Arguments& args) {
   if (regions != "auto") options.segmentation.regions = args.get_int("--regions", 0);
   PrototypeSetOptions set_options;
   set_options.neutral = args.get("--neutral");
+  check_destination(*out);  // before minutes of analysis, not after
   const PrototypeSet set = load_prototype_set(args.positional[0], set_options);
   const Model model = analyze(set, options, progress_printer());
   save_model(model, *out);
@@ -335,8 +336,12 @@ int run_synthesize(const Arguments& args) {
   options.threshold = args.get_double("--threshold", options.threshold);
   options.candidate_weight = args.get_double("--candidate-weight", options.candidate_weight);
   options.post_warp = !args.has("--no-post-warp");
+  check_destination(*out);
   const auto model = std::make_shared<const Model>(load_model(args.positional[0]));
   const Points points = read_pts(*points_path);
+  if (points.rows() != model->neutral_points.rows())
+    throw InvalidArgument(*points_path + ": has " + std::to_string(points.rows()) + " points, the model has " +
+                          std::to_string(model->neutral_points.rows()));
   const Synthesizer synthesizer(model);
   cv::Mat image;
   synthesizer.synthesize(points, options, image);

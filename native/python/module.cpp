@@ -315,13 +315,15 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
         return to_array(file.pixels, false);
       }, py::arg("path"),
       "Reads PNG/JPEG/TIFF/EXR as float32 (H, W, C), RGB order; 8/16-bit scaled to [0, 1], float unchanged.");
-  m.def("write_image", [](const std::filesystem::path& path, const FloatArray& image, int bits) {
+  m.def("write_image", [](const std::filesystem::path& path, const FloatArray& image, std::optional<int> bits) {
         const cv::Mat view = image_view(image, "image");
-        if (bits != 8 && bits != 16 && bits != 32) throw InvalidArgument("bits must be 8, 16 or 32");
+        if (bits && *bits != 8 && *bits != 16 && *bits != 32) throw InvalidArgument("bits must be 8, 16 or 32");
+        const int depth = !bits ? default_depth_for(path) : *bits == 8 ? CV_8U : *bits == 16 ? CV_16U : CV_32F;
         py::gil_scoped_release release;
-        write_image(path, view, bits == 8 ? CV_8U : bits == 16 ? CV_16U : CV_32F);
-      }, py::arg("path"), py::arg("image"), py::arg("bits") = 8,
-      "Writes an image atomically; format from the extension (.png, .jpg, .tif, .exr).");
+        write_image(path, view, depth);
+      }, py::arg("path"), py::arg("image"), py::arg("bits") = py::none(),
+      "Writes an image atomically; format from the extension (.png, .jpg, .tif, .exr). bits: 8, 16 or 32\n"
+      "(float); default 32 for .exr, else 8.");
   m.def("read_pts", [](const std::filesystem::path& path) { return to_array(read_pts(path)); }, py::arg("path"),
         "Reads an iBUG .pts file as an (N, 2) float64 array.");
   m.def("write_pts", [](const std::filesystem::path& path, const DoubleArray& points) {

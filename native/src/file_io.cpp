@@ -29,15 +29,40 @@ std::string read_file(const fs::path& path, std::uintmax_t max_bytes) {
   return contents;
 }
 
-void write_atomically(const fs::path& path, const std::function<void(const fs::path&)>& write_to) {
-  const fs::path folder = path.has_parent_path() ? path.parent_path() : fs::path(".");
+namespace {
+
+fs::path folder_of(const fs::path& path) { return path.has_parent_path() ? path.parent_path() : fs::path("."); }
+
+void check_folder(const fs::path& path) {
+  const fs::path folder = folder_of(path);
   std::error_code error;
   if (!fs::is_directory(folder, error)) throw FileError(path, "folder " + folder.string() + " does not exist");
   if (::access(folder.c_str(), W_OK) != 0) throw FileError(path, "folder " + folder.string() + " is not writable");
+}
+
+// A unique hidden name beside `path`; it keeps the extension, as image writers pick the format from it.
+fs::path temporary_beside(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
-  // The temporary keeps the extension: image writers pick the format from it.
-  const fs::path temporary = folder / (".facesynth-" + std::to_string(::getpid()) + "-" +
-                                       std::to_string(counter++) + "-" + path.filename().string());
+  return folder_of(path) / (".facesynth-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + "-" +
+                            path.filename().string());
+}
+
+}  // namespace
+
+void check_destination(const fs::path& path) {
+  check_folder(path);
+  const fs::path probe = temporary_beside(path);
+  std::ofstream stream(probe, std::ios::binary | std::ios::trunc);
+  if (!stream) throw FileError(path, std::string("cannot create files in its folder: ") + std::strerror(errno));
+  stream.close();
+  std::error_code error;
+  fs::remove(probe, error);
+}
+
+void write_atomically(const fs::path& path, const std::function<void(const fs::path&)>& write_to) {
+  check_folder(path);
+  std::error_code error;
+  const fs::path temporary = temporary_beside(path);
   try {
     write_to(temporary);
     fs::rename(temporary, path);

@@ -1,3 +1,4 @@
+#include <facesynth/alignment.h>
 #include <facesynth/errors.h>
 #include <facesynth/face_layout.h>
 #include <facesynth/model.h>
@@ -6,6 +7,9 @@
 
 namespace facesynth {
 namespace {
+
+// A set whose expressions move no feature point this far (pixels, head motion removed) has no motion at all.
+constexpr double kMinimumExpressionMotion = 0.5;
 
 // Standard deviation of `band` in every cell of a G by G grid laid over it (cells scale with the band).
 cv::Mat cell_deviation(const cv::Mat& band, int grid) {
@@ -55,6 +59,18 @@ Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const Pro
     throw InvalidArgument("analysis: a prototype set needs at least 2 prototypes, got " +
                           std::to_string(set.prototypes.size()));
   const Prototype& neutral = set.neutral();
+  // Prototypes that do not move leave eq. (1)'s motion correlation undefined: refuse them up front (the
+  // mirror images alone would still "move" wherever the face is not perfectly symmetric).
+  double largest_motion = 0;
+  for (const Prototype& prototype : set.prototypes) {
+    const Points moved = apply_similarity(fit_similarity(prototype.points, neutral.points), prototype.points);
+    largest_motion = std::max(largest_motion, (moved - neutral.points).rowwise().norm().maxCoeff());
+  }
+  if (largest_motion < kMinimumExpressionMotion)
+    throw InvalidArgument((set.folder.empty() ? std::string("analysis") : set.folder.string()) +
+                          ": no face cell moves across the prototypes: their feature points differ from the "
+                          "neutral's by at most " + std::to_string(largest_motion) + " px once head motion is "
+                          "removed (are they all identical?)");
   Model model;
   model.image_size = neutral.image.size();
   model.channels = neutral.image.channels();

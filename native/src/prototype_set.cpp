@@ -113,9 +113,14 @@ PrototypeSet load_prototype_set(const fs::path& folder, const PrototypeSetOption
   if (!fs::is_directory(folder, error))
     throw FileError(folder, fs::exists(folder) ? "not a folder" : "no such folder");
   std::vector<fs::path> images;
-  for (const auto& entry : fs::directory_iterator(folder, error))
-    if (entry.is_regular_file() && kImageExtensions.count(lower(entry.path().extension().string())))
-      images.push_back(entry.path());
+  for (const auto& entry : fs::directory_iterator(folder, error)) {
+    if (!kImageExtensions.count(lower(entry.path().extension().string()))) continue;
+    // An image name that is not a readable file (a broken link, a folder) is a damaged set, not noise to skip.
+    std::error_code kind;
+    if (!entry.is_regular_file(kind))
+      throw FileError(entry.path(), "not a readable file (a broken link or a folder named like an image)");
+    images.push_back(entry.path());
+  }
   if (error) throw FileError(folder, "cannot list: " + error.message());
   std::sort(images.begin(), images.end());
   if (images.size() < 2)
@@ -123,6 +128,7 @@ PrototypeSet load_prototype_set(const fs::path& folder, const PrototypeSetOption
                           "expression), found " + std::to_string(images.size()));
 
   PrototypeSet set;
+  set.folder = folder;
   std::set<std::string> names;
   std::unique_ptr<LandmarkDetector> detector;
   for (const auto& path : images) {

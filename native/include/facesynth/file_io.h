@@ -17,6 +17,11 @@ std::string read_file(const std::filesystem::path& path, std::uintmax_t max_byte
 void write_atomically(const std::filesystem::path& path,
                       const std::function<void(const std::filesystem::path& temporary)>& write_to);
 
+// Checks, before any long work, that `path` could be written: its folder exists and a file can be created
+// in it (probed by creating and removing one, which also catches read-only mounts and root-proof folders
+// like /proc). FileError naming `path` otherwise.
+void check_destination(const std::filesystem::path& path);
+
 // write_atomically for text or bytes already in memory.
 void write_file_atomically(const std::filesystem::path& path, const std::string& contents);
 

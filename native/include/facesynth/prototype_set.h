@@ -41,6 +41,7 @@ struct PrototypeSetMetadata {
 };
 
 struct PrototypeSet {
+  std::filesystem::path folder;       // where it was loaded from (named in later errors); may be empty
   std::vector<Prototype> prototypes;  // sorted by name
   size_t neutral_index = 0;
   PrototypeSetMetadata metadata;      // with the 68-point defaults filled in

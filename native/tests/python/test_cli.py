@@ -108,7 +108,7 @@ def test_synthesize_both_methods_and_formats(sample_faces, tmp_path):
     wrong = tmp_path / "wrong.pts"
     wrong.write_text("version: 1\nn_points: 3\n{\n1 2\n3 4\n5 7\n}\n")
     result = run("synthesize", tmp_path / "face.fsm", "--points", wrong, "-o", tmp_path / "x.png")
-    assert result.returncode == 1 and "3 points given" in result.stderr
+    assert result.returncode == 1 and "wrong.pts: has 3 points" in result.stderr
     assert not (tmp_path / "x.png").exists()
 
 

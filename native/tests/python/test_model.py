@@ -112,16 +112,39 @@ def test_synthesize_rejects_bad_arguments(model):
 def test_concurrent_synthesis_matches_serial(model):
     import threading
 
-    points = 0.3 * model.prototype_points[0] + 0.7 * model.prototype_points[3]
-    serial = model.synthesize(points)
-    results = [None] * 4
+    paths = [t * model.prototype_points[0] + (1 - t) * model.prototype_points[3] for t in np.linspace(0, 1, 8)]
+    serial = [model.synthesize(points) for points in paths]
+    results = [None] * 8
 
     def work(i):
-        results[i] = model.synthesize(points)
+        results[i] = model.synthesize(paths[i])
 
-    threads = [threading.Thread(target=work, args=(i,)) for i in range(4)]
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(8)]
     for t in threads:
         t.start()
     for t in threads:
         t.join()
-    assert all(np.array_equal(r, serial) for r in results)
+    assert all(np.array_equal(r, s) for r, s in zip(results, serial))
+
+
+def test_output_is_identical_across_processes(model, tmp_path):
+    """Render farms split frames across processes: frame N must not depend on what ran before it."""
+    import subprocess
+    import sys
+
+    model.save(tmp_path / "face.fsm")
+    np.save(tmp_path / "a.npy", 0.4 * model.prototype_points[1] + 0.6 * model.prototype_points[2])
+    np.save(tmp_path / "b.npy", model.prototype_points[3])
+    script = """
+import sys, numpy as np, facesynth
+model = facesynth.Model.load(sys.argv[1])
+for name in sys.argv[3:]:
+    image = model.synthesize(np.load(sys.argv[2] + "/" + name + ".npy"))
+    np.save(sys.argv[2] + "/" + name + "-" + "-".join(sys.argv[3:]) + ".out.npy", image)
+"""
+    for order in (["a", "b"], ["b", "a"]):
+        subprocess.run([sys.executable, "-c", script, tmp_path / "face.fsm", tmp_path, *order], check=True, timeout=300)
+    here = model.synthesize(np.load(tmp_path / "a.npy"))
+    first, second = np.load(tmp_path / "a-a-b.out.npy"), np.load(tmp_path / "a-b-a.out.npy")
+    assert first.tobytes() == second.tobytes() == here.tobytes()
+    assert np.load(tmp_path / "b-a-b.out.npy").tobytes() == np.load(tmp_path / "b-b-a.out.npy").tobytes()

@@ -83,6 +83,8 @@ def test_image_round_trip_keeps_float_range(tmp_path):
     back = facesynth.read_image(tmp_path / "d.exr")
     assert back.shape == (24, 32, 1)
     assert np.array_equal(back[..., 0], displacement)
+    facesynth.write_image(tmp_path / "default.exr", displacement)  # EXR defaults to float, keeping the range
+    assert np.array_equal(facesynth.read_image(tmp_path / "default.exr")[..., 0], displacement)
     with pytest.raises(ValueError):
         facesynth.write_image(tmp_path / "d.png", displacement, bits=12)
     with pytest.raises(OSError, match="folder"):
