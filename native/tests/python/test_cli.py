@@ -41,6 +41,20 @@ def test_landmarks_writes_pts_into_a_folder_or_stdout(sample_faces, tmp_path):
     assert printed.returncode == 0 and printed.stdout.startswith("version: 1\nn_points: 68\n{")
 
 
+def test_landmarks_in_place_and_on_photos_without_a_face(test_photos, tmp_path):
+    shutil.copy(test_photos / "astronaut.png", tmp_path)
+    result = run("landmarks", tmp_path / "astronaut.png", "--in-place")
+    assert result.returncode == 0, result.stderr
+    points = facesynth.read_pts(tmp_path / "astronaut.pts")
+    assert points.shape == (68, 2) and 170 < points[0, 0] < 190
+    result = run("landmarks", test_photos / "coffee.png", "-o", tmp_path)
+    assert result.returncode == 1 and result.stderr.strip().endswith("coffee.png: no face found")
+    assert not (tmp_path / "coffee.pts").exists()
+    result = run("landmarks", test_photos / "truncated.jpg")
+    assert result.returncode == 1 and "truncated.jpg: corrupt JPEG: Premature end of JPEG file" in result.stderr
+    assert run("landmarks", test_photos / "coffee.png", "-o", tmp_path, "--in-place").returncode == 2
+
+
 def test_align_writes_aligned_prototypes(sample_faces, tmp_path):
     folder = tmp_path / "set"
     folder.mkdir()

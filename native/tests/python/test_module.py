@@ -120,3 +120,19 @@ def test_long_calls_release_the_gil(sample_faces):
         t.join()
     for r in results:
         assert np.array_equal(r, serial)
+
+
+def test_landmarks_and_pyramid_on_debian_test_photos(test_photos):
+    """python3-skimage's photos: the astronaut (Eileen Collins, NASA, public domain) and the gray cameraman."""
+    astronaut = facesynth.read_image(test_photos / "astronaut.png")
+    assert astronaut.shape == (512, 512, 3)
+    points = facesynth.detect_landmarks(astronaut)
+    # Her face spans about x 180-270, y 60-180 of the 512 x 512 frame (looked at: points drawn on the photo).
+    assert 170 < points[0, 0] < 190 and 262 < points[16, 0] < 282  # the jaw line's ends
+    eyes, nose, mouth, chin = points[36:48, 1].mean(), points[30, 1], points[48:68, 1].mean(), points[8, 1]
+    assert eyes < nose < mouth < chin
+    assert 50 < np.linalg.norm(points[45] - points[36]) < 70  # outer eye corners
+    cameraman = facesynth.read_image(test_photos / "camera.png")
+    assert cameraman.shape == (512, 512, 1)
+    for image in (astronaut, cameraman):  # every channel separately, exactly
+        assert np.abs(facesynth.SteerablePyramid(image).reconstruct() - image).max() < 1e-4
