@@ -31,7 +31,10 @@ add_library(facesynth_core STATIC
 )
 target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # GCC 12 reports a false -Wstringop-overread inside Eigen's umeyama (Eigen bug 2597).
-target_compile_options(facesynth_core PRIVATE -Wall -Wextra $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overread>)
+# No floating-point contraction: FMA-capable and older CPUs (and the two builds of the SIMD loops in
+# synthesis.cpp) must compute bit-identical frames, as render farms mix machines.
+target_compile_options(facesynth_core PRIVATE -Wall -Wextra -ffp-contract=off
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overread>)
 target_compile_definitions(facesynth_core PUBLIC FACESYNTH_VERSION="${PROJECT_VERSION}")
 target_link_libraries(facesynth_core
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}

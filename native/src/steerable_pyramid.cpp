@@ -2,6 +2,7 @@
 #include <facesynth/steerable_pyramid.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <list>
 #include <memory>
@@ -401,6 +402,64 @@ void upsample_layer(const cv::Mat& layer, const PyramidLayout& layout, int index
   spectrum *= 1.0 / grid.area();
   pad_spectrum(spectrum, grid, layout.image_size, padded);
   detail::inverse_fft(padded, layout.image_size, out);
+}
+
+namespace {
+
+// Lanczos-8 at the half-sample offsets 0.5, 1.5, ..., 7.5, normalised so the 16 taps sum to one.
+constexpr int kHalfTaps = 8;
+std::array<float, kHalfTaps> half_sample_taps() {
+  std::array<double, kHalfTaps> taps{};
+  double total = 0;
+  for (int k = 0; k < kHalfTaps; ++k) {
+    const double x = (k + 0.5) * M_PI;
+    taps[size_t(k)] = std::sin(x) / x * std::sin(x / kHalfTaps) / (x / kHalfTaps);
+    total += 2 * taps[size_t(k)];
+  }
+  std::array<float, kHalfTaps> out{};
+  for (int k = 0; k < kHalfTaps; ++k) out[size_t(k)] = float(taps[size_t(k)] / total);
+  return out;
+}
+
+}  // namespace
+
+void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine) {
+  if (coarse.type() != CV_32FC1 || fine.type() != CV_32FC1 || fine.rows != 2 * coarse.rows ||
+      fine.cols != 2 * coarse.cols)
+    throw InvalidArgument("add_upsampled_twice: coarse h by w and fine 2h by 2w, both CV_32FC1");
+  static const std::array<float, kHalfTaps> taps = half_sample_taps();
+  const int h = coarse.rows, w = coarse.cols, W = fine.cols;
+  thread_local std::vector<float> padded;
+  thread_local cv::Mat rows;  // h by 2w: every coarse row interpolated along x
+  rows.create(h, W, CV_32FC1);
+  padded.resize(size_t(w + 2 * kHalfTaps));
+  for (int y = 0; y < h; ++y) {
+    const float* in = coarse.ptr<float>(y);
+    for (int x = -kHalfTaps; x < w + kHalfTaps; ++x) padded[size_t(x + kHalfTaps)] = in[((x % w) + w) % w];
+    const float* p = padded.data() + kHalfTaps;
+    float* out = rows.ptr<float>(y);
+    for (int j = 0; j < w; ++j) {
+      float odd = 0;
+      for (int k = 0; k < kHalfTaps; ++k) odd += taps[size_t(k)] * (p[j - k] + p[j + 1 + k]);
+      out[2 * j] = p[j];
+      out[2 * j + 1] = odd;
+    }
+  }
+  for (int Y = 0; Y < fine.rows; ++Y) {
+    float* out = fine.ptr<float>(Y);
+    const int j = Y / 2;
+    if (Y % 2 == 0) {
+      const float* in = rows.ptr<float>(j);
+      for (int x = 0; x < W; ++x) out[x] += in[x];
+      continue;
+    }
+    for (int k = 0; k < kHalfTaps; ++k) {
+      const float* above = rows.ptr<float>(((j - k) % h + h) % h);
+      const float* below = rows.ptr<float>((j + 1 + k) % h);
+      const float tap = taps[size_t(k)];
+      for (int x = 0; x < W; ++x) out[x] += tap * (above[x] + below[x]);
+    }
+  }
 }
 
 namespace {

@@ -3,6 +3,9 @@
 #include <facesynth/synthesis.h>
 
 #include <cmath>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
@@ -28,6 +31,185 @@ struct Pick {
   float weight;
 };
 
+// Per grid cell of a high layer g (0 .. L-2), the tiles to take (eq. 11-12, §4.5 and the stability rule of
+// synthesis.h): a softmin over the σ distance of the candidates, blended with the dominant prototype.
+std::vector<std::vector<Pick>> cell_picks(const Model& m, const Eigen::MatrixXd& w, int g,
+                                          const SynthesisOptions& options) {
+  const int G = m.grid, prototypes = int(m.prototypes.size()), per_layer = m.layout.orientations;
+  std::vector<std::vector<Pick>> picks(size_t(G * G));
+  std::vector<double> mix(static_cast<size_t>(prototypes)), distance(static_cast<size_t>(prototypes));
+  for (int k = 0; k < G * G; ++k) {
+    const int region = m.segmentation.cell_labels.at<int>(k);
+    std::vector<Pick>& chosen = picks[size_t(k)];
+    if (region < 0) {
+      chosen.push_back({m.neutral_index, 1.0f});
+      continue;
+    }
+    // The σ match over this layer's orientations (sub-bands g*K .. g*K+K-1; the lowpass has none).
+    std::fill(distance.begin(), distance.end(), 0.0);
+    double expected_total = 1e-12;
+    for (int o = 0; o < per_layer; ++o) {
+      const int f = g * per_layer + o;
+      double expected = 0;
+      for (int i = 0; i < prototypes; ++i) expected += w(region, i) * m.prototypes[size_t(i)].sigma[size_t(f)].at<float>(k);
+      expected_total += expected;
+      for (int i = 0; i < prototypes; ++i)
+        distance[size_t(i)] += std::abs(expected - m.prototypes[size_t(i)].sigma[size_t(f)].at<float>(k));
+    }
+    // Candidates: the prototypes that take part in the region's expression (weight at least
+    // `candidate_weight` of the largest), so a tile never comes from an unrelated expression.
+    Eigen::Index dominant;
+    const double largest = w.row(region).maxCoeff(&dominant);
+    const auto candidate = [&](int i) { return w(region, i) >= options.candidate_weight * largest; };
+    double closest = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < prototypes; ++i)
+      if (candidate(i)) closest = std::min(closest, distance[size_t(i)]);
+    double sum = 0;
+    for (int i = 0; i < prototypes; ++i) {
+      mix[size_t(i)] = candidate(i) ? std::exp(-(distance[size_t(i)] - closest) / expected_total /
+                                               options.selection_softness)
+                                    : 0.0;
+      sum += mix[size_t(i)];
+    }
+    const double beta = smoothstep((largest - (options.threshold - options.threshold_softness)) /
+                                   std::max(2 * options.threshold_softness, 1e-9));
+    for (double& value : mix) value = value / sum * (1 - beta);
+    mix[size_t(dominant)] += beta;
+    for (int i = 0; i < prototypes; ++i)
+      if (mix[size_t(i)] > 1e-3) chosen.push_back({i, float(mix[size_t(i)])});
+    float kept = 0;
+    for (const Pick& p : chosen) kept += p.weight;
+    for (Pick& p : chosen) p.weight /= kept;
+  }
+  return picks;
+}
+
+// Where each pixel of an axis `pixels` long falls among `cells` grid cells: the cell before it (centres at
+// integers) and the cross-fade weight of the next one.
+struct AxisPlan {
+  std::vector<int> cell;
+  std::vector<float> ramp;
+};
+
+AxisPlan axis_plan(int pixels, int cells) {
+  AxisPlan plan{std::vector<int>(size_t(pixels)), std::vector<float>(size_t(pixels))};
+  for (int x = 0; x < pixels; ++x) {
+    const double u = (x + 0.5) * cells / pixels - 0.5;
+    plan.cell[size_t(x)] = std::clamp(int(std::floor(u)), 0, cells - 1);
+    plan.ramp[size_t(x)] = float(cell_ramp(u, cells));
+  }
+  return plan;
+}
+
+// The inner loops of the detail synthesis, over float16 layers: a portable build, and an AVX2 + F16C one
+// (8 lanes, float16 to float in hardware) chosen once from what the CPU supports. Both do the same IEEE
+// operations in the same order per element (contraction is off for the core): bit-identical results.
+namespace portable {
+// dst[x] += weight[x] src[x]: one prototype's layer along a row.
+void add_weighted(float* dst, const _Float16* src, const float* weight, int n) {
+  for (int x = 0; x < n; ++x) dst[x] += weight[x] * float(src[x]);
+}
+}  // namespace portable
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+namespace avx2 {
+__attribute__((target("avx2,f16c"))) inline __m256 load_half(const _Float16* p) {
+  return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+}
+__attribute__((target("avx2,f16c"))) void add_weighted(float* dst, const _Float16* src, const float* weight, int n) {
+  int x = 0;
+  for (; x + 8 <= n; x += 8)
+    _mm256_storeu_ps(dst + x, _mm256_add_ps(_mm256_loadu_ps(dst + x),
+                                            _mm256_mul_ps(_mm256_loadu_ps(weight + x), load_half(src + x))));
+  for (; x < n; ++x) dst[x] += weight[x] * float(src[x]);
+}
+}  // namespace avx2
+#endif
+
+struct Loops {
+  void (*add_weighted)(float*, const _Float16*, const float*, int);
+};
+
+const Loops& loops() {
+  static const Loops chosen = [] {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("f16c")) return Loops{avx2::add_weighted};
+#endif
+    return Loops{portable::add_weighted};
+  }();
+  return chosen;
+}
+
+const _Float16* half_row(const cv::Mat& layer, int y) { return reinterpret_cast<const _Float16*>(layer.ptr(y)); }
+
+// planes[c] += Σ_i W_i(x) layer_{i,c}(x) for high layer g, with W_i the bilinear C1 cross-fade of the cells'
+// picks. Per row, each run of pixels between two cell centres takes the (usually one or two) prototypes
+// its four surrounding cells picked; each prototype's weights along the row are gathered first, so its
+// layer is read in one long vectorised pass per row and channel, and the other prototypes cost nothing.
+void add_picked_layer(const Model& m, int g, const std::vector<std::vector<Pick>>& picks,
+                      std::vector<std::vector<float>>& weight_rows, std::vector<cv::Mat>& planes) {
+  const cv::Size size = m.layout.layer_size(g);
+  const int G = m.grid, L = m.layout.layer_count(), prototypes = int(m.prototypes.size());
+  const AxisPlan rows = axis_plan(size.height, G), columns = axis_plan(size.width, G);
+  weight_rows.resize(size_t(prototypes));
+  for (auto& row : weight_rows) row.resize(size_t(size.width));
+  std::vector<float> a(static_cast<size_t>(prototypes)), b(static_cast<size_t>(prototypes));
+  std::vector<int> span_begin(static_cast<size_t>(prototypes)), span_end(static_cast<size_t>(prototypes));
+  std::vector<int> in_run, in_row;
+  std::vector<bool> seen_in_run(static_cast<size_t>(prototypes)), seen_in_row(static_cast<size_t>(prototypes));
+  const auto add = [&](const std::vector<Pick>& cell, float weight, std::vector<float>& side) {
+    if (weight == 0) return;
+    for (const Pick& p : cell) {
+      if (!seen_in_run[size_t(p.prototype)]) seen_in_run[size_t(p.prototype)] = true, in_run.push_back(p.prototype);
+      side[size_t(p.prototype)] += weight * p.weight;
+    }
+  };
+  for (int y = 0; y < size.height; ++y) {
+    const int r0 = rows.cell[size_t(y)], r1 = std::min(r0 + 1, G - 1);
+    const float ty = rows.ramp[size_t(y)];
+    in_row.clear();
+    for (int x0 = 0; x0 < size.width;) {
+      const int c0 = columns.cell[size_t(x0)], c1 = std::min(c0 + 1, G - 1);
+      int x1 = x0;
+      while (x1 < size.width && columns.cell[size_t(x1)] == c0) ++x1;
+      in_run.clear();
+      add(picks[size_t(r0 * G + c0)], 1 - ty, a);
+      add(picks[size_t(r1 * G + c0)], ty, a);
+      add(picks[size_t(r0 * G + c1)], 1 - ty, b);
+      add(picks[size_t(r1 * G + c1)], ty, b);
+      for (int i : in_run) {
+        float* weight = weight_rows[size_t(i)].data();
+        if (!seen_in_row[size_t(i)]) {
+          seen_in_row[size_t(i)] = true, in_row.push_back(i), span_begin[size_t(i)] = x0;
+        } else {
+          std::fill(weight + span_end[size_t(i)], weight + x0, 0.0f);  // runs in between without it
+        }
+        const float slope = b[size_t(i)] - a[size_t(i)];
+        for (int x = x0; x < x1; ++x) weight[x] = a[size_t(i)] + slope * columns.ramp[size_t(x)];
+        span_end[size_t(i)] = x1;
+        a[size_t(i)] = b[size_t(i)] = 0;
+        seen_in_run[size_t(i)] = false;
+      }
+      x0 = x1;
+    }
+    for (int i : in_row) {
+      const int begin = span_begin[size_t(i)], count = span_end[size_t(i)] - begin;
+      for (int c = 0; c < m.channels; ++c)
+        loops().add_weighted(planes[size_t(c)].ptr<float>(y) + begin,
+                             half_row(m.prototypes[size_t(i)].layers[size_t(c * L + g)], y) + begin,
+                             weight_rows[size_t(i)].data() + begin, count);
+      seen_in_row[size_t(i)] = false;
+    }
+  }
+}
+
+// Scratch buffers one thread reuses from call to call (a model's sizes rarely change between calls).
+struct Workspace {
+  std::vector<std::vector<cv::Mat>> planes;  // [size index][channel]
+  std::vector<std::vector<float>> weight_rows;  // [prototype]: weights along one row
+  cv::Mat weight, upsampled, frame;
+};
+
 }  // namespace
 
 Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cells) : model_(std::move(model)) {
@@ -37,8 +219,13 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   const int regions = m.segmentation.region_count;
   const cv::Mat labels = m.segmentation.pixel_labels();
   const double cell_pixels = double(std::max(m.image_size.width, m.image_size.height)) / m.grid;
-  for (int g = 0; g < m.layout.layer_count(); ++g) {
-    const cv::Size size = m.layout.layer_size(g);
+  // The distinct layer sizes, smallest first: the collapse runs through them.
+  for (int g = 0; g < m.layout.layer_count(); ++g) sizes_.push_back(m.layout.layer_size(g));
+  std::sort(sizes_.begin(), sizes_.end(), [](cv::Size a, cv::Size b) { return a.area() < b.area(); });
+  sizes_.erase(std::unique(sizes_.begin(), sizes_.end()), sizes_.end());
+  for (int g = 0; g < m.layout.layer_count(); ++g)
+    size_index_.push_back(int(std::find(sizes_.begin(), sizes_.end(), m.layout.layer_size(g)) - sizes_.begin()));
+  for (const cv::Size size : sizes_) {
     const double scale = double(size.width) / m.image_size.width;
     cv::Mat small;
     cv::resize(labels, small, size, 0, 0, cv::INTER_NEAREST);
@@ -53,8 +240,17 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
       total += indicator;
       maps.push_back(indicator);
     }
-    for (cv::Mat& map : maps) map /= total;
-    feather_.push_back(std::move(maps));
+    // Each map is kept only over the box where it is non-zero (the blur's kernel is finite): blending then
+    // costs the area each region really touches.
+    std::vector<FeatherMap> cropped;
+    for (cv::Mat& map : maps) {
+      map /= total;
+      cv::Mat nonzero;
+      cv::findNonZero(map > 0, nonzero);
+      const cv::Rect box = nonzero.empty() ? cv::Rect() : cv::boundingRect(nonzero);
+      cropped.push_back({box, map(box).clone()});
+    }
+    feather_.push_back(std::move(cropped));
   }
 }
 
@@ -74,125 +270,72 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   const Model& m = *model_;
   const Eigen::MatrixXd w = weights(points, options);
   const int regions = m.segmentation.region_count, prototypes = int(m.prototypes.size());
-  const int L = m.layout.layer_count(), C = m.channels, G = m.grid;
-  const int neutral = m.neutral_index;
-
-  // Per-cell picks for every high layer: σ match (softmin) blended with the dominant prototype.
-  const int per_layer = m.layout.orientations;
-  std::vector<std::vector<std::vector<Pick>>> picks(size_t(L - 1), std::vector<std::vector<Pick>>(size_t(G * G)));
-  if (options.method == SynthesisMethod::multilayer) {
-    for (int k = 0; k < G * G; ++k) {
-      const int region = m.segmentation.cell_labels.at<int>(k);
-      for (int g = 0; g + 1 < L; ++g) {
-        std::vector<Pick>& chosen = picks[size_t(g)][size_t(k)];
-        if (region < 0) {
-          chosen.push_back({neutral, 1.0f});
-          continue;
-        }
-        std::vector<double> mix(static_cast<size_t>(prototypes), 0.0);
-        // The σ match over this layer's orientations (sub-bands g*K .. g*K+K-1; the lowpass has none).
-        std::vector<double> distance(static_cast<size_t>(prototypes), 0.0);
-        double expected_total = 1e-12;
-        for (int o = 0; o < per_layer; ++o) {
-          const int f = g * per_layer + o;
-          double expected = 0;
-          for (int i = 0; i < prototypes; ++i) expected += w(region, i) * m.prototypes[size_t(i)].sigma[size_t(f)].at<float>(k);
-          expected_total += expected;
-          for (int i = 0; i < prototypes; ++i)
-            distance[size_t(i)] += std::abs(expected - m.prototypes[size_t(i)].sigma[size_t(f)].at<float>(k));
-        }
-        // Candidates: the prototypes that take part in the region's expression (weight at least
-        // `candidate_weight` of the largest), so a tile never comes from an unrelated expression.
-        Eigen::Index dominant;
-        const double largest = w.row(region).maxCoeff(&dominant);
-        const auto candidate = [&](int i) { return w(region, i) >= options.candidate_weight * largest; };
-        double closest = std::numeric_limits<double>::infinity();
-        for (int i = 0; i < prototypes; ++i)
-          if (candidate(i)) closest = std::min(closest, distance[size_t(i)]);
-        double sum = 0;
-        for (int i = 0; i < prototypes; ++i) {
-          mix[size_t(i)] = candidate(i) ? std::exp(-(distance[size_t(i)] - closest) / expected_total /
-                                                   options.selection_softness)
-                                        : 0.0;
-          sum += mix[size_t(i)];
-        }
-        for (double& value : mix) value /= sum;
-        const double beta = smoothstep((largest - (options.threshold - options.threshold_softness)) /
-                                       std::max(2 * options.threshold_softness, 1e-9));
-        for (double& value : mix) value *= 1 - beta;
-        mix[size_t(dominant)] += beta;
-        for (int i = 0; i < prototypes; ++i)
-          if (mix[size_t(i)] > 1e-3) chosen.push_back({i, float(mix[size_t(i)])});
-        float kept = 0;
-        for (const Pick& p : chosen) kept += p.weight;
-        for (Pick& p : chosen) p.weight /= kept;
-      }
-    }
+  const int L = m.layout.layer_count(), C = m.channels;
+  thread_local Workspace work;
+  work.planes.resize(sizes_.size());
+  for (size_t s = 0; s < sizes_.size(); ++s) {
+    work.planes[s].resize(size_t(C));
+    for (cv::Mat& plane : work.planes[s]) plane.create(sizes_[s], CV_32FC1), plane.setTo(0);
   }
 
-  // Sum of layers in the neutral geometry, per channel.
-  std::vector<cv::Mat> planes(static_cast<size_t>(C));
-  cv::Mat layer32, full;
-  for (int c = 0; c < C; ++c) planes[size_t(c)] = cv::Mat::zeros(m.image_size, CV_32FC1);
   for (int g = 0; g < L; ++g) {
-    const cv::Size size = m.layout.layer_size(g);
+    std::vector<cv::Mat>& planes = work.planes[size_t(size_index_[size_t(g)])];
     const bool blend = g >= L - 1 - options.blended_levels || options.method == SynthesisMethod::blendshape;
-    // Per-pixel prototype weights at this layer's resolution.
-    std::vector<cv::Mat> weight_maps(static_cast<size_t>(prototypes));
-    if (blend) {
-      for (int i = 0; i < prototypes; ++i) {
-        cv::Mat map = (i == neutral ? 1.0 : 0.0) * feather_[size_t(g)][size_t(regions)];
-        for (int r = 0; r < regions; ++r)
-          if (w(r, i) > 0) map += w(r, i) * feather_[size_t(g)][size_t(r)];
-        weight_maps[size_t(i)] = map;
-      }
-    } else {
-      // Bilinear cross-fade of the cell picks between cell centres.
-      for (int i = 0; i < prototypes; ++i) weight_maps[size_t(i)] = cv::Mat::zeros(size, CV_32FC1);
-      for (int y = 0; y < size.height; ++y) {
-        const double v = (y + 0.5) * G / size.height - 0.5;
-        const int r0 = std::clamp(int(std::floor(v)), 0, G - 1), r1 = std::clamp(r0 + 1, 0, G - 1);
-        const double ty = cell_ramp(v, G);
-        for (int x = 0; x < size.width; ++x) {
-          const double u = (x + 0.5) * G / size.width - 0.5;
-          const int c0 = std::clamp(int(std::floor(u)), 0, G - 1), c1 = std::clamp(c0 + 1, 0, G - 1);
-          const double tx = cell_ramp(u, G);
-          const int cells[4] = {r0 * G + c0, r0 * G + c1, r1 * G + c0, r1 * G + c1};
-          const double corner[4] = {(1 - ty) * (1 - tx), (1 - ty) * tx, ty * (1 - tx), ty * tx};
-          for (int q = 0; q < 4; ++q)
-            for (const Pick& p : picks[size_t(g)][size_t(cells[q])])
-              weight_maps[size_t(p.prototype)].at<float>(y, x) += float(corner[q] * p.weight);
-        }
-      }
+    if (!blend) {
+      add_picked_layer(m, g, cell_picks(m, w, g, options), work.weight_rows, planes);
+      continue;
     }
-    // Prototypes that contribute anywhere to this layer (decided once, not per channel).
-    std::vector<bool> used(static_cast<size_t>(prototypes));
+    // Blended (eq. 9): W_i(x) = Σ_R f_R(x) w_i^R, plus the neutral outside the face, over the box it covers.
+    const std::vector<FeatherMap>& feather = feather_[size_t(size_index_[size_t(g)])];
     for (int i = 0; i < prototypes; ++i) {
-      double largest = 0;
-      cv::minMaxLoc(weight_maps[size_t(i)], nullptr, &largest);
-      used[size_t(i)] = largest > 1e-6;
-    }
-    for (int c = 0; c < C; ++c) {
-      cv::Mat sum = cv::Mat::zeros(size, CV_32FC1);
-      for (int i = 0; i < prototypes; ++i) {
-        if (!used[size_t(i)]) continue;
-        m.prototypes[size_t(i)].layers[size_t(c * L + g)].convertTo(layer32, CV_32F);
-        sum += weight_maps[size_t(i)].mul(layer32);
+      cv::Rect box;
+      for (int r = 0; r <= regions; ++r) {
+        const double coefficient = r < regions ? w(r, i) : (i == m.neutral_index ? 1.0 : 0.0);
+        if (coefficient > 0) box |= feather[size_t(r)].box;
       }
-      if (size == m.image_size) planes[size_t(c)] += sum;
-      else upsample_layer(sum, m.layout, g, full), planes[size_t(c)] += full;
+      if (box.empty()) continue;
+      work.weight.create(planes[0].size(), CV_32FC1);
+      work.weight(box).setTo(0);
+      for (int r = 0; r <= regions; ++r) {
+        const double coefficient = r < regions ? w(r, i) : (i == m.neutral_index ? 1.0 : 0.0);
+        if (coefficient <= 0) continue;
+        cv::Mat target = work.weight(feather[size_t(r)].box);
+        cv::scaleAdd(feather[size_t(r)].map, coefficient, target, target);
+      }
+      for (int c = 0; c < C; ++c) {
+        const cv::Mat& layer = m.prototypes[size_t(i)].layers[size_t(c * L + g)];
+        for (int y = box.y; y < box.y + box.height; ++y)
+          loops().add_weighted(planes[size_t(c)].ptr<float>(y) + box.x, half_row(layer, y) + box.x,
+                       work.weight.ptr<float>(y) + box.x, box.width);
+      }
     }
   }
-  cv::Mat neutral_frame;
-  cv::merge(planes, neutral_frame);
+
+  // The collapse, from the smallest layer size up: each partial sum is 2x oversampled, so a short
+  // interpolator doubles it exactly enough; a size that is not twice the last (odd image sizes) goes
+  // straight to full size through the exact FFT upsampling.
+  std::vector<cv::Mat>& full = work.planes.back();
+  for (size_t s = 0; s + 1 < sizes_.size(); ++s) {
+    const bool doubled = sizes_[s + 1] == cv::Size(2 * sizes_[s].width, 2 * sizes_[s].height);
+    const int layer = int(std::find(size_index_.begin(), size_index_.end(), int(s)) - size_index_.begin());
+    for (int c = 0; c < C; ++c) {
+      if (doubled) {
+        add_upsampled_twice(work.planes[s][size_t(c)], work.planes[s + 1][size_t(c)]);
+      } else {
+        upsample_layer(work.planes[s][size_t(c)], m.layout, layer, work.upsampled);
+        full[size_t(c)] += work.upsampled;
+      }
+    }
+  }
 
   if (!options.post_warp) {
-    neutral_frame.copyTo(out);
+    cv::merge(full, out);
     return;
   }
+  cv::merge(full, work.frame);
   const AlignmentWarp warp = alignment_warp(m.neutral_points, points, m.image_size, m.options.alignment);
   cv::Mat warped;
-  remap_image(neutral_frame, warp.map, warped);
+  remap_image(work.frame, warp.map, warped);
   if (out.size() == warped.size() && out.type() == warped.type()) warped.copyTo(out);  // in place, no realloc
   else out = warped;
 }

@@ -143,11 +143,26 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
     }
   });
   // The kernel's second derivative is singular (logarithmically) at the points, so near points with large
-  // weights the interpolation can be off by a pixel. Each grid cell is probed at five places; cells that miss
-  // the exact spline by more than the tolerance are evaluated pixel by pixel.
+  // weights the interpolation can be off by a pixel. Away from them the spline is analytic and the cubic
+  // interpolation error falls off fast, so only cells within kProbeRadius cells of a point are probed, at
+  // five places; cells that miss the exact spline by more than the tolerance are evaluated pixel by pixel.
+  constexpr int kProbeRadius = 2;
   const int cells_x = (target_size.width + step - 1) / step, cells_y = (target_size.height + step - 1) / step;
-  cv::parallel_for_(cv::Range(0, cells_x * cells_y), [&](const cv::Range& range) {
-    for (int cell = range.start; cell < range.end; ++cell) {
+  std::vector<int> near_points;
+  {
+    std::vector<char> marked(size_t(cells_x) * size_t(cells_y), 0);
+    for (Eigen::Index i = 0; i < target.rows(); ++i) {
+      const int cx = int(std::floor(target(i, 0) / step)), cy = int(std::floor(target(i, 1) / step));
+      for (int y = std::max(0, cy - kProbeRadius); y <= std::min(cells_y - 1, cy + kProbeRadius); ++y)
+        for (int x = std::max(0, cx - kProbeRadius); x <= std::min(cells_x - 1, cx + kProbeRadius); ++x)
+          marked[size_t(y) * size_t(cells_x) + size_t(x)] = 1;
+    }
+    for (size_t cell = 0; cell < marked.size(); ++cell)
+      if (marked[cell]) near_points.push_back(int(cell));
+  }
+  cv::parallel_for_(cv::Range(0, int(near_points.size())), [&](const cv::Range& range) {
+    for (int index = range.start; index < range.end; ++index) {
+      const int cell = near_points[size_t(index)];
       const int x0 = (cell % cells_x) * step, y0 = (cell / cells_x) * step;
       const int x1 = std::min(x0 + step, target_size.width), y1 = std::min(y0 + step, target_size.height);
       const int probes[5][2] = {{(x0 + x1) / 2, (y0 + y1) / 2}, {x0 + (x1 - x0) / 4, y0 + (y1 - y0) / 4},

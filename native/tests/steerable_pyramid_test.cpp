@@ -159,6 +159,35 @@ TEST(SteerablePyramid, IsDeterministicAcrossThreads) {
   }
 }
 
+TEST(AddUpsampledTwice, MatchesTheExactFftUpsamplingOfRealLayers) {
+  // The collapse synthesis runs: lowpass (quarter) doubled, plus the level-2 layer (half), doubled again.
+  const cv::Mat photo = luminance_of(testing::sample_faces().front());  // 720 by 576: halves stay even
+  const PyramidLayout layout{photo.size(), 3, 4};
+  std::vector<cv::Mat> layers;
+  level_contributions(photo, layout, layers);
+  const int lowpass = layout.layer_count() - 1, level2 = layout.layer_count() - 2;
+  ASSERT_EQ(layout.layer_size(level2), cv::Size(360, 288));
+  ASSERT_EQ(layout.layer_size(lowpass), cv::Size(180, 144));
+  cv::Mat half = layers[size_t(level2)].clone(), fast = cv::Mat::zeros(photo.size(), CV_32FC1);
+  add_upsampled_twice(layers[size_t(lowpass)], half);
+  add_upsampled_twice(half, fast);
+  cv::Mat exact, part;
+  upsample_layer(layers[size_t(lowpass)], layout, lowpass, exact);
+  upsample_layer(layers[size_t(level2)], layout, level2, part);
+  exact += part;
+  double range = 0;
+  cv::minMaxLoc(cv::abs(exact), nullptr, &range);
+  const double error = testing::max_abs_difference(fast, exact);
+  RecordProperty("max_error_relative", std::to_string(error / range));
+  EXPECT_LT(error, 1e-3 * range);
+  // The level-2 layer alone (a band-pass signal, where an interpolator errs most) doubled once.
+  cv::Mat band = cv::Mat::zeros(photo.size(), CV_32FC1);
+  add_upsampled_twice(layers[size_t(level2)], band);
+  cv::minMaxLoc(cv::abs(part), nullptr, &range);
+  EXPECT_LT(testing::max_abs_difference(band, part), 2e-3 * range);
+  EXPECT_THROW(add_upsampled_twice(half, half), InvalidArgument);
+}
+
 TEST(SteerablePyramid, RebuildMatchesFreshConstruction) {
   const auto faces = testing::sample_faces();
   SteerablePyramid reused(luminance_of(faces[0]));

@@ -63,8 +63,14 @@ class Synthesizer {
   void synthesize(const Points& points, const SynthesisOptions& options, cv::Mat& out) const;
 
  private:
+  struct FeatherMap {
+    cv::Rect box;  // where f_R is non-zero, in the layer's pixels
+    cv::Mat map;   // f_R over `box`, CV_32FC1
+  };
   std::shared_ptr<const Model> model_;
-  std::vector<std::vector<cv::Mat>> feather_;  // [layer][region + 1] at layer_size: f_R; last = outside face
+  std::vector<cv::Size> sizes_;                   // the distinct layer sizes, smallest first
+  std::vector<int> size_index_;                   // [layer]: its index in sizes_
+  std::vector<std::vector<FeatherMap>> feather_;  // [size][region + 1]: f_R; the last is outside the face
 };
 
 }  // namespace facesynth

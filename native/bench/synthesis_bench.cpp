@@ -1,0 +1,78 @@
+// One online synthesis (issue 4 targets, one core): 1024 by 1024 RGB from 22 prototypes <= 16 ms, 512 by 512
+// <= 4 ms, 2048 by 2048 single-channel displacement <= 60 ms. Each is timed whole (points in, post-warped
+// image out, into a preallocated buffer) and without the post-warp (the expression in the neutral geometry),
+// by both methods, at points between two prototypes.
+// The prototypes are real: the 11 sample stills (scripts/install-deps) cropped to 576 by 576 and their 11
+// mirror images, with dlib points found once at 512 and scaled; 2048: luminance of 4 stills (as a set of
+// 4 displacement scans, like spacetime-faces). The models are analysed once per size, outside the timing.
+#include <facesynth/face_layout.h>
+#include <facesynth/image_io.h>
+#include <facesynth/landmark_detector.h>
+#include <facesynth/colour.h>
+#include <facesynth/model.h>
+#include <facesynth/synthesis.h>
+
+#include <benchmark/benchmark.h>
+#include <map>
+#include <opencv2/imgproc.hpp>
+
+namespace {
+
+using namespace facesynth;
+namespace fs = std::filesystem;
+
+std::shared_ptr<const Model> model_at(int size, int count, bool gray) {
+  static std::map<std::tuple<int, int, bool>, std::shared_ptr<const Model>> cache;
+  auto& model = cache[{size, count, gray}];
+  if (model) return model;
+  static const LandmarkDetector detector;
+  std::vector<fs::path> faces;
+  for (const auto& entry : fs::directory_iterator(FACESYNTH_SAMPLE_FACES))
+    if (entry.path().filename().string().rfind("franck_", 0) == 0) faces.push_back(entry.path());
+  std::sort(faces.begin(), faces.end());
+  PrototypeSet set;
+  for (int i = 0; i < count; ++i) {
+    const bool mirror = i >= int(faces.size());
+    const fs::path& path = faces[size_t(i) % faces.size()];
+    cv::Mat image = read_image(path).pixels(cv::Rect(72, 0, 576, 576)).clone();
+    if (mirror) cv::flip(image, image, 1);
+    cv::Mat small;
+    cv::resize(image, small, cv::Size(512, 512), 0, 0, cv::INTER_AREA);
+    Prototype p;
+    p.name = (mirror ? "mirror_" : "") + path.stem().string();
+    p.points = detector.detect(small, p.name) * (size / 512.0);
+    cv::resize(image, p.image, cv::Size(size, size), 0, 0, size < 576 ? cv::INTER_AREA : cv::INTER_CUBIC);
+    if (gray) p.image = luminance(p.image), p.source_depth = CV_32F;
+    set.prototypes.push_back(std::move(p));
+  }
+  set.metadata.symmetric_pairs = dlib68_symmetric_pairs();
+  model = std::make_shared<const Model>(analyze(set, {}));
+  return model;
+}
+
+void synthesize_between(benchmark::State& state, int size, int count, bool gray) {
+  const auto model = model_at(size, count, gray);
+  const Synthesizer synthesizer(model);
+  SynthesisOptions options;
+  options.method = state.range(0) ? SynthesisMethod::blendshape : SynthesisMethod::multilayer;
+  options.post_warp = state.range(1) != 0;
+  const Points points = 0.4 * model->prototypes[1].points + 0.6 * model->prototypes[3].points;
+  cv::Mat out(model->image_size, CV_32FC(model->channels));
+  for (auto _ : state) {
+    synthesizer.synthesize(points, options, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+  state.SetLabel(std::string(options.method == SynthesisMethod::blendshape ? "blendshape" : "multilayer") +
+                 (options.post_warp ? "" : ", no post-warp"));
+}
+
+void BM_Synthesis512Rgb22(benchmark::State& state) { synthesize_between(state, 512, 22, false); }
+void BM_Synthesis1024Rgb22(benchmark::State& state) { synthesize_between(state, 1024, 22, false); }
+void BM_Synthesis2048Gray4(benchmark::State& state) { synthesize_between(state, 2048, 4, true); }
+
+}  // namespace
+
+// Arguments: {method (0 multilayer, 1 blendshape), post-warp (1 on, 0 off)}.
+BENCHMARK(BM_Synthesis512Rgb22)->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Synthesis1024Rgb22)->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Synthesis2048Gray4)->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime();
