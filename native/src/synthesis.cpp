@@ -33,8 +33,9 @@ struct Pick {
 
 // Per grid cell of a high layer g (0 .. L-2), the tiles to take (eq. 11-12, §4.5 and the stability rule of
 // synthesis.h): a softmin over the σ distance of the candidates, blended with the dominant prototype.
-std::vector<std::vector<Pick>> cell_picks(const Model& m, const Eigen::MatrixXd& w, int g,
-                                          const SynthesisOptions& options) {
+// sigma: [cell][sub-band f][prototype] (Synthesizer::sigma_), contiguous per cell.
+std::vector<std::vector<Pick>> cell_picks(const Model& m, const std::vector<float>& sigma, const Eigen::MatrixXd& w,
+                                          int g, const SynthesisOptions& options) {
   const int G = m.grid, prototypes = int(m.prototypes.size()), per_layer = m.layout.orientations;
   std::vector<std::vector<Pick>> picks(size_t(G * G));
   std::vector<double> mix(static_cast<size_t>(prototypes)), distance(static_cast<size_t>(prototypes));
@@ -48,13 +49,13 @@ std::vector<std::vector<Pick>> cell_picks(const Model& m, const Eigen::MatrixXd&
     // The σ match over this layer's orientations (sub-bands g*K .. g*K+K-1; the lowpass has none).
     std::fill(distance.begin(), distance.end(), 0.0);
     double expected_total = 1e-12;
+    const size_t bands = sigma.size() / size_t(G * G) / size_t(prototypes);
     for (int o = 0; o < per_layer; ++o) {
-      const int f = g * per_layer + o;
+      const float* s = sigma.data() + (size_t(k) * bands + size_t(g * per_layer + o)) * size_t(prototypes);
       double expected = 0;
-      for (int i = 0; i < prototypes; ++i) expected += w(region, i) * m.prototypes[size_t(i)].sigma[size_t(f)].at<float>(k);
+      for (int i = 0; i < prototypes; ++i) expected += w(region, i) * s[i];
       expected_total += expected;
-      for (int i = 0; i < prototypes; ++i)
-        distance[size_t(i)] += std::abs(expected - m.prototypes[size_t(i)].sigma[size_t(f)].at<float>(k));
+      for (int i = 0; i < prototypes; ++i) distance[size_t(i)] += std::abs(expected - s[i]);
     }
     // Candidates: the prototypes that take part in the region's expression (weight at least
     // `candidate_weight` of the largest), so a tile never comes from an unrelated expression.
@@ -66,9 +67,9 @@ std::vector<std::vector<Pick>> cell_picks(const Model& m, const Eigen::MatrixXd&
       if (candidate(i)) closest = std::min(closest, distance[size_t(i)]);
     double sum = 0;
     for (int i = 0; i < prototypes; ++i) {
-      mix[size_t(i)] = candidate(i) ? std::exp(-(distance[size_t(i)] - closest) / expected_total /
-                                               options.selection_softness)
-                                    : 0.0;
+      // exp(-40) is far below the 1e-3 a pick needs: skip the call.
+      const double exponent = (distance[size_t(i)] - closest) / expected_total / options.selection_softness;
+      mix[size_t(i)] = candidate(i) && exponent < 40 ? std::exp(-exponent) : 0.0;
       sum += mix[size_t(i)];
     }
     const double beta = smoothstep((largest - (options.threshold - options.threshold_softness)) /
@@ -106,7 +107,7 @@ AxisPlan axis_plan(int pixels, int cells) {
 // operations in the same order per element (contraction is off for the core): bit-identical results.
 namespace portable {
 // dst[x] += weight[x] src[x]: one prototype's layer along a row.
-void add_weighted(float* dst, const _Float16* src, const float* weight, int n) {
+void add_weighted(float* dst, const _Float16* src, const float* weight, int n, const _Float16*) {
   for (int x = 0; x < n; ++x) dst[x] += weight[x] * float(src[x]);
 }
 }  // namespace portable
@@ -116,18 +117,23 @@ namespace avx2 {
 __attribute__((target("avx2,f16c"))) inline __m256 load_half(const _Float16* p) {
   return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
 }
-__attribute__((target("avx2,f16c"))) void add_weighted(float* dst, const _Float16* src, const float* weight, int n) {
+__attribute__((target("avx2,f16c"))) void add_weighted(float* dst, const _Float16* src, const float* weight, int n,
+                                                        const _Float16* prefetch) {
   int x = 0;
-  for (; x + 8 <= n; x += 8)
+  for (; x + 8 <= n; x += 8) {
+    // The next row of this layer is read next: its spans are short, so the hardware prefetcher would not
+    // have it in time (the loop is bound by memory latency without this).
+    if (prefetch && x % 32 == 0) _mm_prefetch(reinterpret_cast<const char*>(prefetch + x), _MM_HINT_T0);
     _mm256_storeu_ps(dst + x, _mm256_add_ps(_mm256_loadu_ps(dst + x),
                                             _mm256_mul_ps(_mm256_loadu_ps(weight + x), load_half(src + x))));
+  }
   for (; x < n; ++x) dst[x] += weight[x] * float(src[x]);
 }
 }  // namespace avx2
 #endif
 
 struct Loops {
-  void (*add_weighted)(float*, const _Float16*, const float*, int);
+  void (*add_weighted)(float*, const _Float16*, const float*, int, const _Float16* prefetch);
 };
 
 const Loops& loops() {
@@ -195,9 +201,12 @@ void add_picked_layer(const Model& m, int g, const std::vector<std::vector<Pick>
     for (int i : in_row) {
       const int begin = span_begin[size_t(i)], count = span_end[size_t(i)] - begin;
       for (int c = 0; c < m.channels; ++c)
-        loops().add_weighted(planes[size_t(c)].ptr<float>(y) + begin,
-                             half_row(m.prototypes[size_t(i)].layers[size_t(c * L + g)], y) + begin,
-                             weight_rows[size_t(i)].data() + begin, count);
+      {
+        const cv::Mat& layer = m.prototypes[size_t(i)].layers[size_t(c * L + g)];
+        loops().add_weighted(planes[size_t(c)].ptr<float>(y) + begin, half_row(layer, y) + begin,
+                             weight_rows[size_t(i)].data() + begin, count,
+                             y + 1 < size.height ? half_row(layer, y + 1) + begin : nullptr);
+      }
       seen_in_row[size_t(i)] = false;
     }
   }
@@ -219,6 +228,14 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   const int regions = m.segmentation.region_count;
   const cv::Mat labels = m.segmentation.pixel_labels();
   const double cell_pixels = double(std::max(m.image_size.width, m.image_size.height)) / m.grid;
+  // σ of every high sub-band, laid out [cell][sub-band][prototype] so a cell's match reads one block.
+  const int cells = m.grid * m.grid, bands = m.layout.subband_count() - 1, count = int(m.prototypes.size());
+  sigma_.resize(size_t(cells) * size_t(bands) * size_t(count));
+  for (int k = 0; k < cells; ++k)
+    for (int f = 0; f < bands; ++f)
+      for (int i = 0; i < count; ++i)
+        sigma_[(size_t(k) * size_t(bands) + size_t(f)) * size_t(count) + size_t(i)] =
+            m.prototypes[size_t(i)].sigma[size_t(f)].at<float>(k);
   // The distinct layer sizes, smallest first: the collapse runs through them.
   for (int g = 0; g < m.layout.layer_count(); ++g) sizes_.push_back(m.layout.layer_size(g));
   std::sort(sizes_.begin(), sizes_.end(), [](cv::Size a, cv::Size b) { return a.area() < b.area(); });
@@ -282,7 +299,7 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
     std::vector<cv::Mat>& planes = work.planes[size_t(size_index_[size_t(g)])];
     const bool blend = g >= L - 1 - options.blended_levels || options.method == SynthesisMethod::blendshape;
     if (!blend) {
-      add_picked_layer(m, g, cell_picks(m, w, g, options), work.weight_rows, planes);
+      add_picked_layer(m, g, cell_picks(m, sigma_, w, g, options), work.weight_rows, planes);
       continue;
     }
     // Blended (eq. 9): W_i(x) = Σ_R f_R(x) w_i^R, plus the neutral outside the face, over the box it covers.
@@ -306,7 +323,8 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
         const cv::Mat& layer = m.prototypes[size_t(i)].layers[size_t(c * L + g)];
         for (int y = box.y; y < box.y + box.height; ++y)
           loops().add_weighted(planes[size_t(c)].ptr<float>(y) + box.x, half_row(layer, y) + box.x,
-                       work.weight.ptr<float>(y) + box.x, box.width);
+                               work.weight.ptr<float>(y) + box.x, box.width,
+                               y + 1 < box.y + box.height ? half_row(layer, y + 1) + box.x : nullptr);
       }
     }
   }

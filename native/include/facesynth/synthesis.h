@@ -68,6 +68,7 @@ class Synthesizer {
     cv::Mat map;   // f_R over `box`, CV_32FC1
   };
   std::shared_ptr<const Model> model_;
+  std::vector<float> sigma_;                      // [cell][high sub-band][prototype]: σ(P_i^f, k)
   std::vector<cv::Size> sizes_;                   // the distinct layer sizes, smallest first
   std::vector<int> size_index_;                   // [layer]: its index in sizes_
   std::vector<std::vector<FeatherMap>> feather_;  // [size][region + 1]: f_R; the last is outside the face
