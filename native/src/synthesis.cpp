@@ -9,6 +9,8 @@
 #include <limits>
 #include <opencv2/imgproc.hpp>
 
+#include "cpu_features.h"
+
 namespace facesynth {
 namespace {
 
@@ -102,9 +104,8 @@ AxisPlan axis_plan(int pixels, int cells) {
   return plan;
 }
 
-// The inner loops of the detail synthesis, over float16 layers: a portable build, and an AVX2 + F16C one
-// (8 lanes, float16 to float in hardware) chosen once from what the CPU supports. Both do the same IEEE
-// operations in the same order per element (contraction is off for the core): bit-identical results.
+// The inner loop of the detail synthesis, over float16 layers: a portable build, and an AVX2 + F16C one
+// (8 lanes, float16 to float in hardware) chosen once from what the CPU supports (cpu_features.h).
 namespace portable {
 // dst[x] += weight[x] src[x]: one prototype's layer along a row.
 void add_weighted(float* dst, const _Float16* src, const float* weight, int n, const _Float16*) {
@@ -139,7 +140,7 @@ struct Loops {
 const Loops& loops() {
   static const Loops chosen = [] {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("f16c")) return Loops{avx2::add_weighted};
+    if (detail::has_avx2_f16c()) return Loops{avx2::add_weighted};
 #endif
     return Loops{portable::add_weighted};
   }();
@@ -350,12 +351,9 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
     cv::merge(full, out);
     return;
   }
-  cv::merge(full, work.frame);
+  // Resampled once, straight from the planes into `out` (in place when preallocated).
   const AlignmentWarp warp = alignment_warp(m.neutral_points, points, m.image_size, m.options.alignment);
-  cv::Mat warped;
-  remap_image(work.frame, warp.map, warped);
-  if (out.size() == warped.size() && out.type() == warped.type()) warped.copyTo(out);  // in place, no realloc
-  else out = warped;
+  remap_planes(full, warp.map, out);
 }
 
 }  // namespace facesynth

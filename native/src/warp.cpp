@@ -2,10 +2,16 @@
 #include <facesynth/warp.h>
 
 #include <Eigen/Dense>
+#include <array>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
+
+#include "cpu_features.h"
 
 namespace facesynth {
 namespace {
@@ -188,11 +194,139 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
   });
 }
 
+namespace {
+
+// Lanczos-4 (sinc(d) sinc(d / 4), |d| < 4): 8 taps per axis, at floor(x) - 3 .. floor(x) + 4, tabulated at
+// kLanczosPhases sub-pixel positions (0.001 px apart; OpenCV's remap uses 32) and normalised to sum to one.
+constexpr int kLanczosTaps = 8;
+constexpr int kLanczosPhases = 1024;
+using LanczosWeights = std::array<float, kLanczosTaps>;
+
+const std::vector<LanczosWeights>& lanczos_table() {
+  static const std::vector<LanczosWeights> table = [] {
+    std::vector<LanczosWeights> rows(kLanczosPhases + 1);
+    for (int p = 0; p <= kLanczosPhases; ++p) {
+      double weights[kLanczosTaps], total = 0;
+      for (int k = 0; k < kLanczosTaps; ++k) {
+        const double d = double(p) / kLanczosPhases + 3 - k;
+        weights[k] = std::abs(d) < 1e-12 ? 1.0 : 4 * std::sin(M_PI * d) * std::sin(M_PI * d / 4) / (M_PI * M_PI * d * d);
+        total += weights[k];
+      }
+      for (int k = 0; k < kLanczosTaps; ++k) rows[size_t(p)][size_t(k)] = float(weights[k] / total);
+    }
+    return rows;
+  }();
+  return table;
+}
+
+struct Taps {
+  int first;             // source index of tap 0
+  const float* weights;  // kLanczosTaps
+};
+
+Taps lanczos_taps(float coordinate, int extent) {
+  // Far outside the source every tap replicates the edge anyway; clamping keeps the integers small.
+  const float c = std::clamp(coordinate, -8.0f, float(extent) + 8.0f);
+  const float whole = std::floor(c);
+  const int phase = int((c - whole) * kLanczosPhases + 0.5f);
+  return {int(whole) - 3, lanczos_table()[size_t(phase)].data()};
+}
+
+// For each of `channels` planes, out[c] = Σ_k wx[k] Σ_r wy[r] base_c[r * step + k], in one fixed order of
+// IEEE operations: the rows accumulated in order, then the 8 products summed as ((0+4) + (2+6)) + ((1+5) +
+// (3+7)) — the order of the AVX2 reduction, so both builds agree to the bit.
+void lanczos_portable(const float* const* bases, size_t step, int channels, const float* wx, const float* wy,
+                      float* out) {
+  for (int c = 0; c < channels; ++c) {
+    float acc[kLanczosTaps];
+    for (int k = 0; k < kLanczosTaps; ++k) acc[k] = wy[0] * bases[c][k];
+    for (int r = 1; r < kLanczosTaps; ++r)
+      for (int k = 0; k < kLanczosTaps; ++k) acc[k] = acc[k] + wy[r] * bases[c][size_t(r) * step + size_t(k)];
+    float s[kLanczosTaps];
+    for (int k = 0; k < kLanczosTaps; ++k) s[k] = acc[k] * wx[k];
+    const float q0 = s[0] + s[4], q1 = s[1] + s[5], q2 = s[2] + s[6], q3 = s[3] + s[7];
+    out[c] = (q0 + q2) + (q1 + q3);
+  }
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target("avx2"))) void lanczos_avx2(const float* const* bases, size_t step, int channels,
+                                                  const float* wx, const float* wy, float* out) {
+  __m256 weight_y[kLanczosTaps];
+  for (int r = 0; r < kLanczosTaps; ++r) weight_y[r] = _mm256_set1_ps(wy[r]);
+  const __m256 weight_x = _mm256_loadu_ps(wx);
+  for (int c = 0; c < channels; ++c) {
+    const float* base = bases[c];
+    __m256 acc = _mm256_mul_ps(weight_y[0], _mm256_loadu_ps(base));
+    for (int r = 1; r < kLanczosTaps; ++r)
+      acc = _mm256_add_ps(acc, _mm256_mul_ps(weight_y[r], _mm256_loadu_ps(base + size_t(r) * step)));
+    const __m256 s = _mm256_mul_ps(acc, weight_x);
+    const __m128 q = _mm_add_ps(_mm256_castps256_ps128(s), _mm256_extractf128_ps(s, 1));
+    const __m128 h = _mm_add_ps(q, _mm_movehl_ps(q, q));
+    out[c] = _mm_cvtss_f32(_mm_add_ss(h, _mm_shuffle_ps(h, h, 1)));
+  }
+}
+#endif
+
+using LanczosKernel = void (*)(const float* const*, size_t, int, const float*, const float*, float*);
+
+LanczosKernel lanczos_kernel() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx2_f16c()) return lanczos_avx2;
+#endif
+  return lanczos_portable;
+}
+
+}  // namespace
+
+void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Mat& target) {
+  if (planes.empty() || planes.size() > 4) throw InvalidArgument("remap: 1 to 4 source planes");
+  for (const cv::Mat& plane : planes) {
+    if (plane.type() != CV_32FC1 || plane.size() != planes.front().size() || plane.empty() ||
+        plane.step != planes.front().step)
+      throw InvalidArgument("remap: source planes must be non-empty CV_32FC1 of one size and layout");
+    if (!target.empty() && plane.data == target.data) throw InvalidArgument("remap: target must not alias source");
+  }
+  if (map.type() != CV_32FC2) throw InvalidArgument("remap: map must be CV_32FC2");
+  const int channels = int(planes.size());
+  target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
+  const int width = planes.front().cols, height = planes.front().rows;
+  const size_t step = planes.front().step1();
+  const LanczosKernel kernel = lanczos_kernel();
+  cv::parallel_for_(cv::Range(0, map.rows), [&](const cv::Range& range) {
+    float patch[4][kLanczosTaps * kLanczosTaps];
+    const float* bases[4];
+    for (int y = range.start; y < range.end; ++y) {
+      const cv::Vec2f* position = map.ptr<cv::Vec2f>(y);
+      float* out = target.ptr<float>(y);
+      for (int x = 0; x < map.cols; ++x, out += channels) {
+        const Taps tx = lanczos_taps(position[x][0], width), ty = lanczos_taps(position[x][1], height);
+        if (tx.first >= 0 && tx.first + kLanczosTaps <= width && ty.first >= 0 && ty.first + kLanczosTaps <= height) {
+          for (int c = 0; c < channels; ++c) bases[c] = planes[size_t(c)].ptr<float>(ty.first) + tx.first;
+          kernel(bases, step, channels, tx.weights, ty.weights, out);
+          continue;
+        }
+        // BORDER_REPLICATE: the nearest edge pixel stands in for taps outside the source.
+        for (int c = 0; c < channels; ++c) {
+          for (int r = 0; r < kLanczosTaps; ++r) {
+            const float* row = planes[size_t(c)].ptr<float>(std::clamp(ty.first + r, 0, height - 1));
+            for (int k = 0; k < kLanczosTaps; ++k)
+              patch[c][r * kLanczosTaps + k] = row[std::clamp(tx.first + k, 0, width - 1)];
+          }
+          bases[c] = patch[c];
+        }
+        kernel(bases, kLanczosTaps, channels, tx.weights, ty.weights, out);
+      }
+    }
+  });
+}
+
 void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target) {
   if (source.empty() || source.depth() != CV_32F) throw InvalidArgument("remap: source must be a float32 image");
-  if (map.type() != CV_32FC2) throw InvalidArgument("remap: map must be CV_32FC2");
   if (target.data == source.data && !target.empty()) throw InvalidArgument("remap: target must not alias source");
-  cv::remap(source, target, map, cv::noArray(), cv::INTER_LANCZOS4, cv::BORDER_REPLICATE);
+  std::vector<cv::Mat> planes;
+  cv::split(source, planes);
+  remap_planes(planes, map, target);
 }
 
 void merge_close_points(const Points& target, const Points& source, double min_distance, double max_stretch,

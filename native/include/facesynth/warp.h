@@ -20,6 +20,7 @@
 #include <facesynth/points.h>
 
 #include <opencv2/core.hpp>
+#include <vector>
 
 namespace facesynth {
 
@@ -61,10 +62,15 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
               const WarpOptions& options, cv::Mat& map);
 
 // Resamples `source` (H' by W' by C, CV_32F) through `map` (H by W, CV_32FC2) into `target` (H by W by C) with
-// Lanczos-4 — the sharpest kernel OpenCV offers: bilinear keeps only about half of a face's high-frequency
-// energy over a warp and back, and detail is what facesynth exists to keep. Positions outside the source
-// take the nearest edge pixel (BORDER_REPLICATE). `target` must not alias `source`.
+// Lanczos-4 (8 by 8 taps): bilinear keeps only about half of a face's high-frequency energy over a warp and
+// back, and detail is what facesynth exists to keep. facesynth's own implementation: the kernel tabulated at
+// 1024 sub-pixel phases (OpenCV's INTER_LANCZOS4 uses 32), an AVX2 build bit-identical to the portable
+// one, rows in parallel. Positions outside the source take the nearest edge pixel (BORDER_REPLICATE).
+// `target` must not alias `source`; a preallocated target of the right size and type is written in place.
 void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
+
+// remap_image for a source held as C planes (each H' by W' CV_32FC1, C >= 1): target H by W by C, interleaved.
+void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Mat& target);
 
 // Point pairs that nearly coincide on one side but not the other (a closed mouth's inner lips, 1 px apart,
 // that open to 20 px in another expression; a blink) ask a smooth warp for a near-infinite stretch: the TPS

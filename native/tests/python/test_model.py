@@ -1,4 +1,6 @@
 """Tests of facesynth.Model (offline analysis, model files) on real photos."""
+import os
+
 import numpy as np
 import pytest
 
@@ -138,13 +140,18 @@ def test_output_is_identical_across_processes(model, tmp_path):
     script = """
 import sys, numpy as np, facesynth
 model = facesynth.Model.load(sys.argv[1])
-for name in sys.argv[3:]:
+for name in [n for n in sys.argv[3:] if n != "portable"]:
     image = model.synthesize(np.load(sys.argv[2] + "/" + name + ".npy"))
     np.save(sys.argv[2] + "/" + name + "-" + "-".join(sys.argv[3:]) + ".out.npy", image)
 """
     for order in (["a", "b"], ["b", "a"]):
         subprocess.run([sys.executable, "-c", script, tmp_path / "face.fsm", tmp_path, *order], check=True, timeout=300)
+    # A CPU without AVX2 runs the portable builds of the SIMD loops: the same frame, to the bit.
+    portable = dict(os.environ, FACESYNTH_DISABLE_AVX2="1")
+    subprocess.run([sys.executable, "-c", script, tmp_path / "face.fsm", tmp_path, "a", "portable"], check=True,
+                   timeout=300, env=portable)
     here = model.synthesize(np.load(tmp_path / "a.npy"))
     first, second = np.load(tmp_path / "a-a-b.out.npy"), np.load(tmp_path / "a-b-a.out.npy")
     assert first.tobytes() == second.tobytes() == here.tobytes()
+    assert np.load(tmp_path / "a-a-portable.out.npy").tobytes() == here.tobytes()
     assert np.load(tmp_path / "b-a-b.out.npy").tobytes() == np.load(tmp_path / "b-b-a.out.npy").tobytes()
