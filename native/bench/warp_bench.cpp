@@ -43,5 +43,5 @@ void BM_Remap(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_WarpMap)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WarpMap)->Arg(1)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Remap)->Unit(benchmark::kMillisecond);
