@@ -15,6 +15,8 @@
 #include <facesynth/steerable_pyramid.h>
 #include <facesynth/synthesis.h>
 
+#include <algorithm>
+#include <cctype>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -45,9 +47,10 @@ commands:
           [--orientations K] [--json]
       the offline stage: alignment, segmentation, pyramid layers and statistics, saved as MODEL.
   synthesize MODEL --points TARGET.pts -o OUT [--method multilayer|blendshape] [--threshold 0.65]
-          [--candidate-weight 0] [--no-post-warp] [--json]
+          [--candidate-weight 0] [--bits 8|16|32] [--no-post-warp] [--json]
       the expression at TARGET's points (image coordinates), in the neutral's size; OUT's format from its
-      extension (.png 8-bit, .tif 16-bit, .exr float).
+      extension: .png (8-bit; 16-bit for 16-bit or float prototypes), .tif (16-bit; float for float
+      prototypes), .exr (float); --bits overrides.
   evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [--threshold 0.65] [--candidate-weight 0]
            [--blended-levels 0] [--json]
       leave-one-out: each non-neutral prototype synthesised from the others by both methods; writes
@@ -324,6 +327,22 @@ int run_analyze(const Arguments& args) {
   return 0;
 }
 
+// The sample depth for OUT: --bits when given, else the finest the format holds up to the prototypes' own
+// (EXR float; TIFF float for float prototypes, else 16-bit; PNG 16-bit for 16-bit or float prototypes).
+int output_depth(const fs::path& target, int source_depth, const Arguments& args) {
+  std::string extension = target.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  if (args.get("--bits")) {
+    const int bits = args.get_int("--bits", 8);
+    if (bits != 8 && bits != 16 && bits != 32) throw UsageError("--bits is 8, 16 or 32");
+    return bits == 8 ? CV_8U : bits == 16 ? CV_16U : CV_32F;
+  }
+  if (extension == ".exr") return CV_32F;
+  if (extension == ".tif" || extension == ".tiff") return source_depth == CV_32F ? CV_32F : CV_16U;
+  if (extension == ".png") return source_depth == CV_8U ? CV_8U : CV_16U;
+  return CV_8U;
+}
+
 int run_synthesize(const Arguments& args) {
   if (args.positional.size() != 1) throw UsageError("synthesize needs exactly one MODEL");
   const auto points_path = args.get("--points");
@@ -346,9 +365,7 @@ int run_synthesize(const Arguments& args) {
   cv::Mat image;
   synthesizer.synthesize(points, options, image);
   const fs::path target(*out);
-  const std::string extension = target.extension().string();
-  const int depth = extension == ".exr" ? CV_32F : (extension == ".tif" || extension == ".tiff") ? CV_16U : CV_8U;
-  write_image(target, image, depth);
+  write_image(target, image, output_depth(target, model->source_depth, args));
   if (args.has("--json")) {
     const Eigen::MatrixXd w = synthesizer.weights(points, options);
     nlohmann::json weights = nlohmann::json::array();
@@ -406,7 +423,7 @@ int main(int argc, char** argv) {
       return run_analyze(Arguments(argc, argv, 2, {"-o", "--neutral", "--regions", "--grid", "--levels", "--orientations"},
                                    {"--json"}));
     if (command == "synthesize")
-      return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight"},
+      return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight", "--bits"},
                                       {"--no-post-warp", "--json"}));
     if (command == "evaluate")
       return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight", "--blended-levels"},

@@ -119,6 +119,12 @@ def test_synthesize_both_methods_and_formats(sample_faces, tmp_path):
     assert run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "x.png",
                "--method", "magic").returncode == 2
     assert run("synthesize", tmp_path / "face.fsm", "-o", tmp_path / "x.png").returncode == 2
+    # PNG bit depth: 8 from 8-bit prototypes, 16 on request (the IHDR's bit-depth byte).
+    assert (tmp_path / "ml.png").read_bytes()[24] == 8
+    result = run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "deep.png", "--bits", "16")
+    assert result.returncode == 0 and (tmp_path / "deep.png").read_bytes()[24] == 16
+    assert run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "x.png",
+               "--bits", "12").returncode == 2
     wrong = tmp_path / "wrong.pts"
     wrong.write_text("version: 1\nn_points: 3\n{\n1 2\n3 4\n5 7\n}\n")
     result = run("synthesize", tmp_path / "face.fsm", "--points", wrong, "-o", tmp_path / "x.png")
