@@ -4,13 +4,24 @@
 #pragma once
 
 #include <cstdlib>
+#if defined(__x86_64__)
+#include <cpuid.h>
+#endif
 
 namespace facesynth::detail {
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+// CPUID leaf 1, ECX bit 29 (asked directly: clang 14's __builtin_cpu_supports does not know "f16c").
+inline bool has_f16c() {
+  unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
+  return __get_cpuid(1, &eax, &ebx, &ecx, &edx) && (ecx & bit_F16C) != 0;
+}
+#endif
 
 // FACESYNTH_DISABLE_AVX2=1 forces the portable builds (tests compare the two to the bit).
 inline bool has_avx2_f16c() {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  static const bool supported = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("f16c") &&
+  static const bool supported = __builtin_cpu_supports("avx2") && has_f16c() &&
                                 !(std::getenv("FACESYNTH_DISABLE_AVX2") && *std::getenv("FACESYNTH_DISABLE_AVX2") == '1');
   return supported;
 #else

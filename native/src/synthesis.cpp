@@ -108,18 +108,18 @@ AxisPlan axis_plan(int pixels, int cells) {
 // (8 lanes, float16 to float in hardware) chosen once from what the CPU supports (cpu_features.h).
 namespace portable {
 // dst[x] += weight[x] src[x]: one prototype's layer along a row.
-void add_weighted(float* dst, const _Float16* src, const float* weight, int n, const _Float16*) {
+void add_weighted(float* dst, const cv::float16_t* src, const float* weight, int n, const cv::float16_t*) {
   for (int x = 0; x < n; ++x) dst[x] += weight[x] * float(src[x]);
 }
 }  // namespace portable
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 namespace avx2 {
-__attribute__((target("avx2,f16c"))) inline __m256 load_half(const _Float16* p) {
-  return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+__attribute__((target("avx2,f16c"))) inline __m256 load_half(const cv::float16_t* p) {
+  return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));  // IEEE half, as cv::float16_t
 }
-__attribute__((target("avx2,f16c"))) void add_weighted(float* dst, const _Float16* src, const float* weight, int n,
-                                                        const _Float16* prefetch) {
+__attribute__((target("avx2,f16c"))) void add_weighted(float* dst, const cv::float16_t* src, const float* weight, int n,
+                                                        const cv::float16_t* prefetch) {
   int x = 0;
   for (; x + 8 <= n; x += 8) {
     // The next row of this layer is read next: its spans are short, so the hardware prefetcher would not
@@ -134,7 +134,7 @@ __attribute__((target("avx2,f16c"))) void add_weighted(float* dst, const _Float1
 #endif
 
 struct Loops {
-  void (*add_weighted)(float*, const _Float16*, const float*, int, const _Float16* prefetch);
+  void (*add_weighted)(float*, const cv::float16_t*, const float*, int, const cv::float16_t* prefetch);
 };
 
 const Loops& loops() {
@@ -147,7 +147,7 @@ const Loops& loops() {
   return chosen;
 }
 
-const _Float16* half_row(const cv::Mat& layer, int y) { return reinterpret_cast<const _Float16*>(layer.ptr(y)); }
+const cv::float16_t* half_row(const cv::Mat& layer, int y) { return layer.ptr<cv::float16_t>(y); }
 
 // planes[c] += Σ_i W_i(x) layer_{i,c}(x) for high layer g, with W_i the bilinear C1 cross-fade of the cells'
 // picks. Per row, each run of pixels between two cell centres takes the (usually one or two) prototypes
