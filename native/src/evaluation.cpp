@@ -24,8 +24,8 @@ cv::Mat blurred(const cv::Mat& image, double sigma) {
 
 double masked_mean(const cv::Mat& values, const cv::Mat& mask) { return cv::mean(values, mask)[0]; }
 
-double ssim(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask) {
-  constexpr double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
+double ssim(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask, double data_range) {
+  const double c1 = std::pow(0.01 * data_range, 2), c2 = std::pow(0.03 * data_range, 2);
   const cv::Mat mu_a = blurred(a, 1.5), mu_b = blurred(b, 1.5);
   const cv::Mat var_a = blurred(a.mul(a), 1.5) - mu_a.mul(mu_a);
   const cv::Mat var_b = blurred(b.mul(b), 1.5) - mu_b.mul(mu_b);
@@ -44,16 +44,17 @@ double detail_energy(const cv::Mat& gray, const cv::Mat& mask) {
 
 }  // namespace
 
-ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask) {
+ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask, double data_range) {
   if (image.size() != truth.size() || image.type() != truth.type() || mask.size() != image.size())
     throw InvalidArgument("score_image: image, truth and mask must have one size and type");
   if (cv::countNonZero(mask) == 0) throw InvalidArgument("score_image: empty mask");
+  if (!(data_range > 0)) throw InvalidArgument("score_image: data_range must be > 0");
   const cv::Mat a = luminance(image), b = luminance(truth);
   ImageScores s;
-  s.ssim = ssim(a, b, mask);
-  s.blurred_ssim = ssim(blurred(a, 1.5), blurred(b, 1.5), mask);
+  s.ssim = ssim(a, b, mask, data_range);
+  s.blurred_ssim = ssim(blurred(a, 1.5), blurred(b, 1.5), mask, data_range);
   cv::Mat difference = a - b;
-  s.psnr = 10 * std::log10(1.0 / std::max(masked_mean(difference.mul(difference), mask), 1e-12));
+  s.psnr = 10 * std::log10(data_range * data_range / std::max(masked_mean(difference.mul(difference), mask), 1e-12));
   const double truth_energy = std::max(detail_energy(b, mask), 1e-20), energy = detail_energy(a, mask);
   s.detail_ratio = energy / truth_energy;
   if (s.detail_ratio < 1) {
@@ -93,16 +94,26 @@ std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const
                           Eigen::Array<double, 1, 2>(double(neutral.image.cols) / held.image.cols,
                                                      double(neutral.image.rows) / held.image.rows);
     result.mask = face_mask(scaled, neutral.image.size());
-    // Match the truth's colours to the neutral's, as alignment matched the prototypes'.
-    match_histograms(neutral.image, skin_mask(neutral.points, neutral.image.size()),
-                     skin_mask(scaled, neutral.image.size()), result.truth);
+    // Match the truth's colours to the neutral's, as alignment matched the prototypes' — but float maps
+    // (displacements) are measurements, kept as they are by the analysis too, and scored on their own
+    // scale: SSIM's constants and PSNR's peak take the truth's range inside the face, not 1.
+    const bool measurements = result.measurements = held.source_depth == CV_32F;
+    double data_range = 1.0;
+    if (measurements) {
+      double low = 0, high = 0;
+      cv::minMaxLoc(luminance(result.truth), &low, &high, nullptr, nullptr, result.mask);
+      data_range = std::max(high - low, 1e-12);
+    } else {
+      match_histograms(neutral.image, skin_mask(neutral.points, neutral.image.size()),
+                       skin_mask(scaled, neutral.image.size()), result.truth);
+    }
     SynthesisOptions multilayer = options.synthesis, blendshape = options.synthesis;
     multilayer.method = SynthesisMethod::multilayer;
     blendshape.method = SynthesisMethod::blendshape;
     synthesizer.synthesize(scaled, multilayer, result.multilayer_image);
     synthesizer.synthesize(scaled, blendshape, result.blendshape_image);
-    result.multilayer = score_image(result.multilayer_image, result.truth, result.mask);
-    result.blendshape = score_image(result.blendshape_image, result.truth, result.mask);
+    result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range);
+    result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range);
     results.push_back(std::move(result));
     ++fold;
   }
@@ -129,13 +140,32 @@ ImageScores mean_of(const std::vector<HeldOutResult>& results, bool multilayer) 
   return mean;
 }
 
+// A float map (a displacement) as shaded relief lit from the upper left, its slopes scaled by the truth's
+// so the three panels compare: their values (millimetres, say) would show as flat white.
+cv::Mat relief(const cv::Mat& map, double slope_scale) {
+  cv::Mat gx, gy;
+  cv::Sobel(luminance(map), gx, CV_32F, 1, 0, 3, 0.125);
+  cv::Sobel(luminance(map), gy, CV_32F, 0, 1, 3, 0.125);
+  cv::Mat shade = 0.5 - 0.2 / slope_scale * (gx + gy);
+  return shade;
+}
+
 // truth | blend shape | multi-layer over the face's box, then 3x detail crops of the box's centre.
 cv::Mat montage(const HeldOutResult& r) {
   const cv::Rect box = cv::boundingRect(r.mask) & cv::Rect(cv::Point(0, 0), r.truth.size());
   std::vector<cv::Mat> faces, crops;
   const int side = std::max(8, std::min(box.width, box.height) / 4);
   const cv::Rect detail(box.x + box.width / 2 - side / 2, box.y + box.height / 3 - side / 2, side, side);
-  for (const cv::Mat* image : {&r.truth, &r.blendshape_image, &r.multilayer_image}) {
+  std::vector<cv::Mat> shown{r.truth, r.blendshape_image, r.multilayer_image};
+  if (r.measurements) {
+    cv::Mat gx, gy;
+    cv::Sobel(luminance(r.truth), gx, CV_32F, 1, 0, 3, 0.125);
+    cv::Sobel(luminance(r.truth), gy, CV_32F, 0, 1, 3, 0.125);
+    cv::Scalar mean, deviation;
+    cv::meanStdDev(gx + gy, mean, deviation, r.mask);
+    for (cv::Mat& image : shown) image = relief(image, std::max(deviation[0], 1e-12));
+  }
+  for (const cv::Mat* image : {&shown[0], &shown[1], &shown[2]}) {
     cv::Mat face;
     cv::resize(as_rgb(*image)(box), face, cv::Size(box.width * 400 / box.height, 400), 0, 0, cv::INTER_AREA);
     faces.push_back(face);

@@ -33,6 +33,21 @@ TEST(ScoreImage, EquivalentBlurRecoversAKnownBlur) {
   }
 }
 
+TEST(ScoreImage, ScoresFloatMapsOnTheirOwnScale) {
+  // A displacement in millimetres scores as the same map in [0, 1] when data_range is its range.
+  const cv::Mat truth = read_image(testing::sample_faces()[4]).pixels;
+  cv::Mat soft;
+  cv::GaussianBlur(truth, soft, cv::Size(0, 0), 1.0, 1.0, cv::BORDER_REFLECT);
+  const cv::Mat mask(truth.size(), CV_8UC1, cv::Scalar(255));
+  const ImageScores unit = score_image(soft, truth, mask);
+  const ImageScores millimetres = score_image(soft * 80.0, truth * 80.0, mask, 80.0);
+  EXPECT_NEAR(millimetres.ssim, unit.ssim, 1e-5);
+  EXPECT_NEAR(millimetres.blurred_ssim, unit.blurred_ssim, 1e-5);
+  EXPECT_NEAR(millimetres.psnr, unit.psnr, 1e-3);
+  EXPECT_NEAR(millimetres.detail_ratio, unit.detail_ratio, 1e-6);
+  EXPECT_THROW(score_image(soft, truth, mask, 0.0), InvalidArgument);
+}
+
 TEST(ScoreImage, RefusesMismatchedInputs) {
   const cv::Mat a(10, 10, CV_32FC3, cv::Scalar::all(0.5));
   EXPECT_THROW(score_image(a, cv::Mat(10, 11, CV_32FC3), cv::Mat(10, 10, CV_8UC1, cv::Scalar(255))), InvalidArgument);

@@ -29,14 +29,17 @@ struct ImageScores {
   double ssim = 0, blurred_ssim = 0, psnr = 0, detail_ratio = 0, equivalent_blur = 0;
 };
 
-// Scores of `image` against `truth` (both H by W by C, CV_32F, same size) inside `mask` (CV_8U).
-ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask);
+// Scores of `image` against `truth` (both H by W by C, CV_32F, same size) inside `mask` (CV_8U), on
+// luminance. data_range: the L of SSIM's constants (0.01 L)², (0.03 L)² and PSNR's peak — 1 for images
+// scaled to [0, 1]; leave-one-out passes the truth's range inside the mask for float maps (displacements).
+ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask, double data_range = 1.0);
 
 struct HeldOutResult {
   std::string name;
   ImageScores multilayer, blendshape;
   cv::Mat truth, multilayer_image, blendshape_image;  // H by W by C, CV_32F (truth colour-matched)
   cv::Mat mask;                                        // H by W CV_8U: the held-out face
+  bool measurements = false;                           // float maps (displacements): not colour-matched
 };
 
 struct EvaluationOptions {
