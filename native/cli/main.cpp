@@ -390,6 +390,7 @@ int run_evaluate(const Arguments& args) {
   EvaluationOptions options;
   options.synthesis.threshold = args.get_double("--threshold", options.synthesis.threshold);
   options.synthesis.candidate_weight = args.get_double("--candidate-weight", options.synthesis.candidate_weight);
+  options.synthesis.selection_smoothing = args.get_int("--selection-smoothing", options.synthesis.selection_smoothing);
   options.synthesis.blended_levels = args.get_int("--blended-levels", options.synthesis.blended_levels);
   const auto results = evaluate_leave_one_out(set, options, progress_printer());
   write_evaluation_report(results, *out);
@@ -426,7 +427,8 @@ int main(int argc, char** argv) {
       return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight", "--bits"},
                                       {"--no-post-warp", "--json"}));
     if (command == "evaluate")
-      return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight", "--blended-levels"},
+      return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight", "--blended-levels",
+                                                    "--selection-smoothing"},
                                       {"--json"}));
     if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));

@@ -39,8 +39,30 @@ struct Pick {
 std::vector<std::vector<Pick>> cell_picks(const Model& m, const std::vector<float>& sigma, const Eigen::MatrixXd& w,
                                           int g, const SynthesisOptions& options) {
   const int G = m.grid, prototypes = int(m.prototypes.size()), per_layer = m.layout.orientations;
+  const size_t P = static_cast<size_t>(prototypes);
+  const size_t bands = sigma.size() / size_t(G * G) / P;
+  // Pass 1, per face cell: the σ distance of every prototype over this layer's orientations (sub-bands
+  // g*K .. g*K+K-1), relative to the expected σ: r_i(k) = Σ_f |Sigma_f - σ_i^f| / Σ_f Sigma_f.
+  std::vector<double> relative(size_t(G * G) * P, 0.0);
+  for (int k = 0; k < G * G; ++k) {
+    const int region = m.segmentation.cell_labels.at<int>(k);
+    if (region < 0) continue;
+    double* r = relative.data() + size_t(k) * P;
+    double expected_total = 1e-12;
+    for (int o = 0; o < per_layer; ++o) {
+      const float* s = sigma.data() + (size_t(k) * bands + size_t(g * per_layer + o)) * P;
+      double expected = 0;
+      for (int i = 0; i < prototypes; ++i) expected += w(region, i) * s[i];
+      expected_total += expected;
+      for (int i = 0; i < prototypes; ++i) r[i] += std::abs(expected - s[i]);
+    }
+    for (int i = 0; i < prototypes; ++i) r[i] /= expected_total;
+  }
+  // Pass 2: the distances averaged over the face cells within `selection_smoothing` cells, so neighbours
+  // tend to pick the same prototype (fewer tile borders where different details meet), then the softmin.
+  const int radius = std::max(0, options.selection_smoothing);
   std::vector<std::vector<Pick>> picks(size_t(G * G));
-  std::vector<double> mix(static_cast<size_t>(prototypes)), distance(static_cast<size_t>(prototypes));
+  std::vector<double> mix(P), distance(P);
   for (int k = 0; k < G * G; ++k) {
     const int region = m.segmentation.cell_labels.at<int>(k);
     std::vector<Pick>& chosen = picks[size_t(k)];
@@ -48,17 +70,17 @@ std::vector<std::vector<Pick>> cell_picks(const Model& m, const std::vector<floa
       chosen.push_back({m.neutral_index, 1.0f});
       continue;
     }
-    // The σ match over this layer's orientations (sub-bands g*K .. g*K+K-1; the lowpass has none).
     std::fill(distance.begin(), distance.end(), 0.0);
-    double expected_total = 1e-12;
-    const size_t bands = sigma.size() / size_t(G * G) / size_t(prototypes);
-    for (int o = 0; o < per_layer; ++o) {
-      const float* s = sigma.data() + (size_t(k) * bands + size_t(g * per_layer + o)) * size_t(prototypes);
-      double expected = 0;
-      for (int i = 0; i < prototypes; ++i) expected += w(region, i) * s[i];
-      expected_total += expected;
-      for (int i = 0; i < prototypes; ++i) distance[size_t(i)] += std::abs(expected - s[i]);
-    }
+    int neighbours = 0;
+    const int row = k / G, column = k % G;
+    for (int y = std::max(0, row - radius); y <= std::min(G - 1, row + radius); ++y)
+      for (int x = std::max(0, column - radius); x <= std::min(G - 1, column + radius); ++x) {
+        if (m.segmentation.cell_labels.at<int>(y * G + x) < 0) continue;
+        const double* r = relative.data() + size_t(y * G + x) * P;
+        for (size_t i = 0; i < P; ++i) distance[i] += r[i];
+        ++neighbours;
+      }
+    for (double& d : distance) d /= neighbours;
     // Candidates: the prototypes that take part in the region's expression (weight at least
     // `candidate_weight` of the largest), so a tile never comes from an unrelated expression.
     Eigen::Index dominant;
@@ -70,7 +92,7 @@ std::vector<std::vector<Pick>> cell_picks(const Model& m, const std::vector<floa
     double sum = 0;
     for (int i = 0; i < prototypes; ++i) {
       // exp(-40) is far below the 1e-3 a pick needs: skip the call.
-      const double exponent = (distance[size_t(i)] - closest) / expected_total / options.selection_softness;
+      const double exponent = (distance[size_t(i)] - closest) / options.selection_softness;
       mix[size_t(i)] = candidate(i) && exponent < 40 ? std::exp(-exponent) : 0.0;
       sum += mix[size_t(i)];
     }

@@ -16,6 +16,11 @@
 //      smoothstep `threshold_softness` wide — so a smooth path of points gives a smooth sequence of images,
 //      with no frame depending on the one before. Neighbouring cells cross-fade over the half-cell around their
 //      border (a C1 ramp), so tiles show no blocks. Outside the face the neutral is taken, through the same feathering.
+//      Spatial coherence (not in the paper): the relative distances are averaged over the face cells within
+//      `selection_smoothing` cells (default 2, a 5 by 5 neighbourhood) before the softmin, so neighbours pick
+//      the same prototype unless the match clearly differs. Per-cell choices spliced misaligned strong edges
+//      (a nose ridge on 3-D scans) into visible steps; averaged, the splices are rare (leave-one-out on
+//      yalefaces subject01: detail ratio 0.85 -> 0.89, SSIM and blurred SSIM within 0.002).
 //   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry and the
 //      result is post-warped to the new points with the alignment's warp (warp.h), head pose included,
 //      resampled once with Lanczos-4.
@@ -42,6 +47,7 @@ struct SynthesisOptions {
   double threshold_softness = 0.05;  // the switch ramps over [threshold - s, threshold + s]
   double selection_softness = 0.005; // softmin temperature of the σ match (relative σ distance)
   double candidate_weight = 0.0;     // σ-match candidates: prototypes with w_i >= this times the largest w
+  int selection_smoothing = 2;       // σ distances averaged over cells this close (0: per cell, the paper)
   int blended_levels = 0;            // coarsest band levels blended like the lowpass (paper: 0)
   bool post_warp = true;             // false: the expression texture in the neutral geometry (paper Fig. 7)
   RegionWeightOptions weights;
