@@ -432,7 +432,7 @@ int main(int argc, char** argv) {
                                       {"--json"}));
     if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));
-    if (command == "version") {
+    if (command == "version" || command == "--version") {
       std::cout << "facesynth " << FACESYNTH_VERSION << "\n";
       return 0;
     }

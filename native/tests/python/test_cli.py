@@ -95,6 +95,9 @@ def test_analyze_and_info(sample_faces, tmp_path):
     assert "segment" in result.stderr  # plain stage lines when stderr is not a terminal
     info = run("info", tmp_path / "face.fsm", "--regions-image", tmp_path / "regions.png")
     assert info.returncode == 0 and "regions" in info.stdout
+    described = json.loads(run("info", tmp_path / "face.fsm", "--json").stdout)
+    assert (described["width"], described["height"], described["channels"]) == (720, 576, 3)
+    assert run("version").stdout.strip() == run("--version").stdout.strip() == "facesynth " + facesynth.__version__
     assert facesynth.read_image(tmp_path / "regions.png").shape == (576, 720, 3)
     assert run("analyze", folder, "-o", tmp_path / "x.fsm", "--regions", "lots").returncode == 2
     bad = run("info", folder / (sample_faces[0].name))
