@@ -4,6 +4,7 @@
 #include <Eigen/Dense>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
@@ -79,6 +80,11 @@ Points ThinPlateSpline::operator()(const Points& x) const {
   return values;
 }
 
+namespace {
+// The smallest local area ratio (target to source) a warp may have before the fold guard steps in.
+constexpr double kFoldJacobian = 0.02;
+}  // namespace
+
 void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
               const WarpOptions& options, cv::Mat& map) {
   if (target_size.width < 1 || target_size.height < 1) throw InvalidArgument("warp: empty target size");
@@ -87,7 +93,7 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
     throw InvalidArgument("warp: grid_step must be in [1, 64], got " + std::to_string(options.grid_step));
   Points target = target_points, source = source_points;
   if (options.merge_distance > 0) merge_close_points(target_points, source_points, options.merge_distance, options.merge_stretch, target, source);
-  const ThinPlateSpline spline(target, source, options.regularization);
+  ThinPlateSpline spline(target, source, options.regularization);
   const int step = options.grid_step;
   if (step == 1) {
     map.create(target_size, CV_32FC2);
@@ -105,13 +111,39 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
   const int columns = (target_size.width - 1) / step + 1 + 2 * ring;
   const int rows = (target_size.height - 1) / step + 1 + 2 * ring;
   cv::Mat coarse(rows, columns, CV_64FC2);
-  cv::parallel_for_(cv::Range(0, rows), [&](const cv::Range& range) {
-    for (int i = range.start; i < range.end; ++i)
-      for (int j = 0; j < columns; ++j) {
-        const Eigen::Vector2d s = spline(Eigen::Vector2d(double(j - ring) * step, double(i - ring) * step));
-        coarse.at<cv::Vec2d>(i, j) = cv::Vec2d(s.x(), s.y());
-      }
-  });
+  const auto evaluate_nodes = [&] {
+    cv::parallel_for_(cv::Range(0, rows), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i)
+        for (int j = 0; j < columns; ++j) {
+          const Eigen::Vector2d s = spline(Eigen::Vector2d(double(j - ring) * step, double(i - ring) * step));
+          coarse.at<cv::Vec2d>(i, j) = cv::Vec2d(s.x(), s.y());
+        }
+    });
+  };
+  evaluate_nodes();
+  // Fold guard: points that cross each other (an edited jaw pulled into the eyes, empties dragged past one
+  // another) make the interpolating spline fold the image over itself — ghost contours, torn skin. While the
+  // map's Jacobian determinant at the nodes falls below kFoldJacobian, the spline is refitted with a
+  // regularisation ten times larger (it then approximates the points instead of hitting them). Warps that do
+  // not fold are untouched.
+  if (options.fold_guard) {
+    const auto smallest_jacobian = [&] {
+      double smallest = std::numeric_limits<double>::infinity();
+      for (int i = ring; i + 1 < rows - ring; ++i)
+        for (int j = ring; j + 1 < columns - ring; ++j) {
+          const cv::Vec2d here = coarse.at<cv::Vec2d>(i, j);
+          const cv::Vec2d dx = (coarse.at<cv::Vec2d>(i, j + 1) - here) / step;
+          const cv::Vec2d dy = (coarse.at<cv::Vec2d>(i + 1, j) - here) / step;
+          smallest = std::min(smallest, dx[0] * dy[1] - dx[1] * dy[0]);
+        }
+      return smallest;
+    };
+    double lambda = std::max(options.regularization, 1e-6);
+    for (int attempt = 0; attempt < 10 && smallest_jacobian() < kFoldJacobian; ++attempt, lambda *= 10) {
+      spline = ThinPlateSpline(target, source, lambda);
+      evaluate_nodes();
+    }
+  }
   // Separable Keys cubic convolution (a = -1/2: exact for quadratics, C1); the TPS is smooth, so the
   // interpolation error is far below a pixel (tested against direct evaluation).
   const auto taps = [step](int pixel, int& first, double weights[4]) {
@@ -270,6 +302,15 @@ __attribute__((target("avx2"))) void lanczos_avx2(const float* const* bases, siz
 
 using LanczosKernel = void (*)(const float* const*, size_t, int, const float*, const float*, float*);
 
+// Index i of an axis n long, mirrored about its end pixels (... 2 1 | 0 1 2 ... n-1 | n-2 ...).
+int reflect_101(int i, int n) {
+  if (n == 1) return 0;
+  const int period = 2 * n - 2;
+  i %= period;
+  if (i < 0) i += period;
+  return i < n ? i : period - i;
+}
+
 LanczosKernel lanczos_kernel() {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   if (detail::has_avx2_f16c()) return lanczos_avx2;
@@ -306,12 +347,11 @@ void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Ma
           kernel(bases, step, channels, tx.weights, ty.weights, out);
           continue;
         }
-        // BORDER_REPLICATE: the nearest edge pixel stands in for taps outside the source.
+        // Taps outside the source mirror it (BORDER_REFLECT_101).
         for (int c = 0; c < channels; ++c) {
           for (int r = 0; r < kLanczosTaps; ++r) {
-            const float* row = planes[size_t(c)].ptr<float>(std::clamp(ty.first + r, 0, height - 1));
-            for (int k = 0; k < kLanczosTaps; ++k)
-              patch[c][r * kLanczosTaps + k] = row[std::clamp(tx.first + k, 0, width - 1)];
+            const float* row = planes[size_t(c)].ptr<float>(reflect_101(ty.first + r, height));
+            for (int k = 0; k < kLanczosTaps; ++k) patch[c][r * kLanczosTaps + k] = row[reflect_101(tx.first + k, width)];
           }
           bases[c] = patch[c];
         }

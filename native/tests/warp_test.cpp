@@ -130,6 +130,7 @@ TEST(MergeClosePoints, KeepsAClosedMouthOpeningFromFoldingTheWarp) {
   all_target << target, mouth_target;
   all_source << source, mouth_source;
   WarpOptions plain, merged;
+  plain.fold_guard = merged.fold_guard = false;  // this test is about merging alone
   merged.merge_distance = 4;
   cv::Mat folded, smooth;
   warp_map(all_target, all_source, size, plain, folded);
@@ -144,6 +145,31 @@ TEST(MergeClosePoints, KeepsAClosedMouthOpeningFromFoldingTheWarp) {
   // Close pairs that keep their distance are left alone.
   merge_close_points(all_target, all_target.array() + 5.0, 4, 3, t, s);
   EXPECT_EQ(t.rows(), all_target.rows());
+}
+
+TEST(WarpMap, FoldGuardUnfoldsCrossingPointsAndLeavesOtherWarpsAlone) {
+  // Two points dragged past each other (as an animator can drag empties): the interpolating spline folds.
+  const cv::Size size(240, 200);
+  Points target(border_points(size, 4).rows() + 3, 2), source(target.rows(), 2);
+  Points moving(3, 2), moved(3, 2);
+  moving << 90, 100, 150, 100, 120, 140;
+  moved << 150, 104, 90, 96, 120, 140;
+  target << border_points(size, 4), moving;
+  source << border_points(size, 4), moved;
+  WarpOptions unguarded, guarded;
+  unguarded.fold_guard = false;
+  cv::Mat folded, unfolded;
+  warp_map(target, source, size, unguarded, folded);
+  warp_map(target, source, size, guarded, unfolded);
+  EXPECT_LT(smallest_jacobian(folded), 0.0);
+  EXPECT_GT(smallest_jacobian(unfolded), 0.0);
+  // A warp that does not fold is computed exactly as without the guard.
+  Points gentle = source;
+  gentle.bottomRows(3) = moving.array() + 4.0;
+  cv::Mat a, b;
+  warp_map(target, gentle, size, unguarded, a);
+  warp_map(target, gentle, size, guarded, b);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
 }
 
 TEST(WarpMap, IdentityPointsGiveTheIdentityWarp) {

@@ -50,6 +50,7 @@ struct WarpOptions {
   double regularization = 0.0;  // λ of the TPS
   double merge_distance = 0.0;  // pixels: close, strongly stretched pairs are merged first; 0 = off
   double merge_stretch = 3.0;   // the stretch factor beyond which close pairs merge (merge_close_points)
+  bool fold_guard = true;       // refit with growing regularisation while the map folds (see warp_map)
 };
 
 // The backward map of the warp that moves `source_points` onto `target_points`: for each pixel x of the
@@ -57,7 +58,9 @@ struct WarpOptions {
 // points (after merging pairs closer than options.merge_distance). target_points, source_points: N by 2
 // (same N). map: H by W, CV_32FC2 (x, y), as cv::remap takes. Grid cells found off by more than
 // options.tolerance at five probes are evaluated exactly; over real face warps the worst error measured is
-// below 0.1 pixel (warp_test).
+// below 0.1 pixel (warp_test). With options.fold_guard, a spline whose map folds (Jacobian determinant below
+// 0.02 at a grid node: points crossing each other) is refitted with regularisation 1e-6, 1e-5, ... until it
+// does not — the points are then approximated, not hit; warps that do not fold are untouched.
 void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
               const WarpOptions& options, cv::Mat& map);
 
@@ -65,7 +68,9 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
 // Lanczos-4 (8 by 8 taps): bilinear keeps only about half of a face's high-frequency energy over a warp and
 // back, and detail is what facesynth exists to keep. facesynth's own implementation: the kernel tabulated at
 // 1024 sub-pixel phases (OpenCV's INTER_LANCZOS4 uses 32), an AVX2 build bit-identical to the portable
-// one, rows in parallel. Positions outside the source take the nearest edge pixel (BORDER_REPLICATE).
+// one, rows in parallel. Positions outside the source mirror it (BORDER_REFLECT_101): where a post-warp
+// moves the head and uncovers the frame's edge, the clothes and background continue instead of smearing
+// the edge row into streaks.
 // `target` must not alias `source`; a preallocated target of the right size and type is written in place.
 void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
 
