@@ -132,9 +132,11 @@ class PyModel {
     return options;
   }
 
-  py::array synthesize(const DoubleArray& points, const std::string& method, double threshold, py::object out) const {
+  py::array synthesize(const DoubleArray& points, const std::string& method, double threshold, py::object out,
+                       bool post_warp) const {
     const Points p = points_from(points, "points");
-    const SynthesisOptions options = options_for(method, threshold);
+    SynthesisOptions options = options_for(method, threshold);
+    options.post_warp = post_warp;
     const Model& m = *model_;
     const py::ssize_t h = m.image_size.height, w = m.image_size.width, c = m.channels;
     py::array_t<float> result;
@@ -274,10 +276,11 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       .def_static("load", &PyModel::load, py::arg("path"), "Loads and validates a model file (OSError when bad).")
       .def("save", &PyModel::save, py::arg("path"), "Saves the model atomically.")
       .def("synthesize", &PyModel::synthesize, py::arg("points"), py::arg("method") = "multilayer",
-           py::arg("threshold") = 0.65, py::arg("out") = py::none(),
+           py::arg("threshold") = 0.65, py::arg("out") = py::none(), py::kw_only(), py::arg("post_warp") = true,
            "The expression at `points` ((N, 2), image coordinates): float32 (H, W, C).\n"
            "method: 'multilayer' or 'blendshape'; threshold: maximum-effect enhancement (0.65).\n"
            "out: optional preallocated C-contiguous float32 (H, W, C) array, written in place and returned.\n"
+           "post_warp: False gives the expression's texture in the neutral's geometry (no warp to the points).\n"
            "Releases the GIL; safe to call from several threads on one model.")
       .def("weights", &PyModel::weights, py::arg("points"),
            "Region blend weights for `points`: float64 (regions, prototypes), each row on the simplex.")

@@ -88,6 +88,10 @@ def test_synthesize_into_a_preallocated_buffer(model):
     assert np.array_equal(out, image)
     blend = model.synthesize(points, method="blendshape")
     assert not np.array_equal(blend, image)
+    texture = model.synthesize(points, post_warp=False)  # in the neutral's geometry
+    assert texture.shape == image.shape and not np.array_equal(texture, image)
+    at_neutral = model.synthesize(model.neutral_points, post_warp=False)
+    assert np.abs(at_neutral - model.synthesize(model.neutral_points)).max() < 0.02  # the identity warp
     weights = model.weights(points)
     assert weights.shape == (len(model.region_points), 4)
     assert np.allclose(weights.sum(axis=1), 1) and weights.min() >= 0
