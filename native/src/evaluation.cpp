@@ -142,13 +142,16 @@ ImageScores mean_of(const std::vector<HeldOutResult>& results, bool multilayer) 
 
 // A float map (a displacement) as shaded relief lit from the upper left, its slopes scaled by the truth's
 // so the three panels compare: their values (millimetres, say) would show as flat white.
-cv::Mat relief(const cv::Mat& map, double slope_scale) {
+// The slope towards the light (upper left) of a map's luminance: d/dx + d/dy.
+cv::Mat slope(const cv::Mat& map) {
+  const cv::Mat gray = luminance(map);
   cv::Mat gx, gy;
-  cv::Sobel(luminance(map), gx, CV_32F, 1, 0, 3, 0.125);
-  cv::Sobel(luminance(map), gy, CV_32F, 0, 1, 3, 0.125);
-  cv::Mat shade = 0.5 - 0.2 / slope_scale * (gx + gy);
-  return shade;
+  cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 0.125);
+  cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 0.125);
+  return gx + gy;
 }
+
+cv::Mat relief(const cv::Mat& map, double slope_scale) { return 0.5 - 0.2 / slope_scale * slope(map); }
 
 // truth | blend shape | multi-layer over the face's box, then 3x detail crops of the box's centre.
 cv::Mat montage(const HeldOutResult& r) {
@@ -158,11 +161,8 @@ cv::Mat montage(const HeldOutResult& r) {
   const cv::Rect detail(box.x + box.width / 2 - side / 2, box.y + box.height / 3 - side / 2, side, side);
   std::vector<cv::Mat> shown{r.truth, r.blendshape_image, r.multilayer_image};
   if (r.measurements) {
-    cv::Mat gx, gy;
-    cv::Sobel(luminance(r.truth), gx, CV_32F, 1, 0, 3, 0.125);
-    cv::Sobel(luminance(r.truth), gy, CV_32F, 0, 1, 3, 0.125);
     cv::Scalar mean, deviation;
-    cv::meanStdDev(gx + gy, mean, deviation, r.mask);
+    cv::meanStdDev(slope(r.truth), mean, deviation, r.mask);
     for (cv::Mat& image : shown) image = relief(image, std::max(deviation[0], 1e-12));
   }
   for (const cv::Mat* image : {&shown[0], &shown[1], &shown[2]}) {

@@ -49,11 +49,13 @@ ImageFile read_image(const fs::path& path) {
     switch (format) {
       case detail::ImageFormat::kPng: raw = detail::decode_png(bytes, path, kMaxImagePixels); break;
       case detail::ImageFormat::kJpeg: raw = detail::decode_jpeg(bytes, path, kMaxImagePixels); break;
-      case detail::ImageFormat::kExr:
+      case detail::ImageFormat::kExr:  // OpenCV's EXR codec reads files only (from memory it writes a temporary)
         detail::check_exr_header(bytes, path, kMaxImagePixels);
         raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
         break;
-      case detail::ImageFormat::kTiff: raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED); break;
+      case detail::ImageFormat::kTiff:  // decoded from the bytes already read, not read a second time
+        raw = cv::imdecode(cv::Mat(1, int(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())), cv::IMREAD_UNCHANGED);
+        break;
       case detail::ImageFormat::kUnknown:
         throw FileError(path, bytes.empty() ? "empty file" : "not a PNG, JPEG, TIFF or EXR image (unknown signature)");
     }

@@ -239,7 +239,7 @@ void add_picked_layer(const Model& m, int g, const std::vector<std::vector<Pick>
 struct Workspace {
   std::vector<std::vector<cv::Mat>> planes;  // [size index][channel]
   std::vector<std::vector<float>> weight_rows;  // [prototype]: weights along one row
-  cv::Mat weight, upsampled, frame;
+  cv::Mat weight, upsampled;
 };
 
 }  // namespace
@@ -327,20 +327,18 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
     }
     // Blended (eq. 9): W_i(x) = Σ_R f_R(x) w_i^R, plus the neutral outside the face, over the box it covers.
     const std::vector<FeatherMap>& feather = feather_[size_t(size_index_[size_t(g)])];
+    const auto coefficient = [&](int r, int i) { return r < regions ? w(r, i) : (i == m.neutral_index ? 1.0 : 0.0); };
     for (int i = 0; i < prototypes; ++i) {
       cv::Rect box;
-      for (int r = 0; r <= regions; ++r) {
-        const double coefficient = r < regions ? w(r, i) : (i == m.neutral_index ? 1.0 : 0.0);
-        if (coefficient > 0) box |= feather[size_t(r)].box;
-      }
+      for (int r = 0; r <= regions; ++r)
+        if (coefficient(r, i) > 0) box |= feather[size_t(r)].box;
       if (box.empty()) continue;
       work.weight.create(planes[0].size(), CV_32FC1);
       work.weight(box).setTo(0);
       for (int r = 0; r <= regions; ++r) {
-        const double coefficient = r < regions ? w(r, i) : (i == m.neutral_index ? 1.0 : 0.0);
-        if (coefficient <= 0) continue;
+        if (coefficient(r, i) <= 0) continue;
         cv::Mat target = work.weight(feather[size_t(r)].box);
-        cv::scaleAdd(feather[size_t(r)].map, coefficient, target, target);
+        cv::scaleAdd(feather[size_t(r)].map, coefficient(r, i), target, target);
       }
       for (int c = 0; c < C; ++c) {
         const cv::Mat& layer = m.prototypes[size_t(i)].layers[size_t(c * L + g)];

@@ -17,6 +17,9 @@
 namespace facesynth {
 namespace {
 
+// The smallest local area ratio (target to source) a warp may have before the fold guard steps in.
+constexpr double kFoldJacobian = 0.02;
+
 // U(r) = r² log r², taking the squared distance.
 inline double tps_kernel(double squared_distance) {
   return squared_distance > 0 ? squared_distance * std::log(squared_distance) : 0.0;
@@ -79,11 +82,6 @@ Points ThinPlateSpline::operator()(const Points& x) const {
   for (Eigen::Index i = 0; i < x.rows(); ++i) values.row(i) = (*this)(Eigen::Vector2d(x.row(i).transpose())).transpose();
   return values;
 }
-
-namespace {
-// The smallest local area ratio (target to source) a warp may have before the fold guard steps in.
-constexpr double kFoldJacobian = 0.02;
-}  // namespace
 
 void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
               const WarpOptions& options, cv::Mat& map) {
