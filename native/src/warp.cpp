@@ -4,6 +4,8 @@
 #include <Eigen/Dense>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -20,9 +22,98 @@ namespace {
 // The smallest local area ratio (target to source) a warp may have before the fold guard steps in.
 constexpr double kFoldJacobian = 0.02;
 
-// U(r) = r² log r², taking the squared distance.
+// The TPS kernel U(r) = r² log r² of the squared distance, with log computed by facesynth itself: a
+// warp map evaluates it ~2 million times per 1024² frame, and glibc's scalar log was 94 % of the map's cost.
+// log v = e ln 2 + 2 atanh((m - 1) / (m + 1)) for v = m 2^e, m in [√½, √2): |s| < 0.172, so nine terms of
+// the atanh series are exact to 3e-16 relative. The portable and AVX2 builds below do the same IEEE
+// operations in the same order (and the core is built without contraction), so they agree to the bit.
+constexpr int kKernelLanes = 4;
+constexpr double kLn2 = 0.69314718055994530942;
+constexpr double kSqrt2 = 1.41421356237309504880;
+constexpr double kAtanhSeries[9] = {2.0, 2.0 / 3, 2.0 / 5, 2.0 / 7, 2.0 / 9, 2.0 / 11, 2.0 / 13, 2.0 / 15, 2.0 / 17};
+constexpr double kTwo52 = 4503599627370496.0;  // 2^52: its bit pattern plus k is the double 2^52 + k
+
+namespace portable {
 inline double tps_kernel(double squared_distance) {
-  return squared_distance > 0 ? squared_distance * std::log(squared_distance) : 0.0;
+  if (!(squared_distance >= std::numeric_limits<double>::min())) return 0.0;  // zero (and subnormals: U ≈ 0)
+  uint64_t bits;
+  std::memcpy(&bits, &squared_distance, sizeof bits);
+  const uint64_t exponent_bits = (bits >> 52) | 0x4330000000000000ull;
+  double exponent;
+  std::memcpy(&exponent, &exponent_bits, sizeof exponent);
+  exponent = (exponent - kTwo52) - 1023.0;
+  bits = (bits & 0x000FFFFFFFFFFFFFull) | 0x3FF0000000000000ull;
+  double m;
+  std::memcpy(&m, &bits, sizeof m);
+  if (m > kSqrt2) m = m * 0.5, exponent = exponent + 1.0;
+  const double t = (m - 1.0) / (m + 1.0), t2 = t * t;
+  double series = kAtanhSeries[8];
+  for (int k = 7; k >= 0; --k) series = series * t2 + kAtanhSeries[k];
+  return squared_distance * (exponent * kLn2 + t * series);
+}
+
+// Σ_i w_i U(|p - c_i|²) over `count` centres (a multiple of kKernelLanes), lane-wise then (l0 + l2) + (l1 + l3).
+void kernel_sum(const double* cx, const double* cy, const double* wx, const double* wy, int count, double px,
+                double py, double* sum) {
+  double ax[kKernelLanes] = {}, ay[kKernelLanes] = {};
+  for (int i = 0; i < count; i += kKernelLanes)
+    for (int l = 0; l < kKernelLanes; ++l) {
+      const double dx = px - cx[i + l], dy = py - cy[i + l];
+      const double u = tps_kernel(dx * dx + dy * dy);
+      ax[l] = ax[l] + wx[i + l] * u;
+      ay[l] = ay[l] + wy[i + l] * u;
+    }
+  sum[0] = (ax[0] + ax[2]) + (ax[1] + ax[3]);
+  sum[1] = (ay[0] + ay[2]) + (ay[1] + ay[3]);
+}
+}  // namespace portable
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+namespace avx2 {
+__attribute__((target("avx2"))) inline __m256d tps_kernel(__m256d d2) {
+  const __m256i bits = _mm256_castpd_si256(d2);
+  const __m256d exponent_bits =
+      _mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64(bits, 52), _mm256_set1_epi64x(0x4330000000000000ll)));
+  __m256d exponent = _mm256_sub_pd(_mm256_sub_pd(exponent_bits, _mm256_set1_pd(kTwo52)), _mm256_set1_pd(1023.0));
+  __m256d m = _mm256_castsi256_pd(_mm256_or_si256(_mm256_and_si256(bits, _mm256_set1_epi64x(0x000FFFFFFFFFFFFFll)),
+                                                  _mm256_set1_epi64x(0x3FF0000000000000ll)));
+  const __m256d above = _mm256_cmp_pd(m, _mm256_set1_pd(kSqrt2), _CMP_GT_OQ);
+  m = _mm256_blendv_pd(m, _mm256_mul_pd(m, _mm256_set1_pd(0.5)), above);
+  exponent = _mm256_blendv_pd(exponent, _mm256_add_pd(exponent, _mm256_set1_pd(1.0)), above);
+  const __m256d one = _mm256_set1_pd(1.0);
+  const __m256d t = _mm256_div_pd(_mm256_sub_pd(m, one), _mm256_add_pd(m, one)), t2 = _mm256_mul_pd(t, t);
+  __m256d series = _mm256_set1_pd(kAtanhSeries[8]);
+  for (int k = 7; k >= 0; --k) series = _mm256_add_pd(_mm256_mul_pd(series, t2), _mm256_set1_pd(kAtanhSeries[k]));
+  const __m256d log = _mm256_add_pd(_mm256_mul_pd(exponent, _mm256_set1_pd(kLn2)), _mm256_mul_pd(t, series));
+  const __m256d normal = _mm256_cmp_pd(d2, _mm256_set1_pd(std::numeric_limits<double>::min()), _CMP_GE_OQ);
+  return _mm256_and_pd(_mm256_mul_pd(d2, log), normal);
+}
+
+__attribute__((target("avx2"))) void kernel_sum(const double* cx, const double* cy, const double* wx,
+                                                const double* wy, int count, double px, double py, double* sum) {
+  const __m256d x = _mm256_set1_pd(px), y = _mm256_set1_pd(py);
+  __m256d ax = _mm256_setzero_pd(), ay = _mm256_setzero_pd();
+  for (int i = 0; i < count; i += kKernelLanes) {
+    const __m256d dx = _mm256_sub_pd(x, _mm256_loadu_pd(cx + i)), dy = _mm256_sub_pd(y, _mm256_loadu_pd(cy + i));
+    const __m256d u = tps_kernel(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
+    ax = _mm256_add_pd(ax, _mm256_mul_pd(_mm256_loadu_pd(wx + i), u));
+    ay = _mm256_add_pd(ay, _mm256_mul_pd(_mm256_loadu_pd(wy + i), u));
+  }
+  const __m128d hx = _mm_add_pd(_mm256_castpd256_pd128(ax), _mm256_extractf128_pd(ax, 1));
+  const __m128d hy = _mm_add_pd(_mm256_castpd256_pd128(ay), _mm256_extractf128_pd(ay, 1));
+  sum[0] = _mm_cvtsd_f64(_mm_add_sd(hx, _mm_unpackhi_pd(hx, hx)));
+  sum[1] = _mm_cvtsd_f64(_mm_add_sd(hy, _mm_unpackhi_pd(hy, hy)));
+}
+}  // namespace avx2
+#endif
+
+using KernelSum = void (*)(const double*, const double*, const double*, const double*, int, double, double, double*);
+
+KernelSum kernel_sum() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx2_f16c()) return avx2::kernel_sum;
+#endif
+  return portable::kernel_sum;
 }
 
 }  // namespace
@@ -54,7 +145,7 @@ ThinPlateSpline::ThinPlateSpline(const Points& from, const Points& to, double re
 
   Eigen::MatrixXd system = Eigen::MatrixXd::Zero(n + 3, n + 3);
   for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = 0; j < n; ++j) system(i, j) = tps_kernel((centres_.row(i) - centres_.row(j)).squaredNorm());
+    for (Eigen::Index j = 0; j < n; ++j) system(i, j) = portable::tps_kernel((centres_.row(i) - centres_.row(j)).squaredNorm());
   system.topLeftCorner(n, n).diagonal().array() += regularization;
   system.topRightCorner(n, 3) = P;
   system.bottomLeftCorner(3, n) = P.transpose();
@@ -64,17 +155,45 @@ ThinPlateSpline::ThinPlateSpline(const Points& from, const Points& to, double re
   const Eigen::MatrixXd solution = system.colPivHouseholderQr().solve(rhs);
   weights_ = solution.topRows(n);
   affine_ = solution.bottomRows(3);
+  // Structure-of-arrays copies padded to whole lanes (zero weight: the padding adds exact zeros).
+  const size_t padded = size_t((n + kKernelLanes - 1) / kKernelLanes * kKernelLanes);
+  lanes_.assign(4 * padded, 0.0);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    lanes_[size_t(i)] = centres_(i, 0);
+    lanes_[padded + size_t(i)] = centres_(i, 1);
+    lanes_[2 * padded + size_t(i)] = weights_(i, 0);
+    lanes_[3 * padded + size_t(i)] = weights_(i, 1);
+  }
 }
 
 Eigen::Vector2d ThinPlateSpline::operator()(const Eigen::Vector2d& x) const {
   const Eigen::Vector2d p = (x - offset_) / scale_;
   Eigen::Vector2d value = affine_.row(0).transpose() + p.x() * affine_.row(1).transpose() +
                           p.y() * affine_.row(2).transpose();
-  for (Eigen::Index i = 0; i < centres_.rows(); ++i) {
-    const double dx = p.x() - centres_(i, 0), dy = p.y() - centres_(i, 1);
-    value += tps_kernel(dx * dx + dy * dy) * weights_.row(i).transpose();
+  static const KernelSum sum_kernel = kernel_sum();
+  const size_t padded = lanes_.size() / 4;
+  double sum[2];
+  sum_kernel(lanes_.data(), lanes_.data() + padded, lanes_.data() + 2 * padded, lanes_.data() + 3 * padded,
+             int(padded), p.x(), p.y(), sum);
+  return value + Eigen::Vector2d(sum[0], sum[1]);
+}
+
+void ThinPlateSpline::sum_terms(const std::vector<int>& subset, const Eigen::Vector2d* x, int count,
+                                Eigen::Vector2d* out) const {
+  static const KernelSum sum_kernel = kernel_sum();
+  const size_t padded = (subset.size() + kKernelLanes - 1) / kKernelLanes * kKernelLanes;
+  thread_local std::vector<double> lanes;
+  lanes.assign(4 * padded, 0.0);
+  for (size_t k = 0; k < subset.size(); ++k) {
+    const Eigen::Index i = subset[k];
+    lanes[k] = centres_(i, 0), lanes[padded + k] = centres_(i, 1);
+    lanes[2 * padded + k] = weights_(i, 0), lanes[3 * padded + k] = weights_(i, 1);
   }
-  return value;
+  for (int j = 0; j < count; ++j) {
+    const Eigen::Vector2d p = (x[j] - offset_) / scale_;
+    sum_kernel(lanes.data(), lanes.data() + padded, lanes.data() + 2 * padded, lanes.data() + 3 * padded, int(padded),
+               p.x(), p.y(), out[j].data());
+  }
 }
 
 Points ThinPlateSpline::operator()(const Points& x) const {
@@ -86,7 +205,6 @@ Points ThinPlateSpline::operator()(const Points& x) const {
 void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
               const WarpOptions& options, cv::Mat& map) {
   if (target_size.width < 1 || target_size.height < 1) throw InvalidArgument("warp: empty target size");
-  if (!(options.tolerance > 0)) throw InvalidArgument("warp: tolerance must be > 0");
   if (options.grid_step < 1 || options.grid_step > 64)
     throw InvalidArgument("warp: grid_step must be in [1, 64], got " + std::to_string(options.grid_step));
   Points target = target_points, source = source_points;
@@ -178,48 +296,82 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
       }
     }
   });
-  // The kernel's second derivative is singular (logarithmically) at the points, so near points with large
-  // weights the interpolation can be off by a pixel. Away from them the spline is analytic and the cubic
-  // interpolation error falls off fast, so only cells within kProbeRadius cells of a point are probed, at
-  // five places; cells that miss the exact spline by more than the tolerance are evaluated pixel by pixel.
-  constexpr int kProbeRadius = 2;
+  // The kernel's second derivative is singular (logarithmically) at the centres, so near a centre with a
+  // large weight the interpolation can be off by a pixel. The interpolation is linear and reproduces the
+  // affine part, so its error is the sum of each centre's own: f(x) - I[f](x) = Σ_i w_i (U_i(x) - I[U_i](x)).
+  // Away from its centre U_i is analytic and I[U_i] is exact to far below a pixel, so in every cell within
+  // kNearCells cells of a centre the terms of those near centres are corrected exactly — a cost of a few
+  // centres per pixel there instead of all of them, and no cell's error depends on a threshold.
+  // Centres closer than a cell are corrected together or not at all: close pairs (inner lips) carry large
+  // opposite weights whose interpolation errors cancel only as a pair.
+  constexpr int kNearCells = 3;
   const int cells_x = (target_size.width + step - 1) / step, cells_y = (target_size.height + step - 1) / step;
-  std::vector<int> near_points;
-  {
-    std::vector<char> marked(size_t(cells_x) * size_t(cells_y), 0);
-    for (Eigen::Index i = 0; i < target.rows(); ++i) {
-      const int cx = int(std::floor(target(i, 0) / step)), cy = int(std::floor(target(i, 1) / step));
-      for (int y = std::max(0, cy - kProbeRadius); y <= std::min(cells_y - 1, cy + kProbeRadius); ++y)
-        for (int x = std::max(0, cx - kProbeRadius); x <= std::min(cells_x - 1, cx + kProbeRadius); ++x)
-          marked[size_t(y) * size_t(cells_x) + size_t(x)] = 1;
-    }
-    for (size_t cell = 0; cell < marked.size(); ++cell)
-      if (marked[cell]) near_points.push_back(int(cell));
+  const Eigen::Index n = target.rows();
+  std::vector<Eigen::Index> group(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) group[size_t(i)] = i;
+  const auto root = [&](Eigen::Index i) {
+    while (group[size_t(i)] != i) i = group[size_t(i)] = group[size_t(group[size_t(i)])];
+    return i;
+  };
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = i + 1; j < n; ++j)
+      if ((target.row(i) - target.row(j)).norm() < step) group[size_t(root(j))] = root(i);
+  std::vector<std::vector<int>> members(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) members[size_t(root(i))].push_back(int(i));
+  std::vector<std::vector<int>> near_centres(size_t(cells_x) * size_t(cells_y));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double cx = std::floor(target(i, 0) / step), cy = std::floor(target(i, 1) / step);
+    if (!(std::abs(cx) < 1e6 && std::abs(cy) < 1e6)) continue;  // far outside the frame: no cell is near
+    const int g = int(root(i));
+    for (int y = std::max(0, int(cy) - kNearCells); y <= std::min(cells_y - 1, int(cy) + kNearCells); ++y)
+      for (int x = std::max(0, int(cx) - kNearCells); x <= std::min(cells_x - 1, int(cx) + kNearCells); ++x) {
+        const size_t cell = size_t(y) * size_t(cells_x) + size_t(x);
+        std::vector<int>& list = near_centres[cell];
+        if (std::find_if(list.begin(), list.end(), [&](int k) { return root(k) == g; }) != list.end()) continue;
+        list.insert(list.end(), members[size_t(g)].begin(), members[size_t(g)].end());
+      }
   }
-  cv::parallel_for_(cv::Range(0, int(near_points.size())), [&](const cv::Range& range) {
+  std::vector<int> corrected;
+  for (size_t cell = 0; cell < near_centres.size(); ++cell)
+    if (!near_centres[cell].empty()) corrected.push_back(int(cell));
+  cv::parallel_for_(cv::Range(0, int(corrected.size())), [&](const cv::Range& range) {
+    std::vector<Eigen::Vector2d> positions, exact;
     for (int index = range.start; index < range.end; ++index) {
-      const int cell = near_points[size_t(index)];
+      const int cell = corrected[size_t(index)];
+      const std::vector<int>& near = near_centres[size_t(cell)];
       const int x0 = (cell % cells_x) * step, y0 = (cell / cells_x) * step;
       const int x1 = std::min(x0 + step, target_size.width), y1 = std::min(y0 + step, target_size.height);
-      const int probes[5][2] = {{(x0 + x1) / 2, (y0 + y1) / 2}, {x0 + (x1 - x0) / 4, y0 + (y1 - y0) / 4},
-                                {x0 + 3 * (x1 - x0) / 4, y0 + (y1 - y0) / 4}, {x0 + (x1 - x0) / 4, y0 + 3 * (y1 - y0) / 4},
-                                {x0 + 3 * (x1 - x0) / 4, y0 + 3 * (y1 - y0) / 4}};
-      bool exact_enough = true;
-      for (const auto& probe : probes) {
-        const Eigen::Vector2d value = spline(Eigen::Vector2d(probe[0], probe[1]));
-        const cv::Vec2f approximate = map.at<cv::Vec2f>(probe[1], probe[0]);
-        if (std::abs(value.x() - approximate[0]) > options.tolerance ||
-            std::abs(value.y() - approximate[1]) > options.tolerance) {
-          exact_enough = false;
-          break;
+      // The near terms' sum at the 4 by 4 nodes every pixel of this cell interpolates from (interpolation is
+      // linear: I[Σ_near] = Σ_near I[U_i]), then at the cell's pixels.
+      int first_x, first_y;
+      double weights_x[4], weights_y[4];
+      taps(x0, first_x, weights_x);
+      taps(y0, first_y, weights_y);
+      Eigen::Vector2d nodes[16];
+      positions.clear();
+      for (int a = 0; a < 4; ++a)
+        for (int b = 0; b < 4; ++b)
+          positions.emplace_back(double(first_x + b - ring) * step, double(first_y + a - ring) * step);
+      spline.sum_terms(near, positions.data(), 16, nodes);
+      positions.clear();
+      for (int y = y0; y < y1; ++y)
+        for (int x = x0; x < x1; ++x) positions.emplace_back(x, y);
+      exact.resize(positions.size());
+      spline.sum_terms(near, positions.data(), int(positions.size()), exact.data());
+      for (int y = y0, j = 0; y < y1; ++y) {
+        taps(y, first_y, weights_y);
+        Eigen::Vector2d along_y[4];
+        for (int b = 0; b < 4; ++b)
+          along_y[b] = weights_y[0] * nodes[b] + weights_y[1] * nodes[4 + b] + weights_y[2] * nodes[8 + b] +
+                       weights_y[3] * nodes[12 + b];
+        cv::Vec2f* out = map.ptr<cv::Vec2f>(y);
+        for (int x = x0; x < x1; ++x, ++j) {
+          taps(x, first_x, weights_x);
+          const Eigen::Vector2d correction = exact[size_t(j)] - (weights_x[0] * along_y[0] + weights_x[1] * along_y[1] +
+                                                                  weights_x[2] * along_y[2] + weights_x[3] * along_y[3]);
+          out[x] = cv::Vec2f(float(out[x][0] + correction.x()), float(out[x][1] + correction.y()));
         }
       }
-      if (exact_enough) continue;
-      for (int y = y0; y < y1; ++y)
-        for (int x = x0; x < x1; ++x) {
-          const Eigen::Vector2d value = spline(Eigen::Vector2d(x, y));
-          map.at<cv::Vec2f>(y, x) = cv::Vec2f(float(value.x()), float(value.y()));
-        }
     }
   });
 }

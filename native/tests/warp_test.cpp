@@ -53,6 +53,31 @@ TEST(ThinPlateSpline, ReproducesAffineMapsEverywhere) {
   EXPECT_LT((spline(probes) - expected).cwiseAbs().maxCoeff(), 1e-6);
 }
 
+// The spline's own log (warp.cpp) against a textbook TPS: the dense system solved with std::log, evaluated
+// term by term (in kilopixels: in pixels the system is too badly conditioned for a plain LU).
+TEST(ThinPlateSpline, MatchesATextbookSolveWithTheStandardLog) {
+  const Points from = scattered_points(70, {1024, 1024}, 5) / 1000, to = jittered(from * 1000, 12, 6) / 1000;
+  const auto kernel = [](double r2) { return r2 > 0 ? r2 * std::log(r2) : 0.0; };
+  const Eigen::Index n = from.rows();
+  Eigen::MatrixXd system = Eigen::MatrixXd::Zero(n + 3, n + 3), rhs = Eigen::MatrixXd::Zero(n + 3, 2);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index j = 0; j < n; ++j) system(i, j) = kernel((from.row(i) - from.row(j)).squaredNorm());
+    system.block(i, n, 1, 3) << 1, from(i, 0), from(i, 1);
+    system.block(n, i, 3, 1) << 1, from(i, 0), from(i, 1);
+  }
+  rhs.topRows(n) = to;
+  const Eigen::MatrixXd solution = system.fullPivLu().solve(rhs);
+  const ThinPlateSpline spline(from, to);
+  const Points probes = (scattered_points(500, {1400, 1400}, 7).array() - 200) / 1000;
+  double worst = 0;
+  for (Eigen::Index p = 0; p < probes.rows(); ++p) {
+    Eigen::RowVector2d value = solution.row(n) + probes(p, 0) * solution.row(n + 1) + probes(p, 1) * solution.row(n + 2);
+    for (Eigen::Index i = 0; i < n; ++i) value += kernel((probes.row(p) - from.row(i)).squaredNorm()) * solution.row(i);
+    worst = std::max(worst, (spline(Eigen::Vector2d(probes.row(p).transpose())).transpose() - value).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst * 1000, 1e-7);  // pixels
+}
+
 TEST(ThinPlateSpline, RefusesDegeneratePointSets) {
   Points collinear(5, 2);
   for (int i = 0; i < 5; ++i) collinear.row(i) << i, 2 * i;

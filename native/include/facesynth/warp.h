@@ -2,7 +2,7 @@
 // and to post-warp synthesised faces to new feature points.
 //
 // Choice: a thin-plate spline (TPS) from target to source positions, evaluated on a coarse grid and
-// interpolated bicubically (exactly where that is not accurate enough), then one cv::remap with Lanczos-4. Why TPS:
+// interpolated bicubically (corrected exactly near the points), then one Lanczos-4 resampling. Why TPS:
 //   - it is C1 everywhere (a piecewise-affine Delaunay warp has derivative jumps on every triangle edge, which
 //     show as kinks in wrinkles crossing them), and it extrapolates smoothly beyond the landmark hull, so the
 //     forehead above the brows moves plausibly instead of being held by the nearest triangle;
@@ -35,6 +35,10 @@ class ThinPlateSpline {
   Eigen::Vector2d operator()(const Eigen::Vector2d& x) const;
   // f at many positions: M by 2 in, M by 2 out.
   Points operator()(const Points& x) const;
+  // The sum of the terms of some of the spline's points, Σ_{i in subset} w_i U(|x - from_i|) (f(x) is the
+  // affine part plus all N terms), at `count` positions x: warp_map corrects its grid interpolation with
+  // the terms of near points. subset: indices into from (0 .. N-1); x, out: count positions.
+  void sum_terms(const std::vector<int>& subset, const Eigen::Vector2d* x, int count, Eigen::Vector2d* out) const;
 
  private:
   Points centres_;                                    // N by 2, normalised coordinates
@@ -42,11 +46,11 @@ class ThinPlateSpline {
   Eigen::Matrix<double, 3, 2> affine_;                // rows: constant, x, y
   Eigen::Vector2d offset_;                            // normalisation: (x - offset) / scale
   double scale_;
+  std::vector<double> lanes_;  // centre x, centre y, weight x, weight y: 4 arrays padded to SIMD lanes
 };
 
 struct WarpOptions {
   int grid_step = 8;            // TPS evaluated every grid_step pixels, bicubically interpolated in between
-  double tolerance = 0.02;      // pixels: grid cells whose interpolation misses by more are evaluated exactly
   double regularization = 0.0;  // λ of the TPS
   double merge_distance = 0.0;  // pixels: close, strongly stretched pairs are merged first; 0 = off
   double merge_stretch = 3.0;   // the stretch factor beyond which close pairs merge (merge_close_points)
@@ -56,9 +60,10 @@ struct WarpOptions {
 // The backward map of the warp that moves `source_points` onto `target_points`: for each pixel x of the
 // target image (size `target_size`), the source image position f(x), with f the TPS from target to source
 // points (after merging pairs closer than options.merge_distance). target_points, source_points: N by 2
-// (same N). map: H by W, CV_32FC2 (x, y), as cv::remap takes. Grid cells found off by more than
-// options.tolerance at five probes are evaluated exactly; over real face warps the worst error measured is
-// below 0.1 pixel (warp_test). With options.fold_guard, a spline whose map folds (Jacobian determinant below
+// (same N). map: H by W, CV_32FC2 (x, y), as cv::remap takes. The spline is evaluated exactly at grid
+// nodes and interpolated bicubically in between; within 3 cells of a point, where its kernel's singular
+// curvature defeats the interpolation, the terms of the nearby points are corrected exactly (points closer
+// than a cell together). Over real face warps the worst error measured is 0.05 pixel (warp_test). With options.fold_guard, a spline whose map folds (Jacobian determinant below
 // 0.02 at a grid node: points crossing each other) is refitted with regularisation 1e-6, 1e-5, ... until it
 // does not — the points are then approximated, not hit; warps that do not fold are untouched.
 void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
