@@ -414,39 +414,43 @@ Taps lanczos_taps(float coordinate, int extent) {
   return {int(whole) - 3, lanczos_table()[size_t(phase)].data()};
 }
 
-// For each of `channels` planes, out[c] = Σ_k wx[k] Σ_r wy[r] base_c[r * step + k], in one fixed order of
-// IEEE operations: the rows accumulated in order, then the 8 products summed as ((0+4) + (2+6)) + ((1+5) +
-// (3+7)) — the order of the AVX2 reduction, so both builds agree to the bit.
+// For each of `channels` (1 to 4) planes, out[c] = Σ_k wx[k] Σ_r wy[r] base_c[r * step + k], in one fixed order
+// of IEEE operations: the 8 rows' products summed as a tree ((0+1) + (2+3)) + ((4+5) + (6+7)), then the 8
+// columns' the same way — the order of the AVX2 build (a tree keeps its dependency chains short), so both
+// builds agree to the bit.
+inline float tree_sum(const float v[8]) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
+
 void lanczos_portable(const float* const* bases, size_t step, int channels, const float* wx, const float* wy,
                       float* out) {
   for (int c = 0; c < channels; ++c) {
-    float acc[kLanczosTaps];
-    for (int k = 0; k < kLanczosTaps; ++k) acc[k] = wy[0] * bases[c][k];
-    for (int r = 1; r < kLanczosTaps; ++r)
-      for (int k = 0; k < kLanczosTaps; ++k) acc[k] = acc[k] + wy[r] * bases[c][size_t(r) * step + size_t(k)];
     float s[kLanczosTaps];
-    for (int k = 0; k < kLanczosTaps; ++k) s[k] = acc[k] * wx[k];
-    const float q0 = s[0] + s[4], q1 = s[1] + s[5], q2 = s[2] + s[6], q3 = s[3] + s[7];
-    out[c] = (q0 + q2) + (q1 + q3);
+    for (int k = 0; k < kLanczosTaps; ++k) {
+      float products[kLanczosTaps];
+      for (int r = 0; r < kLanczosTaps; ++r) products[r] = wy[r] * bases[c][size_t(r) * step + size_t(k)];
+      s[k] = tree_sum(products) * wx[k];
+    }
+    out[c] = tree_sum(s);
   }
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 __attribute__((target("avx2"))) void lanczos_avx2(const float* const* bases, size_t step, int channels,
                                                   const float* wx, const float* wy, float* out) {
-  __m256 weight_y[kLanczosTaps];
-  for (int r = 0; r < kLanczosTaps; ++r) weight_y[r] = _mm256_set1_ps(wy[r]);
   const __m256 weight_x = _mm256_loadu_ps(wx);
+  __m256 s[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
   for (int c = 0; c < channels; ++c) {
     const float* base = bases[c];
-    __m256 acc = _mm256_mul_ps(weight_y[0], _mm256_loadu_ps(base));
-    for (int r = 1; r < kLanczosTaps; ++r)
-      acc = _mm256_add_ps(acc, _mm256_mul_ps(weight_y[r], _mm256_loadu_ps(base + size_t(r) * step)));
-    const __m256 s = _mm256_mul_ps(acc, weight_x);
-    const __m128 q = _mm_add_ps(_mm256_castps256_ps128(s), _mm256_extractf128_ps(s, 1));
-    const __m128 h = _mm_add_ps(q, _mm_movehl_ps(q, q));
-    out[c] = _mm_cvtss_f32(_mm_add_ss(h, _mm_shuffle_ps(h, h, 1)));
+    __m256 p[kLanczosTaps];
+    for (int r = 0; r < kLanczosTaps; ++r) p[r] = _mm256_mul_ps(_mm256_set1_ps(wy[r]), _mm256_loadu_ps(base + size_t(r) * step));
+    const __m256 column = _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(p[0], p[1]), _mm256_add_ps(p[2], p[3])),
+                                        _mm256_add_ps(_mm256_add_ps(p[4], p[5]), _mm256_add_ps(p[6], p[7])));
+    s[c] = _mm256_mul_ps(column, weight_x);
   }
+  // All channels' 8-term sums at once: two rounds of pairwise adds within 128-bit halves, then the halves.
+  const __m256 pairs = _mm256_hadd_ps(_mm256_hadd_ps(s[0], s[1]), _mm256_hadd_ps(s[2], s[3]));
+  float sums[4];
+  _mm_storeu_ps(sums, _mm_add_ps(_mm256_castps256_ps128(pairs), _mm256_extractf128_ps(pairs, 1)));
+  for (int c = 0; c < channels; ++c) out[c] = sums[c];
 }
 #endif
 
@@ -455,6 +459,7 @@ using LanczosKernel = void (*)(const float* const*, size_t, int, const float*, c
 // Index i of an axis n long, mirrored about its end pixels (... 2 1 | 0 1 2 ... n-1 | n-2 ...).
 int reflect_101(int i, int n) {
   if (n == 1) return 0;
+  if (i >= -(n - 1) && i <= 2 * n - 2) return i < 0 ? -i : i < n ? i : 2 * n - 2 - i;  // within one mirror
   const int period = 2 * n - 2;
   i %= period;
   if (i < 0) i += period;
@@ -498,10 +503,13 @@ void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Ma
           continue;
         }
         // Taps outside the source mirror it (BORDER_REFLECT_101).
+        int columns[kLanczosTaps], rows[kLanczosTaps];
+        for (int k = 0; k < kLanczosTaps; ++k)
+          columns[k] = reflect_101(tx.first + k, width), rows[k] = reflect_101(ty.first + k, height);
         for (int c = 0; c < channels; ++c) {
           for (int r = 0; r < kLanczosTaps; ++r) {
-            const float* row = planes[size_t(c)].ptr<float>(reflect_101(ty.first + r, height));
-            for (int k = 0; k < kLanczosTaps; ++k) patch[c][r * kLanczosTaps + k] = row[reflect_101(tx.first + k, width)];
+            const float* row = planes[size_t(c)].ptr<float>(rows[r]);
+            for (int k = 0; k < kLanczosTaps; ++k) patch[c][r * kLanczosTaps + k] = row[columns[k]];
           }
           bases[c] = patch[c];
         }
