@@ -47,12 +47,14 @@ commands:
           [--orientations K] [--json]
       the offline stage: alignment, segmentation, pyramid layers and statistics, saved as MODEL.
   synthesize MODEL --points TARGET.pts -o OUT [--method multilayer|blendshape] [--threshold 0.65]
-          [--candidate-weight 0] [--bits 8|16|32] [--no-post-warp] [--json]
+          [--candidate-weight 0] [--blended-levels 3] [--restored-levels 2] [--bits 8|16|32]
+          [--no-post-warp] [--json]
       the expression at TARGET's points (image coordinates), in the neutral's size; OUT's format from its
       extension: .png (8-bit; 16-bit for 16-bit or float prototypes), .tif (16-bit; float for float
-      prototypes), .exr (float); --bits overrides.
+      prototypes), .exr (float); --bits overrides. --blended-levels 0 --restored-levels 0: the paper's
+      tile choice at every level (default: mid levels blended and energy-restored, synthesis.h).
   evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [--threshold 0.65] [--candidate-weight 0]
-           [--blended-levels 0] [--json]
+           [--blended-levels 3] [--restored-levels 2] [--json]
       leave-one-out: each non-neutral prototype synthesised from the others by both methods; writes
       report.json, report.md, <stem>.png montages and figures.png.
   info MODEL [--regions-image OUT.png] [--json]
@@ -343,6 +345,15 @@ int output_depth(const fs::path& target, int source_depth, const Arguments& args
   return CV_8U;
 }
 
+// The detail-synthesis options synthesize and evaluate share (synthesis.h).
+void read_detail_options(const Arguments& args, SynthesisOptions& options) {
+  options.threshold = args.get_double("--threshold", options.threshold);
+  options.candidate_weight = args.get_double("--candidate-weight", options.candidate_weight);
+  options.selection_smoothing = args.get_int("--selection-smoothing", options.selection_smoothing);
+  options.blended_levels = args.get_int("--blended-levels", options.blended_levels);
+  options.restored_levels = args.get_int("--restored-levels", options.restored_levels);
+}
+
 int run_synthesize(const Arguments& args) {
   if (args.positional.size() != 1) throw UsageError("synthesize needs exactly one MODEL");
   const auto points_path = args.get("--points");
@@ -352,8 +363,7 @@ int run_synthesize(const Arguments& args) {
   const std::string method = args.get("--method").value_or("multilayer");
   if (method == "blendshape") options.method = SynthesisMethod::blendshape;
   else if (method != "multilayer") throw UsageError("--method is multilayer or blendshape, got '" + method + "'");
-  options.threshold = args.get_double("--threshold", options.threshold);
-  options.candidate_weight = args.get_double("--candidate-weight", options.candidate_weight);
+  read_detail_options(args, options);
   options.post_warp = !args.has("--no-post-warp");
   check_destination(*out);
   const auto model = std::make_shared<const Model>(load_model(args.positional[0]));
@@ -388,10 +398,7 @@ int run_evaluate(const Arguments& args) {
   set_options.neutral = args.get("--neutral");
   const PrototypeSet set = load_prototype_set(args.positional[0], set_options);
   EvaluationOptions options;
-  options.synthesis.threshold = args.get_double("--threshold", options.synthesis.threshold);
-  options.synthesis.candidate_weight = args.get_double("--candidate-weight", options.synthesis.candidate_weight);
-  options.synthesis.selection_smoothing = args.get_int("--selection-smoothing", options.synthesis.selection_smoothing);
-  options.synthesis.blended_levels = args.get_int("--blended-levels", options.synthesis.blended_levels);
+  read_detail_options(args, options.synthesis);
   const auto results = evaluate_leave_one_out(set, options, progress_printer());
   write_evaluation_report(results, *out);
   if (args.has("--json")) std::cout << read_file(fs::path(*out) / "report.json", 1 << 24);
@@ -424,11 +431,12 @@ int main(int argc, char** argv) {
       return run_analyze(Arguments(argc, argv, 2, {"-o", "--neutral", "--regions", "--grid", "--levels", "--orientations"},
                                    {"--json"}));
     if (command == "synthesize")
-      return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight", "--bits"},
+      return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight", "--bits",
+                                                      "--selection-smoothing", "--blended-levels", "--restored-levels"},
                                       {"--no-post-warp", "--json"}));
     if (command == "evaluate")
       return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight", "--blended-levels",
-                                                    "--selection-smoothing"},
+                                                    "--selection-smoothing", "--restored-levels"},
                                       {"--json"}));
     if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));

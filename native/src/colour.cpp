@@ -10,7 +10,7 @@ cv::Mat luminance(const cv::Mat& image) {
   if (image.channels() != 3 || image.depth() != CV_32F)
     throw InvalidArgument("luminance: image must be float32 with 1 or 3 channels");
   cv::Mat y;
-  cv::transform(image, y, cv::Matx13f(0.2126f, 0.7152f, 0.0722f));
+  cv::transform(image, y, cv::Matx13f(kLuminanceWeights[0], kLuminanceWeights[1], kLuminanceWeights[2]));
   return y;
 }
 

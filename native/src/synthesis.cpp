@@ -1,4 +1,5 @@
 #include <facesynth/alignment.h>
+#include <facesynth/colour.h>
 #include <facesynth/errors.h>
 #include <facesynth/synthesis.h>
 
@@ -13,6 +14,9 @@
 
 namespace facesynth {
 namespace {
+
+// σ of the Gaussian, in cells, over which energy restoration (synthesis.h, step 4b) measures deviations.
+constexpr double kEnvelopeCells = 1.0;
 
 double smoothstep(double t) {
   t = std::clamp(t, 0.0, 1.0);
@@ -239,8 +243,66 @@ void add_picked_layer(const Model& m, int g, const std::vector<std::vector<Pick>
 struct Workspace {
   std::vector<std::vector<cv::Mat>> planes;  // [size index][channel]
   std::vector<std::vector<float>> weight_rows;  // [prototype]: weights along one row
-  cv::Mat weight, upsampled;
+  std::vector<cv::Mat> blend;                 // [channel]: a level's blend before its energy is restored
+  cv::Mat weight, upsampled, squared, gain;
 };
+
+// The luminance of a layer held as planes (1 or 3), squared, averaged over each of the G by G cells and
+// smoothed over kEnvelopeCells: G by G CV_32F. `squared` is scratch of the planes' size.
+cv::Mat cell_energy(const std::vector<cv::Mat>& planes, int G, cv::Mat& squared) {
+  squared.create(planes[0].size(), CV_32FC1);
+  for (int y = 0; y < squared.rows; ++y) {
+    float* out = squared.ptr<float>(y);
+    if (planes.size() == 1) {
+      const float* v = planes[0].ptr<float>(y);
+      for (int x = 0; x < squared.cols; ++x) out[x] = v[x] * v[x];
+    } else {
+      const float *r = planes[0].ptr<float>(y), *g = planes[1].ptr<float>(y), *b = planes[2].ptr<float>(y);
+      for (int x = 0; x < squared.cols; ++x) {
+        const float l = kLuminanceWeights[0] * r[x] + kLuminanceWeights[1] * g[x] + kLuminanceWeights[2] * b[x];
+        out[x] = l * l;
+      }
+    }
+  }
+  cv::Mat cells;
+  cv::resize(squared, cells, cv::Size(G, G), 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(cells, cells, cv::Size(0, 0), kEnvelopeCells, 0, cv::BORDER_REFLECT);
+  return cells;
+}
+
+// Step 4b of synthesis.h: planes += gain .* blend, the gain per cell the expected over the blend's deviation.
+// envelope: [cell][prototype] s_i(k) of this level; cell_feather: f_R at cell resolution (Synthesizer).
+void add_restored(const Model& m, const std::vector<float>& envelope, const std::vector<cv::Mat>& cell_feather,
+                  const Eigen::MatrixXd& w, double limit, Workspace& work, std::vector<cv::Mat>& planes) {
+  const int G = m.grid, regions = m.segmentation.region_count;
+  const size_t P = m.prototypes.size();
+  // Expected: Σ_i W_i(k) s_i(k), W_i the feathered region weights (the neutral outside the face).
+  cv::Mat expected = cv::Mat::zeros(G, G, CV_32F);
+  for (int k = 0; k < G * G; ++k) {
+    const float* s = envelope.data() + size_t(k) * P;
+    double sum = cell_feather[size_t(regions)].at<float>(k) * s[m.neutral_index];
+    for (int r = 0; r < regions; ++r) {
+      const double f = cell_feather[size_t(r)].at<float>(k);
+      if (f <= 0) continue;
+      for (size_t i = 0; i < P; ++i) sum += f * w(r, Eigen::Index(i)) * s[i];
+    }
+    expected.at<float>(k) = float(sum);
+  }
+  cv::Mat actual = cell_energy(work.blend, G, work.squared);
+  cv::sqrt(actual, actual);
+  // A floor keeps flat cells (background, both deviations near zero) at gain 1.
+  const double floor = 1e-2 * cv::mean(expected)[0] + 1e-12;
+  cv::Mat gain_cells(G, G, CV_32F);
+  for (int k = 0; k < G * G; ++k)
+    gain_cells.at<float>(k) = float(std::clamp((expected.at<float>(k) + floor) / (actual.at<float>(k) + floor), 1.0, limit));
+  cv::resize(gain_cells, work.gain, planes[0].size(), 0, 0, cv::INTER_LINEAR);
+  for (size_t c = 0; c < planes.size(); ++c)
+    for (int y = 0; y < work.gain.rows; ++y) {
+      const float *gain = work.gain.ptr<float>(y), *blend = work.blend[c].ptr<float>(y);
+      float* out = planes[c].ptr<float>(y);
+      for (int x = 0; x < work.gain.cols; ++x) out[x] += gain[x] * blend[x];
+    }
+}
 
 }  // namespace
 
@@ -292,6 +354,31 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
     }
     feather_.push_back(std::move(cropped));
   }
+  // Per level (not the high-pass residual or the lowpass), each prototype's deviation per cell, s_i(k), and
+  // the region maps at cell resolution: what energy restoration compares a blend with.
+  const int L = m.layout.layer_count();
+  envelope_.resize(size_t(L));
+  cv::Mat squared;
+  for (int g = 1; g < L - 1; ++g) {
+    envelope_[size_t(g)].resize(size_t(cells) * size_t(count));
+    for (int i = 0; i < count; ++i) {
+      std::vector<cv::Mat> planes(size_t(m.channels));
+      for (int c = 0; c < m.channels; ++c) m.prototypes[size_t(i)].layers[size_t(c * L + g)].convertTo(planes[size_t(c)], CV_32F);
+      cv::Mat energy = cell_energy(planes, m.grid, squared);
+      cv::sqrt(energy, energy);
+      for (int k = 0; k < cells; ++k) envelope_[size_t(g)][size_t(k) * size_t(count) + size_t(i)] = energy.at<float>(k);
+    }
+  }
+  cv::Mat cell_labels = m.segmentation.cell_labels.reshape(1, m.grid), total = cv::Mat::zeros(m.grid, m.grid, CV_32F);
+  for (int r = 0; r <= regions; ++r) {
+    cv::Mat indicator;
+    cv::compare(cell_labels, r < regions ? r : -1, indicator, cv::CMP_EQ);
+    indicator.convertTo(indicator, CV_32F, 1.0 / 255);
+    cv::GaussianBlur(indicator, indicator, cv::Size(0, 0), feather_cells, 0, cv::BORDER_REPLICATE);
+    total += indicator;
+    cell_feather_.push_back(indicator);
+  }
+  for (cv::Mat& map : cell_feather_) map /= total;
 }
 
 Eigen::MatrixXd Synthesizer::weights(const Points& points, const SynthesisOptions& options) const {
@@ -303,11 +390,28 @@ Eigen::MatrixXd Synthesizer::weights(const Points& points, const SynthesisOption
   const Points head_free = apply_similarity(fit_similarity(points, m.neutral_points), points);
   std::vector<Points> aligned;
   for (const ModelPrototype& p : m.prototypes) aligned.push_back(p.aligned_points);
-  return region_weights(head_free, aligned, m.segmentation.region_points, options.weights);
+  if (!(options.weight_floor >= 0 && options.weight_floor < 1))
+    throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
+  Eigen::MatrixXd w = region_weights(head_free, aligned, m.segmentation.region_points, options.weights);
+  for (Eigen::Index r = 0; r < w.rows(); ++r) {
+    // max(0, w - floor) renormalised; the largest weight is >= 1/m, so at least one survives unless all
+    // are within the floor of the largest — then the threshold is lowered to keep the largest's margin.
+    const double floor = std::min(options.weight_floor, 0.5 * w.row(r).maxCoeff());
+    const Eigen::RowVectorXd kept = (w.row(r).array() - floor).max(0.0);
+    w.row(r) = kept / kept.sum();
+  }
+  return w;
 }
 
 void Synthesizer::synthesize(const Points& points, const SynthesisOptions& options, cv::Mat& out) const {
   const Model& m = *model_;
+  if (options.blended_levels < 0 || options.restored_levels < 0)
+    throw InvalidArgument("synthesis: blended_levels and restored_levels must be >= 0");
+  if (!(options.restore_limit >= 1 && std::isfinite(options.restore_limit)))
+    throw InvalidArgument("synthesis: restore_limit must be a finite gain >= 1, got " + std::to_string(options.restore_limit));
+  // Counts beyond the model's levels mean all of them.
+  const int blended_levels = std::min(options.blended_levels, m.layout.levels);
+  const int restored_levels = std::min(options.restored_levels, blended_levels);
   const Eigen::MatrixXd w = weights(points, options);
   const int regions = m.segmentation.region_count, prototypes = int(m.prototypes.size());
   const int L = m.layout.layer_count(), C = m.channels;
@@ -320,11 +424,17 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
 
   for (int g = 0; g < L; ++g) {
     std::vector<cv::Mat>& planes = work.planes[size_t(size_index_[size_t(g)])];
-    const bool blend = g >= L - 1 - options.blended_levels || options.method == SynthesisMethod::blendshape;
+    const bool blend = g >= L - 1 - blended_levels || options.method == SynthesisMethod::blendshape;
     if (!blend) {
       add_picked_layer(m, g, cell_picks(m, sigma_, w, g, options), work.weight_rows, planes);
       continue;
     }
+    const bool restore = options.method == SynthesisMethod::multilayer && g < L - 1 - blended_levels + restored_levels;
+    if (restore) {
+      work.blend.resize(size_t(C));
+      for (cv::Mat& plane : work.blend) plane.create(planes[0].size(), CV_32FC1), plane.setTo(0);
+    }
+    std::vector<cv::Mat>& into = restore ? work.blend : planes;
     // Blended (eq. 9): W_i(x) = Σ_R f_R(x) w_i^R, plus the neutral outside the face, over the box it covers.
     const std::vector<FeatherMap>& feather = feather_[size_t(size_index_[size_t(g)])];
     const auto coefficient = [&](int r, int i) { return r < regions ? w(r, i) : (i == m.neutral_index ? 1.0 : 0.0); };
@@ -343,11 +453,12 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
       for (int c = 0; c < C; ++c) {
         const cv::Mat& layer = m.prototypes[size_t(i)].layers[size_t(c * L + g)];
         for (int y = box.y; y < box.y + box.height; ++y)
-          loops().add_weighted(planes[size_t(c)].ptr<float>(y) + box.x, half_row(layer, y) + box.x,
+          loops().add_weighted(into[size_t(c)].ptr<float>(y) + box.x, half_row(layer, y) + box.x,
                                work.weight.ptr<float>(y) + box.x, box.width,
                                y + 1 < box.y + box.height ? half_row(layer, y + 1) + box.x : nullptr);
       }
     }
+    if (restore) add_restored(m, envelope_[size_t(g)], cell_feather_, w, options.restore_limit, work, planes);
   }
 
   // The collapse, from the smallest layer size up: each partial sum is 2x oversampled, so a short

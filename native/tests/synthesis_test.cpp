@@ -173,5 +173,65 @@ TEST(Synthesis, RefusesBadPoints) {
   EXPECT_THROW(synthesizer().synthesize(bad, {}, out), InvalidArgument);
 }
 
+TEST(Synthesis, RefusesBadOptions) {
+  const Model& model = *shared_model();
+  cv::Mat out;
+  const auto with = [](auto change) {
+    SynthesisOptions options;
+    change(options);
+    return options;
+  };
+  EXPECT_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.blended_levels = -1; }), out), InvalidArgument);
+  EXPECT_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.restored_levels = -1; }), out), InvalidArgument);
+  EXPECT_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.restore_limit = 0.5; }), out), InvalidArgument);
+  EXPECT_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.weight_floor = 1.0; }), out), InvalidArgument);
+  EXPECT_NO_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.blended_levels = 99; }), out));
+}
+
+// Step 4b: halfway between two expressions a plain blend of the mid levels loses contrast; restoration
+// gives it back, by at most restore_limit in deviation, and leaves a prototype at its own points alone.
+TEST(Synthesis, EnergyRestorationGivesBackTheContrastABlendLoses) {
+  const Model& model = *shared_model();
+  SynthesisOptions restored, plain;
+  plain.restored_levels = 0;
+  restored.post_warp = plain.post_warp = false;
+  for (size_t a = 0; a < 3; ++a) {
+    const Points halfway = 0.5 * (model.prototypes[a].points + model.prototypes[a + 1].points);
+    cv::Mat with, without;
+    synthesizer().synthesize(halfway, restored, with);
+    synthesizer().synthesize(halfway, plain, without);
+    const double ratio = detail_energy(with, model.face_mask) / detail_energy(without, model.face_mask);
+    RecordProperty("restored_energy_ratio_" + std::to_string(a), std::to_string(ratio));
+    EXPECT_GT(ratio, 1.1) << "prototypes " << a << " and " << a + 1;
+    EXPECT_LT(ratio, restored.restore_limit * restored.restore_limit);
+  }
+  const Points& own = model.prototypes[2].points;
+  cv::Mat with, without;
+  synthesizer().synthesize(own, restored, with);
+  synthesizer().synthesize(own, plain, without);
+  EXPECT_LT(mean_abs_difference(with, without, model.face_mask), 2e-3);
+}
+
+// Step 2: the soft threshold leaves convex weights, drops the ones within the floor, and is continuous.
+TEST(Synthesis, WeightFloorKeepsConvexContinuousWeights) {
+  const Model& model = *shared_model();
+  const Points& a = model.prototypes[1].points;
+  const Points& b = model.prototypes[3].points;
+  SynthesisOptions raw;
+  raw.weight_floor = 0;
+  Eigen::MatrixXd previous;
+  for (int step = 0; step <= 200; ++step) {
+    const Points points = (1 - step / 200.0) * a + (step / 200.0) * b;
+    const Eigen::MatrixXd w = synthesizer().weights(points), unfloored = synthesizer().weights(points, raw);
+    ASSERT_LT((w.rowwise().sum().array() - 1).abs().maxCoeff(), 1e-12);
+    ASSERT_GE(w.minCoeff(), 0.0);
+    for (Eigen::Index r = 0; r < w.rows(); ++r)
+      for (Eigen::Index i = 0; i < w.cols(); ++i)
+        if (unfloored(r, i) <= 0.02 && unfloored(r, i) < 0.5 * unfloored.row(r).maxCoeff()) ASSERT_EQ(w(r, i), 0.0);
+    if (step > 0) EXPECT_LT((w - previous).cwiseAbs().maxCoeff(), 0.05) << "step " << step;
+    previous = w;
+  }
+}
+
 }  // namespace
 }  // namespace facesynth

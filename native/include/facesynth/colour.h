@@ -5,6 +5,9 @@
 
 namespace facesynth {
 
+// Rec. 709 luminance weights of R, G, B.
+inline constexpr float kLuminanceWeights[3] = {0.2126f, 0.7152f, 0.0722f};
+
 // Luminance of an H by W by C image (C = 1: itself; C = 3: Rec. 709 weights), CV_32FC1.
 cv::Mat luminance(const cv::Mat& image);
 

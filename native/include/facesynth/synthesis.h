@@ -1,7 +1,11 @@
 // Online synthesis (paper §4.2-4.5, Fig. 1 right): new feature points in, the expression image out.
 //
 //   1. Head motion: a similarity fit of the new points to the neutral's removes it; the rest is expression.
-//   2. Weights: per region, eq. (10) (region_weights.h).
+//   2. Weights: per region, eq. (10) (region_weights.h), then soft-thresholded, w_i' ∝ max(0, w_i − floor)
+//      with floor `weight_floor` (0.02): the regulariser that makes eq. 10 unique leaves many weights of a
+//      percent or less, each costing a full pass over a prototype's layers when blending; the soft
+//      threshold (unlike a hard one) keeps the weights continuous in the points (the floor is capped at
+//      half the region's largest weight, so that one always survives).
 //   3. Lowest band (the lowpass layer, model.h): blended per pixel with W_i(x) = Σ_R f_R(x) w_i^R, where f_R
 //      are the region maps feathered by a Gaussian of `feather_cells` cells and normalised to sum to one,
 //      so region borders never show (eq. 9).
@@ -21,6 +25,19 @@
 //      the same prototype unless the match clearly differs. Per-cell choices spliced misaligned strong edges
 //      (a nose ridge on 3-D scans) into visible steps; averaged, the splices are rare (leave-one-out on
 //      yalefaces subject01: detail ratio 0.85 -> 0.89, SSIM and blurred SSIM within 0.002).
+//   4b. Energy-restored blending of mid levels (not in the paper; the default): the pyramid's coarsest
+//      `blended_levels` levels are blended like the lowpass instead of picked, and the finest
+//      `restored_levels` of those are then scaled, per face cell, up to the deviation eq. 11 expects,
+//      gain(k) = clamp(Sigma(k) / σ_blend(k), 1, restore_limit), with Sigma(k) = Σ_i w_i^R s_i(k) and s_i
+//      the RMS of prototype i's level (luminance) — both smoothed over a Gaussian of one cell, the gain
+//      interpolated bilinearly between cell centres and applied to every channel. Why: any detail that is not
+//      aligned with the truth lowers SSIM (its structure term falls with the added uncorrelated variance),
+//      and tiles picked from other expressions are exactly that at the mid levels, where the shading of
+//      folds lives; a blend keeps what the prototypes share, and the gain gives back the contrast averaging
+//      took. The high-pass residual (pores, fine creases) stays picked by eq. 12. Leave-one-out on yalefaces
+//      01/02/05 (SSIM gap to blend shape / blurred SSIM difference / detail ratio): the paper's setting
+//      (blended_levels 0) 0.028-0.031 / -0.011..-0.014 / 0.86-0.91; the default 0.011-0.015 /
+//      -0.001..-0.003 / 0.85-0.89. The paper's setting: blended_levels = 0.
 //   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry and the
 //      result is post-warped to the new points with the alignment's warp (warp.h), head pose included,
 //      resampled once with Lanczos-4.
@@ -48,8 +65,12 @@ struct SynthesisOptions {
   double selection_softness = 0.005; // softmin temperature of the σ match (relative σ distance)
   double candidate_weight = 0.0;     // σ-match candidates: prototypes with w_i >= this times the largest w
   int selection_smoothing = 2;       // σ distances averaged over cells this close (0: per cell, the paper)
-  int blended_levels = 0;            // coarsest band levels blended like the lowpass (paper: 0)
+  int blended_levels = 3;            // coarsest band levels blended like the lowpass (paper: 0; more than
+                                     // the model's levels: all)
+  int restored_levels = 2;           // of those, the finest this many energy-restored (step 4b; more: all)
+  double restore_limit = 2.0;        // largest gain of the energy restoration (>= 1)
   bool post_warp = true;             // false: the expression texture in the neutral geometry (paper Fig. 7)
+  double weight_floor = 0.02;         // soft threshold of the region weights (step 2), in [0, 1)
   RegionWeightOptions weights;
 };
 
@@ -60,7 +81,7 @@ class Synthesizer {
 
   const Model& model() const { return *model_; }
 
-  // Region weights for `points` (N by 2, image coordinates): R by m.
+  // Region weights synthesis uses for `points` (N by 2, image coordinates), steps 1-2: R by m.
   Eigen::MatrixXd weights(const Points& points, const SynthesisOptions& options = {}) const;
 
   // The expression at `points` (N by 2, image coordinates, the model's point layout): out is H by W by C
@@ -78,6 +99,8 @@ class Synthesizer {
   std::vector<cv::Size> sizes_;                   // the distinct layer sizes, smallest first
   std::vector<int> size_index_;                   // [layer]: its index in sizes_
   std::vector<std::vector<FeatherMap>> feather_;  // [size][region + 1]: f_R; the last is outside the face
+  std::vector<std::vector<float>> envelope_;      // [layer][cell * P + prototype]: s_i(k), levels only
+  std::vector<cv::Mat> cell_feather_;             // [region + 1]: f_R at cell resolution, G by G CV_32F
 };
 
 }  // namespace facesynth
