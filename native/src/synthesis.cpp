@@ -120,12 +120,14 @@ struct AxisPlan {
   std::vector<float> ramp;
 };
 
-AxisPlan axis_plan(int pixels, int cells) {
+// tiles: the C1 cross-fade of picked tiles (cell_ramp); otherwise linear, for weights that are themselves
+// smooth across cells (feathered region weights), so they are interpolated without plateaus.
+AxisPlan axis_plan(int pixels, int cells, bool tiles) {
   AxisPlan plan{std::vector<int>(size_t(pixels)), std::vector<float>(size_t(pixels))};
   for (int x = 0; x < pixels; ++x) {
     const double u = (x + 0.5) * cells / pixels - 0.5;
     plan.cell[size_t(x)] = std::clamp(int(std::floor(u)), 0, cells - 1);
-    plan.ramp[size_t(x)] = float(cell_ramp(u, cells));
+    plan.ramp[size_t(x)] = float(tiles ? cell_ramp(u, cells) : (u <= 0 || u >= cells - 1 ? 0.0 : u - std::floor(u)));
   }
   return plan;
 }
@@ -175,133 +177,186 @@ const Loops& loops() {
 
 const cv::float16_t* half_row(const cv::Mat& layer, int y) { return layer.ptr<cv::float16_t>(y); }
 
-// planes[c] += Σ_i W_i(x) layer_{i,c}(x) for high layer g, with W_i the bilinear C1 cross-fade of the cells'
-// picks. Per row, each run of pixels between two cell centres takes the (usually one or two) prototypes
-// its four surrounding cells picked; each prototype's weights along the row are gathered first, so its
-// layer is read in one long vectorised pass per row and channel, and the other prototypes cost nothing.
-void add_picked_layer(const Model& m, int g, const std::vector<std::vector<Pick>>& picks,
-                      std::vector<std::vector<float>>& weight_rows, std::vector<cv::Mat>& planes) {
-  const cv::Size size = m.layout.layer_size(g);
-  const int G = m.grid, L = m.layout.layer_count(), prototypes = int(m.prototypes.size());
-  const AxisPlan rows = axis_plan(size.height, G), columns = axis_plan(size.width, G);
-  weight_rows.resize(size_t(prototypes));
-  for (auto& row : weight_rows) row.resize(size_t(size.width));
-  std::vector<float> a(static_cast<size_t>(prototypes)), b(static_cast<size_t>(prototypes));
-  std::vector<int> span_begin(static_cast<size_t>(prototypes)), span_end(static_cast<size_t>(prototypes));
-  std::vector<int> in_run, in_row;
-  std::vector<bool> seen_in_run(static_cast<size_t>(prototypes)), seen_in_row(static_cast<size_t>(prototypes));
-  const auto add = [&](const std::vector<Pick>& cell, float weight, std::vector<float>& side) {
-    if (weight == 0) return;
-    for (const Pick& p : cell) {
-      if (!seen_in_run[size_t(p.prototype)]) seen_in_run[size_t(p.prototype)] = true, in_run.push_back(p.prototype);
-      side[size_t(p.prototype)] += weight * p.weight;
-    }
-  };
-  for (int y = 0; y < size.height; ++y) {
-    const int r0 = rows.cell[size_t(y)], r1 = std::min(r0 + 1, G - 1);
-    const float ty = rows.ramp[size_t(y)];
-    in_row.clear();
-    for (int x0 = 0; x0 < size.width;) {
-      const int c0 = columns.cell[size_t(x0)], c1 = std::min(c0 + 1, G - 1);
+// Per grid cell, the prototypes a layer takes there and their weights: for a picked layer its tiles, for a
+// blended one the feathered region weights W_i(k) (times the energy gain when restored).
+using CellWeights = std::vector<std::vector<Pick>>;
+
+// What one row of WeightedLayer needs besides its layer, reused across layers and rows by one thread.
+struct RowScratch {
+  std::vector<std::vector<float>> weight_rows;  // [prototype]: weights along one row
+  std::vector<float> a, b;
+  std::vector<int> span_begin, span_end, in_run, in_row;
+  std::vector<char> seen_in_run, seen_in_row;
+};
+
+// planes[c] += Σ_i W_i(x) layer_{i,c}(x) for layer g, one row at a time (so the rows of all layers of one
+// size are added while the row is in cache), with W_i the interpolation of the per-cell weights between
+// cell centres (C1 cross-fade for tiles, linear for blends). Per row, each run of pixels between two cell
+// centres takes the (usually one to three) prototypes its four surrounding cells use; each prototype's
+// weights along the row are gathered first, so its layer is read in one long vectorised pass per row and
+// channel, and the other prototypes cost nothing.
+class WeightedLayer {
+ public:
+  WeightedLayer(const Model& m, int g, const CellWeights& cells, bool tiles)
+      : m_(m), g_(g), cells_(cells), size_(m.layout.layer_size(g)), rows_(axis_plan(size_.height, m.grid, tiles)),
+        columns_(axis_plan(size_.width, m.grid, tiles)) {}
+
+  void add_row(int y, RowScratch& s, std::vector<cv::Mat>& planes) const {
+    const int G = m_.grid, L = m_.layout.layer_count();
+    const size_t P = m_.prototypes.size();
+    s.weight_rows.resize(P);
+    for (auto& row : s.weight_rows) row.resize(size_t(size_.width));
+    s.a.resize(P), s.b.resize(P), s.span_begin.resize(P), s.span_end.resize(P);
+    s.seen_in_run.resize(P), s.seen_in_row.resize(P);
+    const auto add = [&](const std::vector<Pick>& cell, float weight, std::vector<float>& side) {
+      if (weight == 0) return;
+      for (const Pick& p : cell) {
+        if (!s.seen_in_run[size_t(p.prototype)]) s.seen_in_run[size_t(p.prototype)] = 1, s.in_run.push_back(p.prototype);
+        side[size_t(p.prototype)] += weight * p.weight;
+      }
+    };
+    const int r0 = rows_.cell[size_t(y)], r1 = std::min(r0 + 1, G - 1);
+    const float ty = rows_.ramp[size_t(y)];
+    s.in_row.clear();
+    for (int x0 = 0; x0 < size_.width;) {
+      const int c0 = columns_.cell[size_t(x0)], c1 = std::min(c0 + 1, G - 1);
       int x1 = x0;
-      while (x1 < size.width && columns.cell[size_t(x1)] == c0) ++x1;
-      in_run.clear();
-      add(picks[size_t(r0 * G + c0)], 1 - ty, a);
-      add(picks[size_t(r1 * G + c0)], ty, a);
-      add(picks[size_t(r0 * G + c1)], 1 - ty, b);
-      add(picks[size_t(r1 * G + c1)], ty, b);
-      for (int i : in_run) {
-        float* weight = weight_rows[size_t(i)].data();
-        if (!seen_in_row[size_t(i)]) {
-          seen_in_row[size_t(i)] = true, in_row.push_back(i), span_begin[size_t(i)] = x0;
+      while (x1 < size_.width && columns_.cell[size_t(x1)] == c0) ++x1;
+      s.in_run.clear();
+      add(cells_[size_t(r0 * G + c0)], 1 - ty, s.a);
+      add(cells_[size_t(r1 * G + c0)], ty, s.a);
+      add(cells_[size_t(r0 * G + c1)], 1 - ty, s.b);
+      add(cells_[size_t(r1 * G + c1)], ty, s.b);
+      for (int i : s.in_run) {
+        float* weight = s.weight_rows[size_t(i)].data();
+        if (!s.seen_in_row[size_t(i)]) {
+          s.seen_in_row[size_t(i)] = 1, s.in_row.push_back(i), s.span_begin[size_t(i)] = x0;
         } else {
-          std::fill(weight + span_end[size_t(i)], weight + x0, 0.0f);  // runs in between without it
+          std::fill(weight + s.span_end[size_t(i)], weight + x0, 0.0f);  // runs in between without it
         }
-        const float slope = b[size_t(i)] - a[size_t(i)];
-        for (int x = x0; x < x1; ++x) weight[x] = a[size_t(i)] + slope * columns.ramp[size_t(x)];
-        span_end[size_t(i)] = x1;
-        a[size_t(i)] = b[size_t(i)] = 0;
-        seen_in_run[size_t(i)] = false;
+        const float slope = s.b[size_t(i)] - s.a[size_t(i)];
+        for (int x = x0; x < x1; ++x) weight[x] = s.a[size_t(i)] + slope * columns_.ramp[size_t(x)];
+        s.span_end[size_t(i)] = x1;
+        s.a[size_t(i)] = s.b[size_t(i)] = 0;
+        s.seen_in_run[size_t(i)] = 0;
       }
       x0 = x1;
     }
-    for (int i : in_row) {
-      const int begin = span_begin[size_t(i)], count = span_end[size_t(i)] - begin;
-      for (int c = 0; c < m.channels; ++c)
-      {
-        const cv::Mat& layer = m.prototypes[size_t(i)].layers[size_t(c * L + g)];
+    for (int i : s.in_row) {
+      const int begin = s.span_begin[size_t(i)], count = s.span_end[size_t(i)] - begin;
+      for (int c = 0; c < m_.channels; ++c) {
+        const cv::Mat& layer = m_.prototypes[size_t(i)].layers[size_t(c * L + g_)];
         loops().add_weighted(planes[size_t(c)].ptr<float>(y) + begin, half_row(layer, y) + begin,
-                             weight_rows[size_t(i)].data() + begin, count,
-                             y + 1 < size.height ? half_row(layer, y + 1) + begin : nullptr);
+                             s.weight_rows[size_t(i)].data() + begin, count,
+                             y + 1 < size_.height ? half_row(layer, y + 1) + begin : nullptr);
       }
-      seen_in_row[size_t(i)] = false;
+      s.seen_in_row[size_t(i)] = 0;
     }
+  }
+
+ private:
+  const Model& m_;
+  const int g_;
+  const CellWeights& cells_;
+  const cv::Size size_;
+  const AxisPlan rows_, columns_;
+};
+
+// The feathered region weights per cell, W_i(k) = Σ_R f_R(k) w_i^R plus the neutral outside the face
+// (f: Synthesizer::cell_feather_), without the ones below 1e-4 (then renormalised to sum to one).
+CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feather, const Eigen::MatrixXd& w) {
+  const int G = m.grid, regions = m.segmentation.region_count;
+  const size_t P = m.prototypes.size();
+  CellWeights cells(size_t(G * G));
+  std::vector<double> mix(P);
+  for (int k = 0; k < G * G; ++k) {
+    std::fill(mix.begin(), mix.end(), 0.0);
+    mix[size_t(m.neutral_index)] = cell_feather[size_t(regions)].at<float>(k);
+    for (int r = 0; r < regions; ++r) {
+      const double f = cell_feather[size_t(r)].at<float>(k);
+      if (f > 0)
+        for (size_t i = 0; i < P; ++i) mix[i] += f * w(r, Eigen::Index(i));
+    }
+    double kept = 0;
+    for (size_t i = 0; i < P; ++i)
+      if (mix[i] >= 1e-4) kept += mix[i];
+    for (size_t i = 0; i < P; ++i)
+      if (mix[i] >= 1e-4) cells[size_t(k)].push_back({int(i), float(mix[i] / kept)});
+  }
+  return cells;
+}
+
+// Step 4b of synthesis.h: each cell's blend weights scaled by gain(k) = clamp(Sigma(k) / σ_blend(k), 1,
+// limit). covariance: [cell][packed i <= j] the smoothed cell covariances of the prototypes' luminance
+// layers (Synthesizer::covariance_), so σ_blend² = Σ_ab W_a W_b C_ab without touching a pixel.
+void restore_energy(const std::vector<float>& covariance, size_t P, double limit, CellWeights& cells) {
+  const size_t pairs = P * (P + 1) / 2;
+  const auto index = [P](size_t i, size_t j) { return i <= j ? i * P - i * (i - 1) / 2 + (j - i) : j * P - j * (j - 1) / 2 + (i - j); };
+  std::vector<double> expected(cells.size()), actual(cells.size());
+  double mean_expected = 0;
+  for (size_t k = 0; k < cells.size(); ++k) {
+    const float* c = covariance.data() + k * pairs;
+    double variance = 0, sigma = 0;
+    for (const Pick& a : cells[k]) {
+      sigma += a.weight * std::sqrt(std::max(0.0f, c[index(size_t(a.prototype), size_t(a.prototype))]));
+      for (const Pick& b : cells[k]) variance += double(a.weight) * b.weight * c[index(size_t(a.prototype), size_t(b.prototype))];
+    }
+    expected[k] = sigma, actual[k] = std::sqrt(std::max(0.0, variance));
+    mean_expected += sigma / double(cells.size());
+  }
+  // A floor keeps flat cells (background: both deviations near zero) at gain 1.
+  const double floor = 1e-2 * mean_expected + 1e-12;
+  for (size_t k = 0; k < cells.size(); ++k) {
+    const float gain = float(std::clamp((expected[k] + floor) / (actual[k] + floor), 1.0, limit));
+    for (Pick& p : cells[k]) p.weight *= gain;
   }
 }
 
 // Scratch buffers one thread reuses from call to call (a model's sizes rarely change between calls).
 struct Workspace {
   std::vector<std::vector<cv::Mat>> planes;  // [size index][channel]
-  std::vector<std::vector<float>> weight_rows;  // [prototype]: weights along one row
-  std::vector<cv::Mat> blend;                 // [channel]: a level's blend before its energy is restored
-  cv::Mat weight, upsampled, squared, gain;
+  RowScratch rows;
+  cv::Mat upsampled;
 };
 
-// The luminance of a layer held as planes (1 or 3), squared, averaged over each of the G by G cells and
-// smoothed over kEnvelopeCells: G by G CV_32F. `squared` is scratch of the planes' size.
-cv::Mat cell_energy(const std::vector<cv::Mat>& planes, int G, cv::Mat& squared) {
-  squared.create(planes[0].size(), CV_32FC1);
-  for (int y = 0; y < squared.rows; ++y) {
-    float* out = squared.ptr<float>(y);
-    if (planes.size() == 1) {
-      const float* v = planes[0].ptr<float>(y);
-      for (int x = 0; x < squared.cols; ++x) out[x] = v[x] * v[x];
-    } else {
-      const float *r = planes[0].ptr<float>(y), *g = planes[1].ptr<float>(y), *b = planes[2].ptr<float>(y);
-      for (int x = 0; x < squared.cols; ++x) {
-        const float l = kLuminanceWeights[0] * r[x] + kLuminanceWeights[1] * g[x] + kLuminanceWeights[2] * b[x];
-        out[x] = l * l;
+// The smoothed cell covariances of the prototypes' luminance in layer g: [cell][packed pair i <= j],
+// E_k[l_i l_j] averaged over each cell's pixels, then smoothed over the cell grid by a Gaussian of
+// kEnvelopeCells (the layers are band-pass: their means are near zero, so these are covariances).
+std::vector<float> cell_covariances(const Model& m, int g) {
+  const int G = m.grid, L = m.layout.layer_count(), P = int(m.prototypes.size());
+  const cv::Size size = m.layout.layer_size(g);
+  const size_t pairs = size_t(P) * size_t(P + 1) / 2;
+  std::vector<Eigen::MatrixXf> sums(size_t(G * G), Eigen::MatrixXf::Zero(P, P));
+  std::vector<int> counts(size_t(G * G), 0);
+  Eigen::MatrixXf row(P, size.width);  // luminance of every prototype along one row
+  for (int y = 0; y < size.height; ++y) {
+    row.setZero();
+    for (int i = 0; i < P; ++i)
+      for (int c = 0; c < m.channels; ++c) {
+        const cv::float16_t* v = m.prototypes[size_t(i)].layers[size_t(c * L + g)].ptr<cv::float16_t>(y);
+        const float weight = m.channels == 1 ? 1.0f : kLuminanceWeights[c];
+        for (int x = 0; x < size.width; ++x) row(i, x) += weight * float(v[x]);
       }
+    const int cy = std::min(G - 1, int((y + 0.5) * G / size.height));
+    for (int x0 = 0; x0 < size.width;) {
+      const int cx = std::min(G - 1, int((x0 + 0.5) * G / size.width));
+      int x1 = x0;
+      while (x1 < size.width && std::min(G - 1, int((x1 + 0.5) * G / size.width)) == cx) ++x1;
+      const auto block = row.middleCols(x0, x1 - x0);
+      sums[size_t(cy * G + cx)].noalias() += block * block.transpose();
+      counts[size_t(cy * G + cx)] += x1 - x0;
+      x0 = x1;
     }
   }
-  cv::Mat cells;
-  cv::resize(squared, cells, cv::Size(G, G), 0, 0, cv::INTER_AREA);
-  cv::GaussianBlur(cells, cells, cv::Size(0, 0), kEnvelopeCells, 0, cv::BORDER_REFLECT);
-  return cells;
-}
-
-// Step 4b of synthesis.h: planes += gain .* blend, the gain per cell the expected over the blend's deviation.
-// envelope: [cell][prototype] s_i(k) of this level; cell_feather: f_R at cell resolution (Synthesizer).
-void add_restored(const Model& m, const std::vector<float>& envelope, const std::vector<cv::Mat>& cell_feather,
-                  const Eigen::MatrixXd& w, double limit, Workspace& work, std::vector<cv::Mat>& planes) {
-  const int G = m.grid, regions = m.segmentation.region_count;
-  const size_t P = m.prototypes.size();
-  // Expected: Σ_i W_i(k) s_i(k), W_i the feathered region weights (the neutral outside the face).
-  cv::Mat expected = cv::Mat::zeros(G, G, CV_32F);
-  for (int k = 0; k < G * G; ++k) {
-    const float* s = envelope.data() + size_t(k) * P;
-    double sum = cell_feather[size_t(regions)].at<float>(k) * s[m.neutral_index];
-    for (int r = 0; r < regions; ++r) {
-      const double f = cell_feather[size_t(r)].at<float>(k);
-      if (f <= 0) continue;
-      for (size_t i = 0; i < P; ++i) sum += f * w(r, Eigen::Index(i)) * s[i];
+  std::vector<float> covariance(size_t(G * G) * pairs);
+  cv::Mat plane(G, G, CV_32F);
+  for (int i = 0, pair = 0; i < P; ++i)
+    for (int j = i; j < P; ++j, ++pair) {
+      for (int k = 0; k < G * G; ++k) plane.at<float>(k) = sums[size_t(k)](i, j) / float(std::max(1, counts[size_t(k)]));
+      cv::GaussianBlur(plane, plane, cv::Size(0, 0), kEnvelopeCells, 0, cv::BORDER_REFLECT);
+      for (int k = 0; k < G * G; ++k) covariance[size_t(k) * pairs + size_t(pair)] = plane.at<float>(k);
     }
-    expected.at<float>(k) = float(sum);
-  }
-  cv::Mat actual = cell_energy(work.blend, G, work.squared);
-  cv::sqrt(actual, actual);
-  // A floor keeps flat cells (background, both deviations near zero) at gain 1.
-  const double floor = 1e-2 * cv::mean(expected)[0] + 1e-12;
-  cv::Mat gain_cells(G, G, CV_32F);
-  for (int k = 0; k < G * G; ++k)
-    gain_cells.at<float>(k) = float(std::clamp((expected.at<float>(k) + floor) / (actual.at<float>(k) + floor), 1.0, limit));
-  cv::resize(gain_cells, work.gain, planes[0].size(), 0, 0, cv::INTER_LINEAR);
-  for (size_t c = 0; c < planes.size(); ++c)
-    for (int y = 0; y < work.gain.rows; ++y) {
-      const float *gain = work.gain.ptr<float>(y), *blend = work.blend[c].ptr<float>(y);
-      float* out = planes[c].ptr<float>(y);
-      for (int x = 0; x < work.gain.cols; ++x) out[x] += gain[x] * blend[x];
-    }
+  return covariance;
 }
 
 }  // namespace
@@ -311,8 +366,6 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   if (!(feather_cells > 0)) throw InvalidArgument("synthesizer: feather_cells must be > 0");
   const Model& m = *model_;
   const int regions = m.segmentation.region_count;
-  const cv::Mat labels = m.segmentation.pixel_labels();
-  const double cell_pixels = double(std::max(m.image_size.width, m.image_size.height)) / m.grid;
   // σ of every high sub-band, laid out [cell][sub-band][prototype] so a cell's match reads one block.
   const int cells = m.grid * m.grid, bands = m.layout.subband_count() - 1, count = int(m.prototypes.size());
   sigma_.resize(size_t(cells) * size_t(bands) * size_t(count));
@@ -327,48 +380,12 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   sizes_.erase(std::unique(sizes_.begin(), sizes_.end()), sizes_.end());
   for (int g = 0; g < m.layout.layer_count(); ++g)
     size_index_.push_back(int(std::find(sizes_.begin(), sizes_.end(), m.layout.layer_size(g)) - sizes_.begin()));
-  for (const cv::Size size : sizes_) {
-    const double scale = double(size.width) / m.image_size.width;
-    cv::Mat small;
-    cv::resize(labels, small, size, 0, 0, cv::INTER_NEAREST);
-    std::vector<cv::Mat> maps;
-    cv::Mat total = cv::Mat::zeros(size, CV_32FC1);
-    for (int r = 0; r <= regions; ++r) {
-      const int label = r < regions ? r : -1;
-      cv::Mat indicator;
-      cv::compare(small, label, indicator, cv::CMP_EQ);
-      indicator.convertTo(indicator, CV_32F, 1.0 / 255);
-      cv::GaussianBlur(indicator, indicator, cv::Size(0, 0), feather_cells * cell_pixels * scale, 0, cv::BORDER_REPLICATE);
-      total += indicator;
-      maps.push_back(indicator);
-    }
-    // Each map is kept only over the box where it is non-zero (the blur's kernel is finite): blending then
-    // costs the area each region really touches.
-    std::vector<FeatherMap> cropped;
-    for (cv::Mat& map : maps) {
-      map /= total;
-      cv::Mat nonzero;
-      cv::findNonZero(map > 0, nonzero);
-      const cv::Rect box = nonzero.empty() ? cv::Rect() : cv::boundingRect(nonzero);
-      cropped.push_back({box, map(box).clone()});
-    }
-    feather_.push_back(std::move(cropped));
-  }
-  // Per level (not the high-pass residual or the lowpass), each prototype's deviation per cell, s_i(k), and
-  // the region maps at cell resolution: what energy restoration compares a blend with.
+  // Per level (not the high-pass residual or the lowpass) the cell covariances energy restoration reads.
   const int L = m.layout.layer_count();
-  envelope_.resize(size_t(L));
-  cv::Mat squared;
-  for (int g = 1; g < L - 1; ++g) {
-    envelope_[size_t(g)].resize(size_t(cells) * size_t(count));
-    for (int i = 0; i < count; ++i) {
-      std::vector<cv::Mat> planes(size_t(m.channels));
-      for (int c = 0; c < m.channels; ++c) m.prototypes[size_t(i)].layers[size_t(c * L + g)].convertTo(planes[size_t(c)], CV_32F);
-      cv::Mat energy = cell_energy(planes, m.grid, squared);
-      cv::sqrt(energy, energy);
-      for (int k = 0; k < cells; ++k) envelope_[size_t(g)][size_t(k) * size_t(count) + size_t(i)] = energy.at<float>(k);
-    }
-  }
+  covariance_.resize(size_t(L));
+  for (int g = 1; g < L - 1; ++g) covariance_[size_t(g)] = cell_covariances(m, g);
+  // The region maps f_R at cell resolution (plus outside the face), feathered by a Gaussian and normalised
+  // to sum to one: interpolated linearly between cell centres, they give the blend weights W_i(x).
   cv::Mat cell_labels = m.segmentation.cell_labels.reshape(1, m.grid), total = cv::Mat::zeros(m.grid, m.grid, CV_32F);
   for (int r = 0; r <= regions; ++r) {
     cv::Mat indicator;
@@ -413,7 +430,7 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   const int blended_levels = std::min(options.blended_levels, m.layout.levels);
   const int restored_levels = std::min(options.restored_levels, blended_levels);
   const Eigen::MatrixXd w = weights(points, options);
-  const int regions = m.segmentation.region_count, prototypes = int(m.prototypes.size());
+  const int prototypes = int(m.prototypes.size());
   const int L = m.layout.layer_count(), C = m.channels;
   thread_local Workspace work;
   work.planes.resize(sizes_.size());
@@ -422,43 +439,30 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
     for (cv::Mat& plane : work.planes[s]) plane.create(sizes_[s], CV_32FC1), plane.setTo(0);
   }
 
+  // Every layer's per-cell weights: tiles (eq. 11-12) for the picked ones, feathered region weights for
+  // the blended ones (eq. 9), energy-restored where step 4b applies.
+  const bool multilayer = options.method == SynthesisMethod::multilayer;
+  std::vector<CellWeights> cell_weights(static_cast<size_t>(L));
+  std::vector<bool> tiles(static_cast<size_t>(L));
+  const CellWeights blended = blend_weights(m, cell_feather_, w);
   for (int g = 0; g < L; ++g) {
-    std::vector<cv::Mat>& planes = work.planes[size_t(size_index_[size_t(g)])];
-    const bool blend = g >= L - 1 - blended_levels || options.method == SynthesisMethod::blendshape;
-    if (!blend) {
-      add_picked_layer(m, g, cell_picks(m, sigma_, w, g, options), work.weight_rows, planes);
-      continue;
+    tiles[size_t(g)] = multilayer && g < L - 1 - blended_levels;
+    if (tiles[size_t(g)]) {
+      cell_weights[size_t(g)] = cell_picks(m, sigma_, w, g, options);
+    } else {
+      cell_weights[size_t(g)] = blended;
+      if (multilayer && g < L - 1 - blended_levels + restored_levels)
+        restore_energy(covariance_[size_t(g)], size_t(prototypes), options.restore_limit, cell_weights[size_t(g)]);
     }
-    const bool restore = options.method == SynthesisMethod::multilayer && g < L - 1 - blended_levels + restored_levels;
-    if (restore) {
-      work.blend.resize(size_t(C));
-      for (cv::Mat& plane : work.blend) plane.create(planes[0].size(), CV_32FC1), plane.setTo(0);
-    }
-    std::vector<cv::Mat>& into = restore ? work.blend : planes;
-    // Blended (eq. 9): W_i(x) = Σ_R f_R(x) w_i^R, plus the neutral outside the face, over the box it covers.
-    const std::vector<FeatherMap>& feather = feather_[size_t(size_index_[size_t(g)])];
-    const auto coefficient = [&](int r, int i) { return r < regions ? w(r, i) : (i == m.neutral_index ? 1.0 : 0.0); };
-    for (int i = 0; i < prototypes; ++i) {
-      cv::Rect box;
-      for (int r = 0; r <= regions; ++r)
-        if (coefficient(r, i) > 0) box |= feather[size_t(r)].box;
-      if (box.empty()) continue;
-      work.weight.create(planes[0].size(), CV_32FC1);
-      work.weight(box).setTo(0);
-      for (int r = 0; r <= regions; ++r) {
-        if (coefficient(r, i) <= 0) continue;
-        cv::Mat target = work.weight(feather[size_t(r)].box);
-        cv::scaleAdd(feather[size_t(r)].map, coefficient(r, i), target, target);
-      }
-      for (int c = 0; c < C; ++c) {
-        const cv::Mat& layer = m.prototypes[size_t(i)].layers[size_t(c * L + g)];
-        for (int y = box.y; y < box.y + box.height; ++y)
-          loops().add_weighted(into[size_t(c)].ptr<float>(y) + box.x, half_row(layer, y) + box.x,
-                               work.weight.ptr<float>(y) + box.x, box.width,
-                               y + 1 < box.y + box.height ? half_row(layer, y + 1) + box.x : nullptr);
-      }
-    }
-    if (restore) add_restored(m, envelope_[size_t(g)], cell_feather_, w, options.restore_limit, work, planes);
+  }
+  // Layer by layer within each size, row by row across the layers: a row of the sums stays in cache while
+  // all of that size's layers add to it.
+  for (size_t index = 0; index < sizes_.size(); ++index) {
+    std::vector<WeightedLayer> layers;
+    for (int g = 0; g < L; ++g)
+      if (size_index_[size_t(g)] == int(index)) layers.emplace_back(m, g, cell_weights[size_t(g)], tiles[size_t(g)]);
+    for (int y = 0; y < sizes_[index].height; ++y)
+      for (const WeightedLayer& layer : layers) layer.add_row(y, work.rows, work.planes[index]);
   }
 
   // The collapse, from the smallest layer size up: each partial sum is 2x oversampled, so a short

@@ -8,7 +8,8 @@
 //      half the region's largest weight, so that one always survives).
 //   3. Lowest band (the lowpass layer, model.h): blended per pixel with W_i(x) = Σ_R f_R(x) w_i^R, where f_R
 //      are the region maps feathered by a Gaussian of `feather_cells` cells and normalised to sum to one,
-//      so region borders never show (eq. 9).
+//      so region borders never show (eq. 9). Regions are unions of grid cells, so f_R is computed per cell
+//      and interpolated linearly between cell centres (a Gaussian of 1.5 cells is smooth at that scale).
 //   4. High bands (the high-pass layer and every level's layer): per grid cell k of region R, the expected
 //      deviations Sigma_f = Σ_i w_i^R σ(P_i^f, k) (eq. 11) are matched by each prototype's σ(P_i^f, k) over
 //      the layer's orientations jointly, d_i = Σ_f |Sigma_f − σ_i^f| / Σ_f Sigma_f, and the closest prototype's
@@ -28,16 +29,20 @@
 //   4b. Energy-restored blending of mid levels (not in the paper; the default): the pyramid's coarsest
 //      `blended_levels` levels are blended like the lowpass instead of picked, and the finest
 //      `restored_levels` of those are then scaled, per face cell, up to the deviation eq. 11 expects,
-//      gain(k) = clamp(Sigma(k) / σ_blend(k), 1, restore_limit), with Sigma(k) = Σ_i w_i^R s_i(k) and s_i
-//      the RMS of prototype i's level (luminance) — both smoothed over a Gaussian of one cell, the gain
-//      interpolated bilinearly between cell centres and applied to every channel. Why: any detail that is not
+//      gain(k) = clamp(Sigma(k) / σ_blend(k), 1, restore_limit), with Sigma(k) = Σ_i W_i(k) s_i(k), s_i the
+//      RMS of prototype i's level (luminance) and σ_blend(k)² = Σ_ij W_i(k) W_j(k) C_ij(k) from the cell
+//      covariances C of the prototypes' levels (precomputed, smoothed over a Gaussian of one cell, so the
+//      gain costs no pass over pixels); the gain scales the cell's blend weights, so it is interpolated like
+//      them and applies to every channel. Why: any detail that is not
 //      aligned with the truth lowers SSIM (its structure term falls with the added uncorrelated variance),
 //      and tiles picked from other expressions are exactly that at the mid levels, where the shading of
 //      folds lives; a blend keeps what the prototypes share, and the gain gives back the contrast averaging
 //      took. The high-pass residual (pores, fine creases) stays picked by eq. 12. Leave-one-out on yalefaces
 //      01/02/05 (SSIM gap to blend shape / blurred SSIM difference / detail ratio): the paper's setting
-//      (blended_levels 0) 0.028-0.031 / -0.011..-0.014 / 0.86-0.91; the default 0.011-0.015 /
-//      -0.001..-0.003 / 0.85-0.89. The paper's setting: blended_levels = 0.
+//      (blended_levels 0) 0.026-0.029 / -0.011..-0.012 / 0.86-0.91; the default 0.011-0.016 /
+//      -0.001..-0.003 / 0.86-0.90. The paper's setting: blended_levels = 0.
+//   All layers of one size are added row by row together (each row of the sums stays in cache), each
+//   prototype's weights gathered per row so only the prototypes a row uses are read.
 //   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry and the
 //      result is post-warped to the new points with the alignment's warp (warp.h), head pose included,
 //      resampled once with Lanczos-4.
@@ -90,17 +95,13 @@ class Synthesizer {
   void synthesize(const Points& points, const SynthesisOptions& options, cv::Mat& out) const;
 
  private:
-  struct FeatherMap {
-    cv::Rect box;  // where f_R is non-zero, in the layer's pixels
-    cv::Mat map;   // f_R over `box`, CV_32FC1
-  };
   std::shared_ptr<const Model> model_;
   std::vector<float> sigma_;                      // [cell][high sub-band][prototype]: σ(P_i^f, k)
   std::vector<cv::Size> sizes_;                   // the distinct layer sizes, smallest first
   std::vector<int> size_index_;                   // [layer]: its index in sizes_
-  std::vector<std::vector<FeatherMap>> feather_;  // [size][region + 1]: f_R; the last is outside the face
-  std::vector<std::vector<float>> envelope_;      // [layer][cell * P + prototype]: s_i(k), levels only
-  std::vector<cv::Mat> cell_feather_;             // [region + 1]: f_R at cell resolution, G by G CV_32F
+  std::vector<cv::Mat> cell_feather_;             // [region + 1]: f_R per cell (last: outside the face), G by G CV_32F
+  std::vector<std::vector<float>> covariance_;    // [layer][cell][packed i <= j]: smoothed cell covariances
+                                                  // of the prototypes' luminance (levels only)
 };
 
 }  // namespace facesynth
