@@ -17,6 +17,8 @@ namespace {
 
 // σ of the Gaussian, in cells, over which energy restoration (synthesis.h, step 4b) measures deviations.
 constexpr double kEnvelopeCells = 1.0;
+// Soft threshold of the blend weights per cell (blend_weights).
+constexpr double kCellWeightFloor = 0.01;
 
 double smoothstep(double t) {
   t = std::clamp(t, 0.0, 1.0);
@@ -263,7 +265,7 @@ class WeightedLayer {
 };
 
 // The feathered region weights per cell, W_i(k) = Σ_R f_R(k) w_i^R plus the neutral outside the face
-// (f: Synthesizer::cell_feather_), without the ones below 1e-4 (then renormalised to sum to one).
+// (f: Synthesizer::cell_feather_), soft-thresholded at kCellWeightFloor.
 CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feather, const Eigen::MatrixXd& w) {
   const int G = m.grid, regions = m.segmentation.region_count;
   const size_t P = m.prototypes.size();
@@ -277,11 +279,13 @@ CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feath
       if (f > 0)
         for (size_t i = 0; i < P; ++i) mix[i] += f * w(r, Eigen::Index(i));
     }
+    // Soft-thresholded like the region weights (step 2), continuous in them: the feathering mixes the
+    // prototypes of neighbouring regions, and a weight of a percent costs a pass and adds nothing visible.
+    const double floor = std::min(kCellWeightFloor, 0.5 * *std::max_element(mix.begin(), mix.end()));
     double kept = 0;
+    for (double& value : mix) value = std::max(0.0, value - floor), kept += value;
     for (size_t i = 0; i < P; ++i)
-      if (mix[i] >= 1e-4) kept += mix[i];
-    for (size_t i = 0; i < P; ++i)
-      if (mix[i] >= 1e-4) cells[size_t(k)].push_back({int(i), float(mix[i] / kept)});
+      if (mix[i] > 0) cells[size_t(k)].push_back({int(i), float(mix[i] / kept)});
   }
   return cells;
 }

@@ -406,12 +406,13 @@ struct Taps {
   const float* weights;  // kLanczosTaps
 };
 
-Taps lanczos_taps(float coordinate, int extent) {
-  // Far outside the source every tap replicates the edge anyway; clamping keeps the integers small.
+// table: lanczos_table().data(), fetched once by the caller.
+__attribute__((always_inline)) inline Taps lanczos_taps(float coordinate, int extent, const LanczosWeights* table) {
+  // Far outside the source the taps mirror anyway; clamping keeps the integers small.
   const float c = std::clamp(coordinate, -8.0f, float(extent) + 8.0f);
   const float whole = std::floor(c);
   const int phase = int((c - whole) * kLanczosPhases + 0.5f);
-  return {int(whole) - 3, lanczos_table()[size_t(phase)].data()};
+  return {int(whole) - 3, table[phase].data()};
 }
 
 // For each of `channels` (1 to 4) planes, out[c] = Σ_k wx[k] Σ_r wy[r] base_c[r * step + k], in one fixed order
@@ -420,8 +421,8 @@ Taps lanczos_taps(float coordinate, int extent) {
 // builds agree to the bit.
 inline float tree_sum(const float v[8]) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
 
-void lanczos_portable(const float* const* bases, size_t step, int channels, const float* wx, const float* wy,
-                      float* out) {
+inline void lanczos_portable(const float* const* bases, size_t step, int channels, const float* wx, const float* wy,
+                             float* out) {
   for (int c = 0; c < channels; ++c) {
     float s[kLanczosTaps];
     for (int k = 0; k < kLanczosTaps; ++k) {
@@ -434,8 +435,9 @@ void lanczos_portable(const float* const* bases, size_t step, int channels, cons
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target("avx2"))) void lanczos_avx2(const float* const* bases, size_t step, int channels,
-                                                  const float* wx, const float* wy, float* out) {
+__attribute__((target("avx2"))) inline void lanczos_avx2(const float* const* bases, size_t step,
+                                                                         int channels, const float* wx,
+                                                                         const float* wy, float* out) {
   const __m256 weight_x = _mm256_loadu_ps(wx);
   __m256 s[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
   for (int c = 0; c < channels; ++c) {
@@ -454,7 +456,6 @@ __attribute__((target("avx2"))) void lanczos_avx2(const float* const* bases, siz
 }
 #endif
 
-using LanczosKernel = void (*)(const float* const*, size_t, int, const float*, const float*, float*);
 
 // Index i of an axis n long, mirrored about its end pixels (... 2 1 | 0 1 2 ... n-1 | n-2 ...).
 int reflect_101(int i, int n) {
@@ -466,11 +467,55 @@ int reflect_101(int i, int n) {
   return i < n ? i : period - i;
 }
 
-LanczosKernel lanczos_kernel() {
+
+// One output row of remap_planes, with the kernel inlined (each build instantiates it once).
+template <void (*Kernel)(const float* const*, size_t, int, const float*, const float*, float*)>
+__attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
+                                                     int count, float* out) {
+  const int channels = int(planes.size()), width = planes.front().cols, height = planes.front().rows;
+  const size_t step = planes.front().step1();
+  float patch[4][kLanczosTaps * kLanczosTaps];
+  const float* bases[4];
+  const LanczosWeights* table = lanczos_table().data();
+  for (int x = 0; x < count; ++x, out += channels) {
+    const Taps tx = lanczos_taps(position[x][0], width, table), ty = lanczos_taps(position[x][1], height, table);
+    if (tx.first >= 0 && tx.first + kLanczosTaps <= width && ty.first >= 0 && ty.first + kLanczosTaps <= height) {
+      for (int c = 0; c < channels; ++c) bases[c] = planes[size_t(c)].ptr<float>(ty.first) + tx.first;
+      Kernel(bases, step, channels, tx.weights, ty.weights, out);
+      continue;
+    }
+    // Taps outside the source mirror it (BORDER_REFLECT_101).
+    int columns[kLanczosTaps], rows[kLanczosTaps];
+    for (int k = 0; k < kLanczosTaps; ++k)
+      columns[k] = reflect_101(tx.first + k, width), rows[k] = reflect_101(ty.first + k, height);
+    for (int c = 0; c < channels; ++c) {
+      for (int r = 0; r < kLanczosTaps; ++r) {
+        const float* row = planes[size_t(c)].ptr<float>(rows[r]);
+        for (int k = 0; k < kLanczosTaps; ++k) patch[c][r * kLanczosTaps + k] = row[columns[k]];
+      }
+      bases[c] = patch[c];
+    }
+    Kernel(bases, kLanczosTaps, channels, tx.weights, ty.weights, out);
+  }
+}
+
+void remap_row_portable(const std::vector<cv::Mat>& planes, const cv::Vec2f* position, int count, float* out) {
+  remap_row<lanczos_portable>(planes, position, count, out);
+}
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (detail::has_avx2_f16c()) return lanczos_avx2;
+__attribute__((target("avx2"))) void remap_row_avx2(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
+                                                    int count, float* out) {
+  remap_row<lanczos_avx2>(planes, position, count, out);
+}
 #endif
-  return lanczos_portable;
+
+using RemapRow = void (*)(const std::vector<cv::Mat>&, const cv::Vec2f*, int, float*);
+
+RemapRow remap_row_kernel() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx2_f16c()) return remap_row_avx2;
+#endif
+  return remap_row_portable;
 }
 
 }  // namespace
@@ -486,36 +531,9 @@ void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Ma
   if (map.type() != CV_32FC2) throw InvalidArgument("remap: map must be CV_32FC2");
   const int channels = int(planes.size());
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
-  const int width = planes.front().cols, height = planes.front().rows;
-  const size_t step = planes.front().step1();
-  const LanczosKernel kernel = lanczos_kernel();
+  const RemapRow row = remap_row_kernel();
   cv::parallel_for_(cv::Range(0, map.rows), [&](const cv::Range& range) {
-    float patch[4][kLanczosTaps * kLanczosTaps];
-    const float* bases[4];
-    for (int y = range.start; y < range.end; ++y) {
-      const cv::Vec2f* position = map.ptr<cv::Vec2f>(y);
-      float* out = target.ptr<float>(y);
-      for (int x = 0; x < map.cols; ++x, out += channels) {
-        const Taps tx = lanczos_taps(position[x][0], width), ty = lanczos_taps(position[x][1], height);
-        if (tx.first >= 0 && tx.first + kLanczosTaps <= width && ty.first >= 0 && ty.first + kLanczosTaps <= height) {
-          for (int c = 0; c < channels; ++c) bases[c] = planes[size_t(c)].ptr<float>(ty.first) + tx.first;
-          kernel(bases, step, channels, tx.weights, ty.weights, out);
-          continue;
-        }
-        // Taps outside the source mirror it (BORDER_REFLECT_101).
-        int columns[kLanczosTaps], rows[kLanczosTaps];
-        for (int k = 0; k < kLanczosTaps; ++k)
-          columns[k] = reflect_101(tx.first + k, width), rows[k] = reflect_101(ty.first + k, height);
-        for (int c = 0; c < channels; ++c) {
-          for (int r = 0; r < kLanczosTaps; ++r) {
-            const float* row = planes[size_t(c)].ptr<float>(rows[r]);
-            for (int k = 0; k < kLanczosTaps; ++k) patch[c][r * kLanczosTaps + k] = row[columns[k]];
-          }
-          bases[c] = patch[c];
-        }
-        kernel(bases, kLanczosTaps, channels, tx.weights, ty.weights, out);
-      }
-    }
+    for (int y = range.start; y < range.end; ++y) row(planes, map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
   });
 }
 
