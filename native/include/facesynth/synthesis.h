@@ -39,8 +39,10 @@
 //      folds lives; a blend keeps what the prototypes share, and the gain gives back the contrast averaging
 //      took. The high-pass residual (pores, fine creases) stays picked by eq. 12. Leave-one-out on yalefaces
 //      01/02/05 (SSIM gap to blend shape / blurred SSIM difference / detail ratio): the paper's setting
-//      (blended_levels 0) 0.026-0.029 / -0.011..-0.012 / 0.86-0.91; the default 0.011-0.016 /
-//      -0.001..-0.003 / 0.86-0.90. The paper's setting: blended_levels = 0.
+//      (blended_levels 0) 0.025-0.028 / -0.011..-0.012 / 0.86-0.91; the default 0.011-0.015 /
+//      -0.001..-0.003 / 0.86-0.90 (blend shape's detail ratio 0.72-0.74). On stock-emotions-a (1024 by 1280,
+//      skin texture that no alignment lines up) the gap stays 0.029 and blurred SSIM -0.008 (paper: -0.012).
+//      The paper's setting: blended_levels = 0, restored_levels = 0.
 //   All layers of one size are added row by row together (each row of the sums stays in cache), each
 //   prototype's weights gathered per row so only the prototypes a row uses are read.
 //   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry and the

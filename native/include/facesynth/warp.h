@@ -63,7 +63,7 @@ struct WarpOptions {
 // (same N). map: H by W, CV_32FC2 (x, y), as cv::remap takes. The spline is evaluated exactly at grid
 // nodes and interpolated bicubically in between; within 3 cells of a point, where its kernel's singular
 // curvature defeats the interpolation, the terms of the nearby points are corrected exactly (points closer
-// than a cell together). Over real face warps the worst error measured is 0.05 pixel (warp_test). With options.fold_guard, a spline whose map folds (Jacobian determinant below
+// than a cell together). Over real face warps the worst error measured is 0.059 pixel (warp_test). With options.fold_guard, a spline whose map folds (Jacobian determinant below
 // 0.02 at a grid node: points crossing each other) is refitted with regularisation 1e-6, 1e-5, ... until it
 // does not — the points are then approximated, not hit; warps that do not fold are untouched.
 void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
