@@ -1,6 +1,7 @@
 // Internal: which optional x86 instruction sets this CPU has, for the few loops built twice (portable, and
-// AVX2 + F16C). Every such pair performs the same IEEE operations in the same order per element and the
-// core is compiled without floating-point contraction, so both builds give bit-identical results.
+// AVX2 + FMA + F16C). Every such pair performs the same IEEE operations in the same order per element (a
+// fused multiply-add is std::fma in the portable build) and the core is compiled without floating-point
+// contraction, so both builds give bit-identical results.
 #pragma once
 
 #include <cstdlib>
@@ -19,9 +20,9 @@ inline bool has_f16c() {
 #endif
 
 // FACESYNTH_DISABLE_AVX2=1 forces the portable builds (tests compare the two to the bit).
-inline bool has_avx2_f16c() {
+inline bool has_avx2_fma_f16c() {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  static const bool supported = __builtin_cpu_supports("avx2") && has_f16c() &&
+  static const bool supported = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && has_f16c() &&
                                 !(std::getenv("FACESYNTH_DISABLE_AVX2") && *std::getenv("FACESYNTH_DISABLE_AVX2") == '1');
   return supported;
 #else

@@ -170,7 +170,7 @@ struct Loops {
 const Loops& loops() {
   static const Loops chosen = [] {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-    if (detail::has_avx2_f16c()) return Loops{avx2::add_weighted};
+    if (detail::has_avx2_fma_f16c()) return Loops{avx2::add_weighted};
 #endif
     return Loops{portable::add_weighted};
   }();

@@ -111,7 +111,7 @@ using KernelSum = void (*)(const double*, const double*, const double*, const do
 
 KernelSum kernel_sum() {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (detail::has_avx2_f16c()) return avx2::kernel_sum;
+  if (detail::has_avx2_fma_f16c()) return avx2::kernel_sum;
 #endif
   return portable::kernel_sum;
 }
@@ -416,9 +416,9 @@ __attribute__((always_inline)) inline Taps lanczos_taps(float coordinate, int ex
 }
 
 // For each of `channels` (1 to 4) planes, out[c] = Σ_k wx[k] Σ_r wy[r] base_c[r * step + k], in one fixed order
-// of IEEE operations: the 8 rows' products summed as a tree ((0+1) + (2+3)) + ((4+5) + (6+7)), then the 8
-// columns' the same way — the order of the AVX2 build (a tree keeps its dependency chains short), so both
-// builds agree to the bit.
+// of IEEE operations: the 8 rows taken in pairs, p_r = fma(wy[r+1], row r+1, wy[r] row r), summed as
+// (p0 + p2) + (p4 + p6); then the 8 columns' products as a tree ((0+1) + (2+3)) + ((4+5) + (6+7)) — the
+// order of the AVX2 + FMA build (a tree keeps its dependency chains short), so both builds agree to the bit.
 inline float tree_sum(const float v[8]) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
 
 inline void lanczos_portable(const float* const* bases, size_t step, int channels, const float* wx, const float* wy,
@@ -426,26 +426,27 @@ inline void lanczos_portable(const float* const* bases, size_t step, int channel
   for (int c = 0; c < channels; ++c) {
     float s[kLanczosTaps];
     for (int k = 0; k < kLanczosTaps; ++k) {
-      float products[kLanczosTaps];
-      for (int r = 0; r < kLanczosTaps; ++r) products[r] = wy[r] * bases[c][size_t(r) * step + size_t(k)];
-      s[k] = tree_sum(products) * wx[k];
+      const float* v = bases[c] + k;
+      const auto pair = [&](int r) { return std::fma(wy[r + 1], v[size_t(r + 1) * step], wy[r] * v[size_t(r) * step]); };
+      s[k] = ((pair(0) + pair(2)) + (pair(4) + pair(6))) * wx[k];
     }
     out[c] = tree_sum(s);
   }
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target("avx2"))) inline void lanczos_avx2(const float* const* bases, size_t step,
+__attribute__((target("avx2,fma"))) inline void lanczos_avx2(const float* const* bases, size_t step,
                                                                          int channels, const float* wx,
                                                                          const float* wy, float* out) {
   const __m256 weight_x = _mm256_loadu_ps(wx);
   __m256 s[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
   for (int c = 0; c < channels; ++c) {
     const float* base = bases[c];
-    __m256 p[kLanczosTaps];
-    for (int r = 0; r < kLanczosTaps; ++r) p[r] = _mm256_mul_ps(_mm256_set1_ps(wy[r]), _mm256_loadu_ps(base + size_t(r) * step));
-    const __m256 column = _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(p[0], p[1]), _mm256_add_ps(p[2], p[3])),
-                                        _mm256_add_ps(_mm256_add_ps(p[4], p[5]), _mm256_add_ps(p[6], p[7])));
+    __m256 p[kLanczosTaps / 2];
+    for (int r = 0; r < kLanczosTaps; r += 2)
+      p[r / 2] = _mm256_fmadd_ps(_mm256_set1_ps(wy[r + 1]), _mm256_loadu_ps(base + size_t(r + 1) * step),
+                                 _mm256_mul_ps(_mm256_set1_ps(wy[r]), _mm256_loadu_ps(base + size_t(r) * step)));
+    const __m256 column = _mm256_add_ps(_mm256_add_ps(p[0], p[1]), _mm256_add_ps(p[2], p[3]));
     s[c] = _mm256_mul_ps(column, weight_x);
   }
   // All channels' 8-term sums at once: two rounds of pairwise adds within 128-bit halves, then the halves.
@@ -503,7 +504,7 @@ void remap_row_portable(const std::vector<cv::Mat>& planes, const cv::Vec2f* pos
   remap_row<lanczos_portable>(planes, position, count, out);
 }
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target("avx2"))) void remap_row_avx2(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
+__attribute__((target("avx2,fma"))) void remap_row_avx2(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
                                                     int count, float* out) {
   remap_row<lanczos_avx2>(planes, position, count, out);
 }
@@ -513,7 +514,7 @@ using RemapRow = void (*)(const std::vector<cv::Mat>&, const cv::Vec2f*, int, fl
 
 RemapRow remap_row_kernel() {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (detail::has_avx2_f16c()) return remap_row_avx2;
+  if (detail::has_avx2_fma_f16c()) return remap_row_avx2;
 #endif
   return remap_row_portable;
 }
