@@ -83,7 +83,9 @@ struct SynthesisOptions {
 
 class Synthesizer {
  public:
-  // Precomputes what does not depend on the points (feathered region maps at every layer's resolution).
+  // Precomputes what does not depend on the points: the feathered region maps per cell and, per level, the
+  // cell covariances of the prototypes (P² / 2 products per pixel: loading a 1024² model of 11 prototypes takes
+  // 0.35 s in all, this included).
   explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = 1.5);
 
   const Model& model() const { return *model_; }
