@@ -22,6 +22,23 @@ namespace {
 // The smallest local area ratio (target to source) a warp may have before the fold guard steps in.
 constexpr double kFoldJacobian = 0.02;
 
+// The groups of n points that `linked(i, j)` (i < j) joins, transitively (union-find): for each point the
+// index of its group's representative, equal for all members.
+template <typename Linked>
+std::vector<Eigen::Index> transitive_groups(Eigen::Index n, Linked linked) {
+  std::vector<Eigen::Index> parent(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) parent[size_t(i)] = i;
+  const auto root = [&](Eigen::Index i) {
+    while (parent[size_t(i)] != i) i = parent[size_t(i)] = parent[size_t(parent[size_t(i)])];
+    return i;
+  };
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = i + 1; j < n; ++j)
+      if (linked(i, j)) parent[size_t(root(j))] = root(i);
+  for (Eigen::Index i = 0; i < n; ++i) parent[size_t(i)] = root(i);
+  return parent;
+}
+
 // The TPS kernel U(r) = r² log r² of the squared distance, with log computed by facesynth itself: a
 // warp map evaluates it ~2 million times per 1024² frame, and glibc's scalar log was 94 % of the map's cost.
 // log v = e ln 2 + 2 atanh((m - 1) / (m + 1)) for v = m 2^e, m in [√½, √2): |s| < 0.172, so nine terms of
@@ -307,27 +324,20 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
   constexpr int kNearCells = 3;
   const int cells_x = (target_size.width + step - 1) / step, cells_y = (target_size.height + step - 1) / step;
   const Eigen::Index n = target.rows();
-  std::vector<Eigen::Index> group(static_cast<size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) group[size_t(i)] = i;
-  const auto root = [&](Eigen::Index i) {
-    while (group[size_t(i)] != i) i = group[size_t(i)] = group[size_t(group[size_t(i)])];
-    return i;
-  };
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = i + 1; j < n; ++j)
-      if ((target.row(i) - target.row(j)).norm() < step) group[size_t(root(j))] = root(i);
+  const std::vector<Eigen::Index> group =
+      transitive_groups(n, [&](Eigen::Index i, Eigen::Index j) { return (target.row(i) - target.row(j)).norm() < step; });
   std::vector<std::vector<int>> members(static_cast<size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) members[size_t(root(i))].push_back(int(i));
+  for (Eigen::Index i = 0; i < n; ++i) members[size_t(group[size_t(i)])].push_back(int(i));
   std::vector<std::vector<int>> near_centres(size_t(cells_x) * size_t(cells_y));
   for (Eigen::Index i = 0; i < n; ++i) {
     const double cx = std::floor(target(i, 0) / step), cy = std::floor(target(i, 1) / step);
     if (!(std::abs(cx) < 1e6 && std::abs(cy) < 1e6)) continue;  // far outside the frame: no cell is near
-    const int g = int(root(i));
+    const Eigen::Index g = group[size_t(i)];
     for (int y = std::max(0, int(cy) - kNearCells); y <= std::min(cells_y - 1, int(cy) + kNearCells); ++y)
       for (int x = std::max(0, int(cx) - kNearCells); x <= std::min(cells_x - 1, int(cx) + kNearCells); ++x) {
         const size_t cell = size_t(y) * size_t(cells_x) + size_t(x);
         std::vector<int>& list = near_centres[cell];
-        if (std::find_if(list.begin(), list.end(), [&](int k) { return root(k) == g; }) != list.end()) continue;
+        if (std::find_if(list.begin(), list.end(), [&](int k) { return group[size_t(k)] == g; }) != list.end()) continue;
         list.insert(list.end(), members[size_t(g)].begin(), members[size_t(g)].end());
       }
   }
@@ -550,23 +560,16 @@ void merge_close_points(const Points& target, const Points& source, double min_d
                         Points& merged_target, Points& merged_source) {
   if (target.rows() != source.rows()) throw InvalidArgument("merge_close_points: point counts differ");
   const Eigen::Index n = target.rows();
-  // Union-find over "close on one side and stretched by more than max_stretch".
-  std::vector<Eigen::Index> parent(static_cast<size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) parent[size_t(i)] = i;
-  const auto root = [&](Eigen::Index i) {
-    while (parent[size_t(i)] != i) i = parent[size_t(i)] = parent[size_t(parent[size_t(i)])];
-    return i;
-  };
-  for (Eigen::Index i = 0; i < n; ++i)
-    for (Eigen::Index j = i + 1; j < n; ++j) {
-      const double a = (target.row(i) - target.row(j)).norm(), b = (source.row(i) - source.row(j)).norm();
-      const double shorter = std::min(a, b), longer = std::max(a, b);
-      if (shorter < min_distance && longer > max_stretch * shorter) parent[size_t(root(j))] = root(i);
-    }
+  // Groups: "close on one side and stretched by more than max_stretch", transitively.
+  const std::vector<Eigen::Index> root = transitive_groups(n, [&](Eigen::Index i, Eigen::Index j) {
+    const double a = (target.row(i) - target.row(j)).norm(), b = (source.row(i) - source.row(j)).norm();
+    const double shorter = std::min(a, b), longer = std::max(a, b);
+    return shorter < min_distance && longer > max_stretch * shorter;
+  });
   std::vector<Eigen::Index> group_of(static_cast<size_t>(n), -1), group_size;
   std::vector<Eigen::RowVector2d> target_sum, source_sum;
   for (Eigen::Index i = 0; i < n; ++i) {
-    Eigen::Index& group = group_of[size_t(root(i))];
+    Eigen::Index& group = group_of[size_t(root[size_t(i)])];
     if (group < 0) {
       group = static_cast<Eigen::Index>(group_size.size());
       group_size.push_back(0);
