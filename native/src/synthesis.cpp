@@ -20,6 +20,14 @@ constexpr double kEnvelopeCells = 1.0;
 // Soft threshold of the blend weights per cell (blend_weights).
 constexpr double kCellWeightFloor = 0.01;
 
+// Soft threshold (synthesis.h, step 2): max(0, v - floor) renormalised to sum to one, the floor capped at
+// half the largest value so that one always survives; continuous in the values, unlike a hard cut.
+void soft_threshold(Eigen::Ref<Eigen::RowVectorXd, 0, Eigen::InnerStride<>> values, double floor) {
+  const double capped = std::min(floor, 0.5 * values.maxCoeff());
+  const Eigen::RowVectorXd kept = (values.array() - capped).max(0.0);
+  values = kept / kept.sum();
+}
+
 double smoothstep(double t) {
   t = std::clamp(t, 0.0, 1.0);
   return t * t * (3 - 2 * t);
@@ -279,13 +287,11 @@ CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feath
       if (f > 0)
         for (size_t i = 0; i < P; ++i) mix[i] += f * w(r, Eigen::Index(i));
     }
-    // Soft-thresholded like the region weights (step 2), continuous in them: the feathering mixes the
-    // prototypes of neighbouring regions, and a weight of a percent costs a pass and adds nothing visible.
-    const double floor = std::min(kCellWeightFloor, 0.5 * *std::max_element(mix.begin(), mix.end()));
-    double kept = 0;
-    for (double& value : mix) value = std::max(0.0, value - floor), kept += value;
+    // Soft-thresholded like the region weights: the feathering mixes the prototypes of neighbouring
+    // regions, and a weight of a percent costs a pass and adds nothing visible.
+    soft_threshold(Eigen::Map<Eigen::RowVectorXd>(mix.data(), Eigen::Index(P)), kCellWeightFloor);
     for (size_t i = 0; i < P; ++i)
-      if (mix[i] > 0) cells[size_t(k)].push_back({int(i), float(mix[i] / kept)});
+      if (mix[i] > 0) cells[size_t(k)].push_back({int(i), float(mix[i])});
   }
   return cells;
 }
@@ -414,13 +420,7 @@ Eigen::MatrixXd Synthesizer::weights(const Points& points, const SynthesisOption
   if (!(options.weight_floor >= 0 && options.weight_floor < 1))
     throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
   Eigen::MatrixXd w = region_weights(head_free, aligned, m.segmentation.region_points, options.weights);
-  for (Eigen::Index r = 0; r < w.rows(); ++r) {
-    // max(0, w - floor) renormalised; the largest weight is >= 1/m, so at least one survives unless all
-    // are within the floor of the largest — then the threshold is lowered to keep the largest's margin.
-    const double floor = std::min(options.weight_floor, 0.5 * w.row(r).maxCoeff());
-    const Eigen::RowVectorXd kept = (w.row(r).array() - floor).max(0.0);
-    w.row(r) = kept / kept.sum();
-  }
+  for (Eigen::Index r = 0; r < w.rows(); ++r) soft_threshold(w.row(r), options.weight_floor);
   return w;
 }
 
@@ -446,17 +446,21 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   // Every layer's per-cell weights: tiles (eq. 11-12) for the picked ones, feathered region weights for
   // the blended ones (eq. 9), energy-restored where step 4b applies.
   const bool multilayer = options.method == SynthesisMethod::multilayer;
-  std::vector<CellWeights> cell_weights(static_cast<size_t>(L));
+  // Layers plainly blended share one set of weights; picked and restored layers own theirs.
+  std::vector<CellWeights> own(static_cast<size_t>(L));
+  std::vector<const CellWeights*> cell_weights(static_cast<size_t>(L));
   std::vector<bool> tiles(static_cast<size_t>(L));
   const CellWeights blended = blend_weights(m, cell_feather_, w);
   for (int g = 0; g < L; ++g) {
     tiles[size_t(g)] = multilayer && g < L - 1 - blended_levels;
+    cell_weights[size_t(g)] = &own[size_t(g)];
     if (tiles[size_t(g)]) {
-      cell_weights[size_t(g)] = cell_picks(m, sigma_, w, g, options);
+      own[size_t(g)] = cell_picks(m, sigma_, w, g, options);
+    } else if (multilayer && g < L - 1 - blended_levels + restored_levels) {
+      own[size_t(g)] = blended;
+      restore_energy(covariance_[size_t(g)], size_t(prototypes), options.restore_limit, own[size_t(g)]);
     } else {
-      cell_weights[size_t(g)] = blended;
-      if (multilayer && g < L - 1 - blended_levels + restored_levels)
-        restore_energy(covariance_[size_t(g)], size_t(prototypes), options.restore_limit, cell_weights[size_t(g)]);
+      cell_weights[size_t(g)] = &blended;
     }
   }
   // Layer by layer within each size, row by row across the layers: a row of the sums stays in cache while
@@ -464,7 +468,7 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   for (size_t index = 0; index < sizes_.size(); ++index) {
     std::vector<WeightedLayer> layers;
     for (int g = 0; g < L; ++g)
-      if (size_index_[size_t(g)] == int(index)) layers.emplace_back(m, g, cell_weights[size_t(g)], tiles[size_t(g)]);
+      if (size_index_[size_t(g)] == int(index)) layers.emplace_back(m, g, *cell_weights[size_t(g)], tiles[size_t(g)]);
     for (int y = 0; y < sizes_[index].height; ++y)
       for (const WeightedLayer& layer : layers) layer.add_row(y, work.rows, work.planes[index]);
   }
