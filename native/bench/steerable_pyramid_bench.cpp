@@ -56,9 +56,21 @@ void BM_Collapse(benchmark::State& state) {
   }
 }
 
+// The collapse step synthesis runs per frame and channel: a 512² partial sum doubled into a 1024² one.
+void BM_AddUpsampledTwice(benchmark::State& state) {
+  const int side = int(state.range(0));
+  const cv::Mat coarse = noise_image(side / 2);
+  cv::Mat fine = cv::Mat::zeros(side, side, CV_32FC1);
+  for (auto _ : state) {
+    facesynth::add_upsampled_twice(coarse, fine);
+    benchmark::DoNotOptimize(fine.data);
+  }
+}
+
 }  // namespace
 
 BENCHMARK(BM_BuildAndCollapse)->Arg(512)->Arg(1024)->Arg(2048)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BuildAndCollapseFresh)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Build)->Arg(1024)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Collapse)->Arg(1024)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AddUpsampledTwice)->Arg(1024)->Unit(benchmark::kMillisecond);

@@ -423,21 +423,18 @@ std::array<float, kHalfTaps> half_sample_taps() {
 
 }  // namespace
 
-void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine) {
-  if (coarse.type() != CV_32FC1 || fine.type() != CV_32FC1 || fine.rows != 2 * coarse.rows ||
-      fine.cols != 2 * coarse.cols)
-    throw InvalidArgument("add_upsampled_twice: coarse h by w and fine 2h by 2w, both CV_32FC1");
+void TwiceUpsampler::prepare(const cv::Mat& coarse) {
+  if (coarse.type() != CV_32FC1 || coarse.empty()) throw InvalidArgument("TwiceUpsampler: coarse must be non-empty CV_32FC1");
   static const std::array<float, kHalfTaps> taps = half_sample_taps();
-  const int h = coarse.rows, w = coarse.cols, W = fine.cols;
+  const int h = coarse.rows, w = coarse.cols;
   thread_local std::vector<float> padded;
-  thread_local cv::Mat rows;  // h by 2w: every coarse row interpolated along x
-  rows.create(h, W, CV_32FC1);
+  along_x_.create(h, 2 * w, CV_32FC1);
   padded.resize(size_t(w + 2 * kHalfTaps));
   for (int y = 0; y < h; ++y) {
     const float* in = coarse.ptr<float>(y);
     for (int x = -kHalfTaps; x < w + kHalfTaps; ++x) padded[size_t(x + kHalfTaps)] = in[((x % w) + w) % w];
     const float* p = padded.data() + kHalfTaps;
-    float* out = rows.ptr<float>(y);
+    float* out = along_x_.ptr<float>(y);
     for (int j = 0; j < w; ++j) {
       float odd = 0;
       for (int k = 0; k < kHalfTaps; ++k) odd += taps[size_t(k)] * (p[j - k] + p[j + 1 + k]);
@@ -445,21 +442,40 @@ void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine) {
       out[2 * j + 1] = odd;
     }
   }
-  for (int Y = 0; Y < fine.rows; ++Y) {
-    float* out = fine.ptr<float>(Y);
-    const int j = Y / 2;
-    if (Y % 2 == 0) {
-      const float* in = rows.ptr<float>(j);
+}
+
+void TwiceUpsampler::row(int Y, float* out, bool accumulate) const {
+  static const std::array<float, kHalfTaps> taps = half_sample_taps();
+  const int h = along_x_.rows, W = along_x_.cols;
+  if (Y < 0 || Y >= 2 * h) throw InvalidArgument("TwiceUpsampler: row " + std::to_string(Y) + " outside [0, " + std::to_string(2 * h) + ")");
+  const int j = Y / 2;
+  if (Y % 2 == 0) {
+    const float* in = along_x_.ptr<float>(j);
+    if (accumulate)
       for (int x = 0; x < W; ++x) out[x] += in[x];
-      continue;
-    }
-    for (int k = 0; k < kHalfTaps; ++k) {
-      const float* above = rows.ptr<float>(((j - k) % h + h) % h);
-      const float* below = rows.ptr<float>((j + 1 + k) % h);
-      const float tap = taps[size_t(k)];
-      for (int x = 0; x < W; ++x) out[x] += tap * (above[x] + below[x]);
-    }
+    else
+      std::copy(in, in + W, out);
+    return;
   }
+  // Tap by tap over the row (it stays in L1): each pass is one vectorised loop.
+  for (int k = 0; k < kHalfTaps; ++k) {
+    const float* above = along_x_.ptr<float>(((j - k) % h + h) % h);
+    const float* below = along_x_.ptr<float>((j + 1 + k) % h);
+    const float tap = taps[size_t(k)];
+    if (k == 0 && !accumulate)
+      for (int x = 0; x < W; ++x) out[x] = tap * (above[x] + below[x]);
+    else
+      for (int x = 0; x < W; ++x) out[x] += tap * (above[x] + below[x]);
+  }
+}
+
+void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine) {
+  if (coarse.type() != CV_32FC1 || fine.type() != CV_32FC1 || fine.rows != 2 * coarse.rows ||
+      fine.cols != 2 * coarse.cols)
+    throw InvalidArgument("add_upsampled_twice: coarse h by w and fine 2h by 2w, both CV_32FC1");
+  thread_local TwiceUpsampler upsampler;
+  upsampler.prepare(coarse);
+  for (int Y = 0; Y < fine.rows; ++Y) upsampler.row(Y, fine.ptr<float>(Y), true);
 }
 
 namespace {

@@ -145,9 +145,11 @@ AxisPlan axis_plan(int pixels, int cells, bool tiles) {
 // The inner loop of the detail synthesis, over float16 layers: a portable build, and an AVX2 + F16C one
 // (8 lanes, float16 to float in hardware) chosen once from what the CPU supports (cpu_features.h).
 namespace portable {
-// dst[x] += weight[x] src[x]: one prototype's layer along a row.
-void add_weighted(float* dst, const cv::float16_t* src, const float* weight, int n, const cv::float16_t*) {
-  for (int x = 0; x < n; ++x) dst[x] += weight[x] * float(src[x]);
+// dst[x] += (above[x] + t (below[x] - above[x])) src[x]: one prototype's layer along a row, its weight
+// interpolated between the rows of weights of the cell rows above and below.
+void add_weighted(float* dst, const cv::float16_t* src, const float* above, const float* below, float t, int n,
+                  const cv::float16_t*) {
+  for (int x = 0; x < n; ++x) dst[x] += (above[x] + t * (below[x] - above[x])) * float(src[x]);
 }
 }  // namespace portable
 
@@ -156,23 +158,27 @@ namespace avx2 {
 __attribute__((target("avx2,f16c"))) inline __m256 load_half(const cv::float16_t* p) {
   return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));  // IEEE half, as cv::float16_t
 }
-__attribute__((target("avx2,f16c"))) void add_weighted(float* dst, const cv::float16_t* src, const float* weight, int n,
+__attribute__((target("avx2,f16c"))) void add_weighted(float* dst, const cv::float16_t* src, const float* above,
+                                                        const float* below, float t, int n,
                                                         const cv::float16_t* prefetch) {
+  const __m256 t8 = _mm256_set1_ps(t);
   int x = 0;
   for (; x + 8 <= n; x += 8) {
     // The next row of this layer is read next: its spans are short, so the hardware prefetcher would not
     // have it in time (the loop is bound by memory latency without this).
     if (prefetch && x % 32 == 0) _mm_prefetch(reinterpret_cast<const char*>(prefetch + x), _MM_HINT_T0);
-    _mm256_storeu_ps(dst + x, _mm256_add_ps(_mm256_loadu_ps(dst + x),
-                                            _mm256_mul_ps(_mm256_loadu_ps(weight + x), load_half(src + x))));
+    const __m256 a = _mm256_loadu_ps(above + x);
+    const __m256 weight = _mm256_add_ps(a, _mm256_mul_ps(t8, _mm256_sub_ps(_mm256_loadu_ps(below + x), a)));
+    _mm256_storeu_ps(dst + x, _mm256_add_ps(_mm256_loadu_ps(dst + x), _mm256_mul_ps(weight, load_half(src + x))));
   }
-  for (; x < n; ++x) dst[x] += weight[x] * float(src[x]);
+  for (; x < n; ++x) dst[x] += (above[x] + t * (below[x] - above[x])) * float(src[x]);
 }
 }  // namespace avx2
 #endif
 
 struct Loops {
-  void (*add_weighted)(float*, const cv::float16_t*, const float*, int, const cv::float16_t* prefetch);
+  void (*add_weighted)(float*, const cv::float16_t*, const float*, const float*, float, int,
+                       const cv::float16_t* prefetch);
 };
 
 const Loops& loops() {
@@ -191,85 +197,114 @@ const cv::float16_t* half_row(const cv::Mat& layer, int y) { return layer.ptr<cv
 // blended one the feathered region weights W_i(k) (times the energy gain when restored).
 using CellWeights = std::vector<std::vector<Pick>>;
 
-// What one row of WeightedLayer needs besides its layer, reused across layers and rows by one thread.
-struct RowScratch {
-  std::vector<std::vector<float>> weight_rows;  // [prototype]: weights along one row
-  std::vector<float> a, b;
-  std::vector<int> span_begin, span_end, in_run, in_row;
-  std::vector<char> seen_in_run, seen_in_row;
+// One grid row's weights along a layer's rows: per prototype, the per-cell weights of that grid row
+// interpolated across the columns (C1 cross-fade for tiles, linear for blends), over the span of columns
+// where it is non-zero. Rows are full width and zero outside their span.
+struct CellRowWeights {
+  int grid_row = -1;
+  std::vector<int> present;               // prototypes with a non-zero weight in this grid row
+  std::vector<int> begin, end;            // [prototype]: the span
+  std::vector<std::vector<float>> values;  // [prototype]: layer width
+};
+
+// What a WeightedLayer keeps between rows, reused from call to call by one thread: the weights of the two
+// grid rows the current pixel rows lie between, and the union of their prototypes.
+struct LayerScratch {
+  CellRowWeights slots[2];
+  std::vector<int> in_row;
+  std::vector<char> seen;
 };
 
 // planes[c] += Σ_i W_i(x) layer_{i,c}(x) for layer g, one row at a time (so the rows of all layers of one
 // size are added while the row is in cache), with W_i the interpolation of the per-cell weights between
-// cell centres (C1 cross-fade for tiles, linear for blends). Per row, each run of pixels between two cell
-// centres takes the (usually one to three) prototypes its four surrounding cells use; each prototype's
-// weights along the row are gathered first, so its layer is read in one long vectorised pass per row and
-// channel, and the other prototypes cost nothing.
+// cell centres (C1 cross-fade for tiles, linear for blends). The interpolation is separable: a pixel row
+// between grid rows r and r + 1 takes (1 - t) times grid row r's weights plus t times row r + 1's, so each
+// grid row's weights along the width are built once (the pixel rows of a cell reuse them) and only the
+// prototypes of those two grid rows (usually a few) are read, each over its span in one vectorised pass
+// per channel.
 class WeightedLayer {
  public:
-  WeightedLayer(const Model& m, int g, const CellWeights& cells, bool tiles)
+  WeightedLayer(const Model& m, int g, const CellWeights& cells, bool tiles, LayerScratch& scratch)
       : m_(m), g_(g), cells_(cells), size_(m.layout.layer_size(g)), rows_(axis_plan(size_.height, m.grid, tiles)),
-        columns_(axis_plan(size_.width, m.grid, tiles)) {}
-
-  void add_row(int y, RowScratch& s, std::vector<cv::Mat>& planes) const {
-    const int G = m_.grid, L = m_.layout.layer_count();
-    const size_t P = m_.prototypes.size();
-    s.weight_rows.resize(P);
-    for (auto& row : s.weight_rows) row.resize(size_t(size_.width));
-    s.a.resize(P), s.b.resize(P), s.span_begin.resize(P), s.span_end.resize(P);
-    s.seen_in_run.resize(P), s.seen_in_row.resize(P);
-    const auto add = [&](const std::vector<Pick>& cell, float weight, std::vector<float>& side) {
-      if (weight == 0) return;
-      for (const Pick& p : cell) {
-        if (!s.seen_in_run[size_t(p.prototype)]) s.seen_in_run[size_t(p.prototype)] = 1, s.in_run.push_back(p.prototype);
-        side[size_t(p.prototype)] += weight * p.weight;
-      }
-    };
-    const int r0 = rows_.cell[size_t(y)], r1 = std::min(r0 + 1, G - 1);
-    const float ty = rows_.ramp[size_t(y)];
-    s.in_row.clear();
-    for (int x0 = 0; x0 < size_.width;) {
-      const int c0 = columns_.cell[size_t(x0)], c1 = std::min(c0 + 1, G - 1);
-      int x1 = x0;
-      while (x1 < size_.width && columns_.cell[size_t(x1)] == c0) ++x1;
-      s.in_run.clear();
-      add(cells_[size_t(r0 * G + c0)], 1 - ty, s.a);
-      add(cells_[size_t(r1 * G + c0)], ty, s.a);
-      add(cells_[size_t(r0 * G + c1)], 1 - ty, s.b);
-      add(cells_[size_t(r1 * G + c1)], ty, s.b);
-      for (int i : s.in_run) {
-        float* weight = s.weight_rows[size_t(i)].data();
-        if (!s.seen_in_row[size_t(i)]) {
-          s.seen_in_row[size_t(i)] = 1, s.in_row.push_back(i), s.span_begin[size_t(i)] = x0;
-        } else {
-          std::fill(weight + s.span_end[size_t(i)], weight + x0, 0.0f);  // runs in between without it
-        }
-        const float slope = s.b[size_t(i)] - s.a[size_t(i)];
-        for (int x = x0; x < x1; ++x) weight[x] = s.a[size_t(i)] + slope * columns_.ramp[size_t(x)];
-        s.span_end[size_t(i)] = x1;
-        s.a[size_t(i)] = s.b[size_t(i)] = 0;
-        s.seen_in_run[size_t(i)] = 0;
-      }
-      x0 = x1;
+        columns_(axis_plan(size_.width, m.grid, tiles)), s_(scratch) {
+    const size_t P = m.prototypes.size();
+    for (CellRowWeights& slot : s_.slots) {
+      slot.grid_row = -1;  // weights change from call to call
+      slot.begin.resize(P), slot.end.resize(P), slot.values.resize(P);
+      for (std::vector<float>& row : slot.values) row.assign(size_t(size_.width), 0.0f);
+      for (size_t i = 0; i < P; ++i) slot.begin[i] = slot.end[i] = 0;
+      slot.present.clear();
     }
-    for (int i : s.in_row) {
-      const int begin = s.span_begin[size_t(i)], count = s.span_end[size_t(i)] - begin;
+    s_.seen.assign(P, 0);
+  }
+
+  void add_row(int y, std::vector<cv::Mat>& planes) const {
+    const int G = m_.grid, L = m_.layout.layer_count();
+    const int r0 = rows_.cell[size_t(y)], r1 = std::min(r0 + 1, G - 1);
+    const float t = rows_.ramp[size_t(y)];
+    const CellRowWeights& above = grid_row(r0, r1);
+    const CellRowWeights& below = grid_row(r1, r0);
+    s_.in_row.clear();
+    for (const CellRowWeights* side : {&above, &below})
+      for (int i : side->present)
+        if (!s_.seen[size_t(i)]) s_.seen[size_t(i)] = 1, s_.in_row.push_back(i);
+    for (int i : s_.in_row) {
+      s_.seen[size_t(i)] = 0;
+      const size_t p = size_t(i);
+      const int begin = std::min(above.end[p] > above.begin[p] ? above.begin[p] : size_.width,
+                                 below.end[p] > below.begin[p] ? below.begin[p] : size_.width);
+      const int end = std::max(above.end[p], below.end[p]);
+      if (end <= begin) continue;
       for (int c = 0; c < m_.channels; ++c) {
-        const cv::Mat& layer = m_.prototypes[size_t(i)].layers[size_t(c * L + g_)];
+        const cv::Mat& layer = m_.prototypes[p].layers[size_t(c * L + g_)];
         loops().add_weighted(planes[size_t(c)].ptr<float>(y) + begin, half_row(layer, y) + begin,
-                             s.weight_rows[size_t(i)].data() + begin, count,
+                             above.values[p].data() + begin, below.values[p].data() + begin, t, end - begin,
                              y + 1 < size_.height ? half_row(layer, y + 1) + begin : nullptr);
       }
-      s.seen_in_row[size_t(i)] = 0;
     }
   }
 
  private:
+  // The slot holding grid row `r`, built if neither does (into the slot not holding `keep`).
+  const CellRowWeights& grid_row(int r, int keep) const {
+    for (CellRowWeights& slot : s_.slots)
+      if (slot.grid_row == r) return slot;
+    CellRowWeights& slot = s_.slots[0].grid_row == keep && keep != r ? s_.slots[1] : s_.slots[0];
+    for (int i : slot.present) {
+      const size_t p = size_t(i);
+      std::fill(slot.values[p].begin() + slot.begin[p], slot.values[p].begin() + slot.end[p], 0.0f);
+      slot.begin[p] = slot.end[p] = 0;
+    }
+    slot.present.clear();
+    slot.grid_row = r;
+    const int G = m_.grid;
+    for (int x0 = 0; x0 < size_.width;) {
+      const int c0 = columns_.cell[size_t(x0)], c1 = std::min(c0 + 1, G - 1);
+      int x1 = x0;
+      while (x1 < size_.width && columns_.cell[size_t(x1)] == c0) ++x1;
+      // Each prototype of the two cells (left and right of this run) ramps from its left weight to its right.
+      for (int side = 0; side < 2; ++side)
+        for (const Pick& pick : cells_[size_t(r * G + (side ? c1 : c0))]) {
+          const size_t p = size_t(pick.prototype);
+          float* values = slot.values[p].data();
+          if (slot.end[p] == slot.begin[p]) slot.present.push_back(pick.prototype), slot.begin[p] = x0;
+          slot.end[p] = x1;
+          for (int x = x0; x < x1; ++x) {
+            const float ramp = columns_.ramp[size_t(x)];
+            values[x] += pick.weight * (side ? ramp : 1 - ramp);
+          }
+        }
+      x0 = x1;
+    }
+    return slot;
+  }
+
   const Model& m_;
   const int g_;
   const CellWeights& cells_;
   const cv::Size size_;
   const AxisPlan rows_, columns_;
+  LayerScratch& s_;
 };
 
 // The feathered region weights per cell, W_i(k) = Σ_R f_R(k) w_i^R plus the neutral outside the face
@@ -325,7 +360,9 @@ void restore_energy(const std::vector<float>& covariance, size_t P, double limit
 // Scratch buffers one thread reuses from call to call (a model's sizes rarely change between calls).
 struct Workspace {
   std::vector<std::vector<cv::Mat>> planes;  // [size index][channel]
-  RowScratch rows;
+  std::vector<LayerScratch> layers;         // [layer]
+  std::vector<TwiceUpsampler> upsamplers;  // [channel]
+  std::vector<cv::Mat> direct;             // [channel]: partial sums FFT-upsampled straight to full size
   cv::Mat upsampled;
 };
 
@@ -440,8 +477,11 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   work.planes.resize(sizes_.size());
   for (size_t s = 0; s < sizes_.size(); ++s) {
     work.planes[s].resize(size_t(C));
-    for (cv::Mat& plane : work.planes[s]) plane.create(sizes_[s], CV_32FC1), plane.setTo(0);
+    for (cv::Mat& plane : work.planes[s]) plane.create(sizes_[s], CV_32FC1);
   }
+  work.layers.resize(size_t(L));
+  work.upsamplers.resize(size_t(C));
+  work.direct.resize(size_t(C));
 
   // Every layer's per-cell weights: tiles (eq. 11-12) for the picked ones, feathered region weights for
   // the blended ones (eq. 9), energy-restored where step 4b applies.
@@ -463,32 +503,45 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
       cell_weights[size_t(g)] = &blended;
     }
   }
-  // Layer by layer within each size, row by row across the layers: a row of the sums stays in cache while
-  // all of that size's layers add to it.
+  // The collapse, fused with the layers' sums, from the smallest size up: each row of a size's partial sum
+  // is first written from the partial sum below (each is 2x oversampled, so a short interpolator doubles it
+  // exactly enough), then every layer of that size adds to it while the row is in cache. A size that is not
+  // twice the one below (odd image sizes) starts from zero and the one below goes straight to full size
+  // through the exact FFT upsampling.
+  const auto doubled = [&](size_t s) { return sizes_[s + 1] == cv::Size(2 * sizes_[s].width, 2 * sizes_[s].height); };
+  bool any_direct = false;
   for (size_t index = 0; index < sizes_.size(); ++index) {
+    std::vector<cv::Mat>& planes = work.planes[index];
+    const bool from_below = index > 0 && doubled(index - 1);
+    for (int c = 0; c < C; ++c) {
+      if (from_below)
+        work.upsamplers[size_t(c)].prepare(work.planes[index - 1][size_t(c)]);
+      else
+        planes[size_t(c)].setTo(0);
+    }
     std::vector<WeightedLayer> layers;
     for (int g = 0; g < L; ++g)
-      if (size_index_[size_t(g)] == int(index)) layers.emplace_back(m, g, *cell_weights[size_t(g)], tiles[size_t(g)]);
-    for (int y = 0; y < sizes_[index].height; ++y)
-      for (const WeightedLayer& layer : layers) layer.add_row(y, work.rows, work.planes[index]);
-  }
-
-  // The collapse, from the smallest layer size up: each partial sum is 2x oversampled, so a short
-  // interpolator doubles it exactly enough; a size that is not twice the last (odd image sizes) goes
-  // straight to full size through the exact FFT upsampling.
-  std::vector<cv::Mat>& full = work.planes.back();
-  for (size_t s = 0; s + 1 < sizes_.size(); ++s) {
-    const bool doubled = sizes_[s + 1] == cv::Size(2 * sizes_[s].width, 2 * sizes_[s].height);
-    const int layer = int(std::find(size_index_.begin(), size_index_.end(), int(s)) - size_index_.begin());
-    for (int c = 0; c < C; ++c) {
-      if (doubled) {
-        add_upsampled_twice(work.planes[s][size_t(c)], work.planes[s + 1][size_t(c)]);
-      } else {
-        upsample_layer(work.planes[s][size_t(c)], m.layout, layer, work.upsampled);
-        full[size_t(c)] += work.upsampled;
+      if (size_index_[size_t(g)] == int(index)) layers.emplace_back(m, g, *cell_weights[size_t(g)], tiles[size_t(g)], work.layers[size_t(g)]);
+    for (int y = 0; y < sizes_[index].height; ++y) {
+      if (from_below)
+        for (int c = 0; c < C; ++c) work.upsamplers[size_t(c)].row(y, planes[size_t(c)].ptr<float>(y), false);
+      for (const WeightedLayer& layer : layers) layer.add_row(y, planes);
+    }
+    if (index + 1 < sizes_.size() && !doubled(index)) {
+      const int layer = int(std::find(size_index_.begin(), size_index_.end(), int(index)) - size_index_.begin());
+      for (int c = 0; c < C; ++c) {
+        upsample_layer(planes[size_t(c)], m.layout, layer, work.upsampled);
+        if (any_direct)
+          work.direct[size_t(c)] += work.upsampled;
+        else
+          work.upsampled.copyTo(work.direct[size_t(c)]);
       }
+      any_direct = true;
     }
   }
+  std::vector<cv::Mat>& full = work.planes.back();
+  if (any_direct)
+    for (int c = 0; c < C; ++c) full[size_t(c)] += work.direct[size_t(c)];
 
   if (!options.post_warp) {
     cv::merge(full, out);

@@ -71,6 +71,21 @@ void upsample_layer(const cv::Mat& layer, const PyramidLayout& layout, int index
 // coarse: h by w CV_32FC1; fine: 2h by 2w CV_32FC1.
 void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine);
 
+// add_upsampled_twice one fine row at a time: a collapse writes each row of the next partial sum from the
+// coarser one and adds that size's layers to it while the row is in cache, instead of zeroing the sum, adding
+// the layers and then reading and writing it all again for the upsampled part. prepare() interpolates every
+// coarse row along x (kept: h by 2w); row() then writes or adds fine row Y. Not shared between threads.
+class TwiceUpsampler {
+ public:
+  // coarse: h by w CV_32FC1.
+  void prepare(const cv::Mat& coarse);
+  // fine_row: 2w floats; row Y (in [0, 2h)) of the upsampled coarse is written (accumulate false) or added.
+  void row(int Y, float* fine_row, bool accumulate) const;
+
+ private:
+  cv::Mat along_x_;  // h by 2w: every coarse row interpolated along x
+};
+
 class SteerablePyramid {
  public:
   // Decomposes `image` (H by W, CV_32FC1). Throws InvalidArgument for other types or impossible sizes.

@@ -43,11 +43,13 @@
 //      -0.001..-0.003 / 0.86-0.90 (blend shape's detail ratio 0.72-0.74). On stock-emotions-a (1024 by 1280,
 //      skin texture that no alignment lines up) the gap stays 0.029 and blurred SSIM -0.008 (paper: -0.012).
 //      The paper's setting: blended_levels = 0, restored_levels = 0.
-//   All layers of one size are added row by row together (each row of the sums stays in cache), each
-//   prototype's weights gathered per row so only the prototypes a row uses are read.
-//   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry and the
-//      result is post-warped to the new points with the alignment's warp (warp.h), head pose included,
-//      resampled once with Lanczos-4.
+//   All layers of one size are added row by row together (each row of the sums stays in cache). The per-cell
+//   weights are interpolated separably: each grid row's weights along the width are built once, and a pixel
+//   row blends the two grid rows around it, so only the prototypes those use are read.
+//   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry — each row of
+//      a size's sum written from the upsampled sum below, then its layers added — and the result is
+//      post-warped to the new points with the alignment's warp (warp.h), head pose included, resampled once
+//      with Lanczos-4.
 //
 // Method "blendshape" (Zhang et al.): the same per-pixel weights W_i(x) blend every layer — i.e. the whole
 // aligned images — then the same post-warp. Colour: the choice of tiles is made on luminance statistics and
