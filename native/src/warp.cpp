@@ -83,6 +83,17 @@ void kernel_sum(const double* cx, const double* cy, const double* wx, const doub
   sum[0] = (ax[0] + ax[2]) + (ax[1] + ax[3]);
   sum[1] = (ay[0] + ay[2]) + (ay[1] + ay[3]);
 }
+
+// One centre's term at `count` positions (a multiple of kKernelLanes): ox[j] += wx U(|p_j - c|²), oy likewise.
+void terms_at(const double* px, const double* py, int count, double cx, double cy, double wx, double wy, double* ox,
+              double* oy) {
+  for (int j = 0; j < count; ++j) {
+    const double dx = px[j] - cx, dy = py[j] - cy;
+    const double u = tps_kernel(dx * dx + dy * dy);
+    ox[j] = ox[j] + wx * u;
+    oy[j] = oy[j] + wy * u;
+  }
+}
 }  // namespace portable
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
@@ -121,8 +132,29 @@ __attribute__((target("avx2"))) void kernel_sum(const double* cx, const double* 
   sum[0] = _mm_cvtsd_f64(_mm_add_sd(hx, _mm_unpackhi_pd(hx, hx)));
   sum[1] = _mm_cvtsd_f64(_mm_add_sd(hy, _mm_unpackhi_pd(hy, hy)));
 }
+
+__attribute__((target("avx2"))) void terms_at(const double* px, const double* py, int count, double cx, double cy,
+                                              double wx, double wy, double* ox, double* oy) {
+  const __m256d x = _mm256_set1_pd(cx), y = _mm256_set1_pd(cy), weight_x = _mm256_set1_pd(wx),
+                weight_y = _mm256_set1_pd(wy);
+  for (int j = 0; j < count; j += kKernelLanes) {
+    const __m256d dx = _mm256_sub_pd(_mm256_loadu_pd(px + j), x), dy = _mm256_sub_pd(_mm256_loadu_pd(py + j), y);
+    const __m256d u = tps_kernel(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
+    _mm256_storeu_pd(ox + j, _mm256_add_pd(_mm256_loadu_pd(ox + j), _mm256_mul_pd(weight_x, u)));
+    _mm256_storeu_pd(oy + j, _mm256_add_pd(_mm256_loadu_pd(oy + j), _mm256_mul_pd(weight_y, u)));
+  }
+}
 }  // namespace avx2
 #endif
+
+using TermsAt = void (*)(const double*, const double*, int, double, double, double, double, double*, double*);
+
+TermsAt terms_at() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx2_fma_f16c()) return avx2::terms_at;
+#endif
+  return portable::terms_at;
+}
 
 using KernelSum = void (*)(const double*, const double*, const double*, const double*, int, double, double, double*);
 
@@ -197,20 +229,20 @@ Eigen::Vector2d ThinPlateSpline::operator()(const Eigen::Vector2d& x) const {
 
 void ThinPlateSpline::sum_terms(const std::vector<int>& subset, const Eigen::Vector2d* x, int count,
                                 Eigen::Vector2d* out) const {
-  static const KernelSum sum_kernel = kernel_sum();
-  const size_t padded = (subset.size() + kKernelLanes - 1) / kKernelLanes * kKernelLanes;
-  thread_local std::vector<double> lanes;
+  // Vectorised over the positions (a corrected cell has many pixels and few near centres), the centres
+  // summed in subset order.
+  static const TermsAt kernel = terms_at();
+  const size_t padded = size_t((count + kKernelLanes - 1) / kKernelLanes * kKernelLanes);
+  thread_local std::vector<double> lanes;  // x, y, sum x, sum y: 4 arrays of `padded`
   lanes.assign(4 * padded, 0.0);
-  for (size_t k = 0; k < subset.size(); ++k) {
-    const Eigen::Index i = subset[k];
-    lanes[k] = centres_(i, 0), lanes[padded + k] = centres_(i, 1);
-    lanes[2 * padded + k] = weights_(i, 0), lanes[3 * padded + k] = weights_(i, 1);
-  }
+  double *px = lanes.data(), *py = px + padded, *ox = py + padded, *oy = ox + padded;
   for (int j = 0; j < count; ++j) {
     const Eigen::Vector2d p = (x[j] - offset_) / scale_;
-    sum_kernel(lanes.data(), lanes.data() + padded, lanes.data() + 2 * padded, lanes.data() + 3 * padded, int(padded),
-               p.x(), p.y(), out[j].data());
+    px[j] = p.x(), py[j] = p.y();
   }
+  for (const int i : subset)
+    kernel(px, py, int(padded), centres_(i, 0), centres_(i, 1), weights_(i, 0), weights_(i, 1), ox, oy);
+  for (int j = 0; j < count; ++j) out[j] = Eigen::Vector2d(ox[j], oy[j]);
 }
 
 Points ThinPlateSpline::operator()(const Points& x) const {
@@ -288,14 +320,24 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
     weights[2] = ((-1.5 * t + 2.0) * t + 0.5) * t;
     weights[3] = (0.5 * t - 0.5) * t * t;
   };
-  cv::Mat along_x(rows, target_size.width, CV_64FC2);
+  // The node rows interpolated along x, then each pixel row from four of those, in float (the map is stored
+  // as float anyway: its step at 2048 pixels is 1e-4 pixel) so that each pass is one vectorised loop.
+  std::vector<int> first_column(size_t(target_size.width));
+  std::vector<std::array<float, 4>> column_weights(size_t(target_size.width));
   for (int x = 0; x < target_size.width; ++x) {
-    int first;
     double w[4];
-    taps(x, first, w);
-    for (int i = 0; i < rows; ++i) {
-      const cv::Vec2d* row = coarse.ptr<cv::Vec2d>(i) + first;
-      along_x.at<cv::Vec2d>(i, x) = w[0] * row[0] + w[1] * row[1] + w[2] * row[2] + w[3] * row[3];
+    taps(x, first_column[size_t(x)], w);
+    for (int k = 0; k < 4; ++k) column_weights[size_t(x)][size_t(k)] = float(w[k]);
+  }
+  cv::Mat along_x(rows, target_size.width, CV_32FC2);
+  for (int i = 0; i < rows; ++i) {
+    const cv::Vec2d* node = coarse.ptr<cv::Vec2d>(i);
+    cv::Vec2f* out = along_x.ptr<cv::Vec2f>(i);
+    for (int x = 0; x < target_size.width; ++x) {
+      const cv::Vec2d* r = node + first_column[size_t(x)];
+      const std::array<float, 4>& w = column_weights[size_t(x)];
+      out[x] = cv::Vec2f(float(w[0] * r[0][0] + w[1] * r[1][0] + w[2] * r[2][0] + w[3] * r[3][0]),
+                         float(w[0] * r[0][1] + w[1] * r[1][1] + w[2] * r[2][1] + w[3] * r[3][1]));
     }
   }
   map.create(target_size, CV_32FC2);
@@ -304,13 +346,11 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
       int first;
       double w[4];
       taps(y, first, w);
-      const cv::Vec2d *r0 = along_x.ptr<cv::Vec2d>(first), *r1 = along_x.ptr<cv::Vec2d>(first + 1),
-                      *r2 = along_x.ptr<cv::Vec2d>(first + 2), *r3 = along_x.ptr<cv::Vec2d>(first + 3);
-      cv::Vec2f* out = map.ptr<cv::Vec2f>(y);
-      for (int x = 0; x < target_size.width; ++x) {
-        const cv::Vec2d value = w[0] * r0[x] + w[1] * r1[x] + w[2] * r2[x] + w[3] * r3[x];
-        out[x] = cv::Vec2f(float(value[0]), float(value[1]));
-      }
+      const float w0 = float(w[0]), w1 = float(w[1]), w2 = float(w[2]), w3 = float(w[3]);
+      const float *r0 = along_x.ptr<float>(first), *r1 = along_x.ptr<float>(first + 1),
+                  *r2 = along_x.ptr<float>(first + 2), *r3 = along_x.ptr<float>(first + 3);
+      float* out = map.ptr<float>(y);
+      for (int x = 0; x < 2 * target_size.width; ++x) out[x] = ((w0 * r0[x] + w1 * r1[x]) + (w2 * r2[x] + w3 * r3[x]));
     }
   });
   // The kernel's second derivative is singular (logarithmically) at the centres, so near a centre with a
@@ -357,18 +397,16 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
       double weights_x[4], weights_y[4];
       taps(x0, first_x, weights_x);
       taps(y0, first_y, weights_y);
-      Eigen::Vector2d nodes[16];
       positions.clear();
       for (int a = 0; a < 4; ++a)
         for (int b = 0; b < 4; ++b)
           positions.emplace_back(double(first_x + b - ring) * step, double(first_y + a - ring) * step);
-      spline.sum_terms(near, positions.data(), 16, nodes);
-      positions.clear();
       for (int y = y0; y < y1; ++y)
         for (int x = x0; x < x1; ++x) positions.emplace_back(x, y);
       exact.resize(positions.size());
       spline.sum_terms(near, positions.data(), int(positions.size()), exact.data());
-      for (int y = y0, j = 0; y < y1; ++y) {
+      const Eigen::Vector2d* nodes = exact.data();  // the 16 nodes first, then the pixels row by row
+      for (int y = y0, j = 16; y < y1; ++y) {
         taps(y, first_y, weights_y);
         Eigen::Vector2d along_y[4];
         for (int b = 0; b < 4; ++b)
