@@ -35,10 +35,16 @@ Similarity invert_similarity(const Similarity& transform) {
 
 AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points, cv::Size size,
                              const AlignmentOptions& options) {
+  AlignmentWarp warp;
+  alignment_warp(points, neutral_points, size, options, warp);
+  return warp;
+}
+
+void alignment_warp(const Points& points, const Points& neutral_points, cv::Size size, const AlignmentOptions& options,
+                    AlignmentWarp& warp) {
   if (points.rows() != neutral_points.rows())
     throw InvalidArgument("alignment: prototype has " + std::to_string(points.rows()) + " points, the neutral " +
                           std::to_string(neutral_points.rows()));
-  AlignmentWarp warp;
   warp.head_pose = fit_similarity(points, neutral_points);
   warp.points = apply_similarity(warp.head_pose, points);
   const Points frame = border_points(size, options.border_anchors_per_side);
@@ -51,7 +57,6 @@ AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points,
   warp_options.merge_distance = options.merge_fraction *
                                 (neutral_points.colwise().maxCoeff() - neutral_points.colwise().minCoeff()).norm();
   warp_map(target, source, size, warp_options, warp.map);
-  return warp;
 }
 
 cv::Mat motion_field(const AlignmentWarp& warp) {

@@ -548,7 +548,8 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
     return;
   }
   // Resampled once, straight from the planes into `out` (in place when preallocated).
-  const AlignmentWarp warp = alignment_warp(m.neutral_points, points, m.image_size, m.options.alignment);
+  thread_local AlignmentWarp warp;
+  alignment_warp(m.neutral_points, points, m.image_size, m.options.alignment, warp);
   remap_planes(full, warp.map, out);
 }
 

@@ -47,6 +47,10 @@ struct AlignmentWarp {
 };
 AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points, cv::Size neutral_size,
                              const AlignmentOptions& options = {});
+// The same into `warp`, reusing its map's buffer when it has this size (per-frame callers: a fresh 2048² map
+// costs its page faults on every frame).
+void alignment_warp(const Points& points, const Points& neutral_points, cv::Size neutral_size,
+                    const AlignmentOptions& options, AlignmentWarp& warp);
 
 // The motion field of an alignment warp: H by W, CV_32FC2, head_pose(map(x)) - x.
 cv::Mat motion_field(const AlignmentWarp& warp);
