@@ -469,7 +469,7 @@ __attribute__((always_inline)) inline Taps lanczos_taps(float coordinate, int ex
 // order of the AVX2 + FMA build (a tree keeps its dependency chains short), so both builds agree to the bit.
 inline float tree_sum(const float v[8]) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
 
-inline void lanczos_portable(const float* const* bases, size_t step, int channels, const float* wx, const float* wy,
+__attribute__((always_inline)) inline void lanczos_portable(const float* const* bases, size_t step, int channels, const float* wx, const float* wy,
                              float* out) {
   for (int c = 0; c < channels; ++c) {
     float s[kLanczosTaps];
@@ -483,9 +483,8 @@ inline void lanczos_portable(const float* const* bases, size_t step, int channel
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target("avx2,fma"))) inline void lanczos_avx2(const float* const* bases, size_t step,
-                                                                         int channels, const float* wx,
-                                                                         const float* wy, float* out) {
+__attribute__((target("avx2,fma"))) inline void lanczos_avx2(const float* const* bases, size_t step, int channels,
+                                                             const float* wx, const float* wy, float* out) {
   const __m256 weight_x = _mm256_loadu_ps(wx);
   __m256 s[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
   for (int c = 0; c < channels; ++c) {
@@ -517,19 +516,24 @@ int reflect_101(int i, int n) {
 }
 
 
-// One output row of remap_planes, with the kernel inlined (each build instantiates it once).
-template <void (*Kernel)(const float* const*, size_t, int, const float*, const float*, float*)>
+// One output row of remap_planes, with the kernel inlined: each build instantiates it for 1 and 3 planes
+// (the channel loops then unroll and the sums stay in registers) and for any count (Fixed = 0).
+template <void (*Kernel)(const float* const*, size_t, int, const float*, const float*, float*), int Fixed>
 __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
                                                      int count, float* out) {
-  const int channels = int(planes.size()), width = planes.front().cols, height = planes.front().rows;
+  const int channels = Fixed > 0 ? Fixed : int(planes.size()), width = planes.front().cols,
+            height = planes.front().rows;
   const size_t step = planes.front().step1();
   float patch[4][kLanczosTaps * kLanczosTaps];
   const float* bases[4];
+  const float* origin[4];
+  for (int c = 0; c < channels; ++c) origin[c] = planes[size_t(c)].ptr<float>();
   const LanczosWeights* table = lanczos_table().data();
   for (int x = 0; x < count; ++x, out += channels) {
     const Taps tx = lanczos_taps(position[x][0], width, table), ty = lanczos_taps(position[x][1], height, table);
     if (tx.first >= 0 && tx.first + kLanczosTaps <= width && ty.first >= 0 && ty.first + kLanczosTaps <= height) {
-      for (int c = 0; c < channels; ++c) bases[c] = planes[size_t(c)].ptr<float>(ty.first) + tx.first;
+      const size_t offset = size_t(ty.first) * step + size_t(tx.first);
+      for (int c = 0; c < channels; ++c) bases[c] = origin[c] + offset;
       Kernel(bases, step, channels, tx.weights, ty.weights, out);
       continue;
     }
@@ -548,23 +552,25 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
   }
 }
 
+template <int Fixed>
 void remap_row_portable(const std::vector<cv::Mat>& planes, const cv::Vec2f* position, int count, float* out) {
-  remap_row<lanczos_portable>(planes, position, count, out);
+  remap_row<lanczos_portable, Fixed>(planes, position, count, out);
 }
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+template <int Fixed>
 __attribute__((target("avx2,fma"))) void remap_row_avx2(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
                                                     int count, float* out) {
-  remap_row<lanczos_avx2>(planes, position, count, out);
+  remap_row<lanczos_avx2, Fixed>(planes, position, count, out);
 }
 #endif
 
 using RemapRow = void (*)(const std::vector<cv::Mat>&, const cv::Vec2f*, int, float*);
 
-RemapRow remap_row_kernel() {
+RemapRow remap_row_kernel(int channels) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (detail::has_avx2_fma_f16c()) return remap_row_avx2;
+  if (detail::has_avx2_fma_f16c()) return channels == 1 ? remap_row_avx2<1> : channels == 3 ? remap_row_avx2<3> : remap_row_avx2<0>;
 #endif
-  return remap_row_portable;
+  return channels == 1 ? remap_row_portable<1> : channels == 3 ? remap_row_portable<3> : remap_row_portable<0>;
 }
 
 }  // namespace
@@ -580,7 +586,7 @@ void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Ma
   if (map.type() != CV_32FC2) throw InvalidArgument("remap: map must be CV_32FC2");
   const int channels = int(planes.size());
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
-  const RemapRow row = remap_row_kernel();
+  const RemapRow row = remap_row_kernel(channels);
   cv::parallel_for_(cv::Range(0, map.rows), [&](const cv::Range& range) {
     for (int y = range.start; y < range.end; ++y) row(planes, map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
   });
