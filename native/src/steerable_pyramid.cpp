@@ -432,7 +432,12 @@ void TwiceUpsampler::prepare(const cv::Mat& coarse) {
   padded.resize(size_t(w + 2 * kHalfTaps));
   for (int y = 0; y < h; ++y) {
     const float* in = coarse.ptr<float>(y);
-    for (int x = -kHalfTaps; x < w + kHalfTaps; ++x) padded[size_t(x + kHalfTaps)] = in[((x % w) + w) % w];
+    // Periodic padding: only the 2 x kHalfTaps wrapped samples need the modulo (it was per sample).
+    std::copy(in, in + w, padded.begin() + kHalfTaps);
+    for (int k = 1; k <= kHalfTaps; ++k) {
+      padded[size_t(kHalfTaps - k)] = in[((-k % w) + w) % w];
+      padded[size_t(kHalfTaps + w - 1 + k)] = in[(w - 1 + k) % w];
+    }
     const float* p = padded.data() + kHalfTaps;
     float* out = along_x_.ptr<float>(y);
     for (int j = 0; j < w; ++j) {
