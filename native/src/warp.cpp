@@ -384,6 +384,12 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
   std::vector<int> corrected;
   for (size_t cell = 0; cell < near_centres.size(); ++cell)
     if (!near_centres[cell].empty()) corrected.push_back(int(cell));
+  // Within a cell the interpolation weights depend only on the offset from the cell's corner.
+  std::vector<std::array<double, 4>> offset_weights(static_cast<size_t>(step));
+  for (int o = 0; o < step; ++o) {
+    int first;
+    taps(o, first, offset_weights[size_t(o)].data());
+  }
   cv::parallel_for_(cv::Range(0, int(corrected.size())), [&](const cv::Range& range) {
     std::vector<Eigen::Vector2d> positions, exact;
     for (int index = range.start; index < range.end; ++index) {
@@ -407,16 +413,15 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
       spline.sum_terms(near, positions.data(), int(positions.size()), exact.data());
       const Eigen::Vector2d* nodes = exact.data();  // the 16 nodes first, then the pixels row by row
       for (int y = y0, j = 16; y < y1; ++y) {
-        taps(y, first_y, weights_y);
+        const std::array<double, 4>& wy = offset_weights[size_t(y - y0)];
         Eigen::Vector2d along_y[4];
         for (int b = 0; b < 4; ++b)
-          along_y[b] = weights_y[0] * nodes[b] + weights_y[1] * nodes[4 + b] + weights_y[2] * nodes[8 + b] +
-                       weights_y[3] * nodes[12 + b];
+          along_y[b] = wy[0] * nodes[b] + wy[1] * nodes[4 + b] + wy[2] * nodes[8 + b] + wy[3] * nodes[12 + b];
         cv::Vec2f* out = map.ptr<cv::Vec2f>(y);
         for (int x = x0; x < x1; ++x, ++j) {
-          taps(x, first_x, weights_x);
-          const Eigen::Vector2d correction = exact[size_t(j)] - (weights_x[0] * along_y[0] + weights_x[1] * along_y[1] +
-                                                                  weights_x[2] * along_y[2] + weights_x[3] * along_y[3]);
+          const std::array<double, 4>& wx = offset_weights[size_t(x - x0)];
+          const Eigen::Vector2d correction =
+              exact[size_t(j)] - (wx[0] * along_y[0] + wx[1] * along_y[1] + wx[2] * along_y[2] + wx[3] * along_y[3]);
           out[x] = cv::Vec2f(float(out[x][0] + correction.x()), float(out[x][1] + correction.y()));
         }
       }
