@@ -9,7 +9,11 @@
 #include <mutex>
 #include <string>
 #include <tuple>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
+#include "cpu_features.h"
 #include "fft.h"
 
 namespace facesynth {
@@ -423,6 +427,84 @@ std::array<float, kHalfTaps> half_sample_taps() {
 
 }  // namespace
 
+namespace {
+// An odd fine row: out[x] (=|+=) Σ_k taps[k] (above[k][x] + below[k][x]), the sum in tap order — the portable
+// build and the AVX2 one (8 samples per step, the 16 source rows held in registers' worth of loads) do the
+// same IEEE operations in the same order, so they agree to the bit.
+void odd_row_portable(const float* const* above, const float* const* below, const float* taps, int n, bool accumulate,
+                      float* out) {
+  for (int x = 0; x < n; ++x) {
+    float sum = taps[0] * (above[0][x] + below[0][x]);
+    for (int k = 1; k < kHalfTaps; ++k) sum = sum + taps[k] * (above[k][x] + below[k][x]);
+    out[x] = accumulate ? out[x] + sum : sum;
+  }
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target("avx2"))) void odd_row_avx2(const float* const* above, const float* const* below,
+                                                  const float* taps, int n, bool accumulate, float* out) {
+  __m256 t[kHalfTaps];
+  for (int k = 0; k < kHalfTaps; ++k) t[k] = _mm256_set1_ps(taps[k]);
+  int x = 0;
+  for (; x + 8 <= n; x += 8) {
+    __m256 sum = _mm256_mul_ps(t[0], _mm256_add_ps(_mm256_loadu_ps(above[0] + x), _mm256_loadu_ps(below[0] + x)));
+    for (int k = 1; k < kHalfTaps; ++k)
+      sum = _mm256_add_ps(sum, _mm256_mul_ps(t[k], _mm256_add_ps(_mm256_loadu_ps(above[k] + x), _mm256_loadu_ps(below[k] + x))));
+    _mm256_storeu_ps(out + x, accumulate ? _mm256_add_ps(_mm256_loadu_ps(out + x), sum) : sum);
+  }
+  const float* rest_above[kHalfTaps];
+  const float* rest_below[kHalfTaps];
+  for (int k = 0; k < kHalfTaps; ++k) rest_above[k] = above[k] + x, rest_below[k] = below[k] + x;
+  odd_row_portable(rest_above, rest_below, taps, n - x, accumulate, out + x);
+}
+#endif
+
+// A coarse row doubled along x: out[2j] = p[j], out[2j + 1] = Σ_k taps[k] (p[j - k] + p[j + 1 + k]) in tap
+// order (p padded by kHalfTaps on both sides); portable and AVX2 builds agree to the bit.
+void interleave_row_portable(const float* p, const float* taps, int n, float* out) {
+  for (int j = 0; j < n; ++j) {
+    float odd = taps[0] * (p[j] + p[j + 1]);
+    for (int k = 1; k < kHalfTaps; ++k) odd = odd + taps[k] * (p[j - k] + p[j + 1 + k]);
+    out[2 * j] = p[j];
+    out[2 * j + 1] = odd;
+  }
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target("avx2"))) void interleave_row_avx2(const float* p, const float* taps, int n, float* out) {
+  __m256 t[kHalfTaps];
+  for (int k = 0; k < kHalfTaps; ++k) t[k] = _mm256_set1_ps(taps[k]);
+  int j = 0;
+  for (; j + 8 <= n; j += 8) {
+    const __m256 even = _mm256_loadu_ps(p + j);
+    __m256 odd = _mm256_mul_ps(t[0], _mm256_add_ps(even, _mm256_loadu_ps(p + j + 1)));
+    for (int k = 1; k < kHalfTaps; ++k)
+      odd = _mm256_add_ps(odd, _mm256_mul_ps(t[k], _mm256_add_ps(_mm256_loadu_ps(p + j - k), _mm256_loadu_ps(p + j + 1 + k))));
+    const __m256 low = _mm256_unpacklo_ps(even, odd), high = _mm256_unpackhi_ps(even, odd);
+    _mm256_storeu_ps(out + 2 * j, _mm256_permute2f128_ps(low, high, 0x20));
+    _mm256_storeu_ps(out + 2 * j + 8, _mm256_permute2f128_ps(low, high, 0x31));
+  }
+  interleave_row_portable(p + j, taps, n - j, out + 2 * j);
+}
+#endif
+
+using InterleaveRow = void (*)(const float*, const float*, int, float*);
+InterleaveRow interleave_row_kernel() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx2_fma_f16c()) return interleave_row_avx2;
+#endif
+  return interleave_row_portable;
+}
+
+using OddRow = void (*)(const float* const*, const float* const*, const float*, int, bool, float*);
+OddRow odd_row_kernel() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx2_fma_f16c()) return odd_row_avx2;
+#endif
+  return odd_row_portable;
+}
+}  // namespace
+
 void TwiceUpsampler::prepare(const cv::Mat& coarse) {
   if (coarse.type() != CV_32FC1 || coarse.empty()) throw InvalidArgument("TwiceUpsampler: coarse must be non-empty CV_32FC1");
   static const std::array<float, kHalfTaps> taps = half_sample_taps();
@@ -438,14 +520,7 @@ void TwiceUpsampler::prepare(const cv::Mat& coarse) {
       padded[size_t(kHalfTaps - k)] = in[((-k % w) + w) % w];
       padded[size_t(kHalfTaps + w - 1 + k)] = in[(w - 1 + k) % w];
     }
-    const float* p = padded.data() + kHalfTaps;
-    float* out = along_x_.ptr<float>(y);
-    for (int j = 0; j < w; ++j) {
-      float odd = 0;
-      for (int k = 0; k < kHalfTaps; ++k) odd += taps[size_t(k)] * (p[j - k] + p[j + 1 + k]);
-      out[2 * j] = p[j];
-      out[2 * j + 1] = odd;
-    }
+    interleave_row_kernel()(padded.data() + kHalfTaps, taps.data(), w, along_x_.ptr<float>(y));
   }
 }
 
@@ -462,16 +537,10 @@ void TwiceUpsampler::row(int Y, float* out, bool accumulate) const {
       std::copy(in, in + W, out);
     return;
   }
-  // Tap by tap over the row (it stays in L1): each pass is one vectorised loop.
-  for (int k = 0; k < kHalfTaps; ++k) {
-    const float* above = along_x_.ptr<float>(((j - k) % h + h) % h);
-    const float* below = along_x_.ptr<float>((j + 1 + k) % h);
-    const float tap = taps[size_t(k)];
-    if (k == 0 && !accumulate)
-      for (int x = 0; x < W; ++x) out[x] = tap * (above[x] + below[x]);
-    else
-      for (int x = 0; x < W; ++x) out[x] += tap * (above[x] + below[x]);
-  }
+  const float* above[kHalfTaps];
+  const float* below[kHalfTaps];
+  for (int k = 0; k < kHalfTaps; ++k) above[k] = along_x_.ptr<float>(((j - k) % h + h) % h), below[k] = along_x_.ptr<float>((j + 1 + k) % h);
+  odd_row_kernel()(above, below, taps.data(), W, accumulate, out);
 }
 
 void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine) {
