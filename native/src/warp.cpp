@@ -468,44 +468,55 @@ __attribute__((always_inline)) inline Taps lanczos_taps(float coordinate, int ex
   return {int(whole) - 3, table[phase].data()};
 }
 
-// For each of `channels` (1 to 4) planes, out[c] = Σ_k wx[k] Σ_r wy[r] base_c[r * step + k], in one fixed order
-// of IEEE operations: the 8 rows taken in pairs, p_r = fma(wy[r+1], row r+1, wy[r] row r), summed as
-// (p0 + p2) + (p4 + p6); then the 8 columns' products as a tree ((0+1) + (2+3)) + ((4+5) + (6+7)) — the
-// order of the AVX2 + FMA build (a tree keeps its dependency chains short), so both builds agree to the bit.
+// For each of `lanes` (1 to 4) sums — the channels of one pixel, or one plane at up to four pixels —
+// out[l] = Σ_k wx[l][k] Σ_r wy[l][r] base[l][r * step[l] + k], in one fixed order of IEEE operations: the 8 rows
+// taken in pairs, p_r = fma(wy[r+1], row r+1, wy[r] row r), summed as (p0 + p2) + (p4 + p6); then the 8
+// columns' products as a tree ((0+1) + (2+3)) + ((4+5) + (6+7)) — the order of the AVX2 + FMA build (a tree
+// keeps its dependency chains short), so both builds agree to the bit.
 inline float tree_sum(const float v[8]) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
 
-__attribute__((always_inline)) inline void lanczos_portable(const float* const* bases, size_t step, int channels, const float* wx, const float* wy,
-                             float* out) {
-  for (int c = 0; c < channels; ++c) {
+__attribute__((always_inline)) inline void lanczos_portable(const float* const* bases, const size_t* steps,
+                                                            const float* const* wx, const float* const* wy, int lanes,
+                                                            float* out) {
+  for (int l = 0; l < lanes; ++l) {
     float s[kLanczosTaps];
+    const size_t step = steps[l];
     for (int k = 0; k < kLanczosTaps; ++k) {
-      const float* v = bases[c] + k;
-      const auto pair = [&](int r) { return std::fma(wy[r + 1], v[size_t(r + 1) * step], wy[r] * v[size_t(r) * step]); };
-      s[k] = ((pair(0) + pair(2)) + (pair(4) + pair(6))) * wx[k];
+      const float* v = bases[l] + k;
+      const float* w = wy[l];
+      const auto pair = [&](int r) { return std::fma(w[r + 1], v[size_t(r + 1) * step], w[r] * v[size_t(r) * step]); };
+      s[k] = ((pair(0) + pair(2)) + (pair(4) + pair(6))) * wx[l][k];
     }
-    out[c] = tree_sum(s);
+    out[l] = tree_sum(s);
   }
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target("avx2,fma"))) inline void lanczos_avx2(const float* const* bases, size_t step, int channels,
-                                                             const float* wx, const float* wy, float* out) {
-  const __m256 weight_x = _mm256_loadu_ps(wx);
+__attribute__((target("avx2,fma"))) inline void lanczos_avx2(const float* const* bases, const size_t* steps,
+                                                             const float* const* wx, const float* const* wy, int lanes,
+                                                             float* out) {
   __m256 s[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
-  for (int c = 0; c < channels; ++c) {
-    const float* base = bases[c];
+  for (int l = 0; l < lanes; ++l) {
+    const float* base = bases[l];
+    const float* w = wy[l];
+    const size_t step = steps[l];
     __m256 p[kLanczosTaps / 2];
     for (int r = 0; r < kLanczosTaps; r += 2)
-      p[r / 2] = _mm256_fmadd_ps(_mm256_set1_ps(wy[r + 1]), _mm256_loadu_ps(base + size_t(r + 1) * step),
-                                 _mm256_mul_ps(_mm256_set1_ps(wy[r]), _mm256_loadu_ps(base + size_t(r) * step)));
+      p[r / 2] = _mm256_fmadd_ps(_mm256_set1_ps(w[r + 1]), _mm256_loadu_ps(base + size_t(r + 1) * step),
+                                 _mm256_mul_ps(_mm256_set1_ps(w[r]), _mm256_loadu_ps(base + size_t(r) * step)));
     const __m256 column = _mm256_add_ps(_mm256_add_ps(p[0], p[1]), _mm256_add_ps(p[2], p[3]));
-    s[c] = _mm256_mul_ps(column, weight_x);
+    s[l] = _mm256_mul_ps(column, _mm256_loadu_ps(wx[l]));
   }
-  // All channels' 8-term sums at once: two rounds of pairwise adds within 128-bit halves, then the halves.
+  // All lanes' 8-term sums at once: two rounds of pairwise adds within 128-bit halves, then the halves.
   const __m256 pairs = _mm256_hadd_ps(_mm256_hadd_ps(s[0], s[1]), _mm256_hadd_ps(s[2], s[3]));
-  float sums[4];
-  _mm_storeu_ps(sums, _mm_add_ps(_mm256_castps256_ps128(pairs), _mm256_extractf128_ps(pairs, 1)));
-  for (int c = 0; c < channels; ++c) out[c] = sums[c];
+  const __m128 sums = _mm_add_ps(_mm256_castps256_ps128(pairs), _mm256_extractf128_ps(pairs, 1));
+  if (lanes == 4) {
+    _mm_storeu_ps(out, sums);
+  } else {
+    float all[4];
+    _mm_storeu_ps(all, sums);
+    for (int l = 0; l < lanes; ++l) out[l] = all[l];
+  }
 }
 #endif
 
@@ -522,38 +533,52 @@ int reflect_101(int i, int n) {
 
 
 // One output row of remap_planes, with the kernel inlined: each build instantiates it for 1 and 3 planes
-// (the channel loops then unroll and the sums stay in registers) and for any count (Fixed = 0).
-template <void (*Kernel)(const float* const*, size_t, int, const float*, const float*, float*), int Fixed>
+// (the channel loops then unroll and the sums stay in registers) and for any count (Fixed = 0). One plane is
+// resampled four pixels per kernel call, so the horizontal sums are shared as they are between channels.
+template <void (*Kernel)(const float* const*, const size_t*, const float* const*, const float* const*, int, float*),
+          int Fixed>
 __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
                                                      int count, float* out) {
   const int channels = Fixed > 0 ? Fixed : int(planes.size()), width = planes.front().cols,
             height = planes.front().rows;
   const size_t step = planes.front().step1();
+  constexpr bool batched = Fixed == 1;  // lanes are pixels, not channels
   float patch[4][kLanczosTaps * kLanczosTaps];
   const float* bases[4];
+  const float* wx[4];
+  const float* wy[4];
+  size_t steps[4];
   const float* origin[4];
   for (int c = 0; c < channels; ++c) origin[c] = planes[size_t(c)].ptr<float>();
   const LanczosWeights* table = lanczos_table().data();
-  for (int x = 0; x < count; ++x, out += channels) {
+  int lane = 0;
+  for (int x = 0; x < count; ++x) {
     const Taps tx = lanczos_taps(position[x][0], width, table), ty = lanczos_taps(position[x][1], height, table);
+    const int first_lane = batched ? lane : 0, lanes = batched ? 1 : channels;
+    for (int l = first_lane; l < first_lane + lanes; ++l) wx[l] = tx.weights, wy[l] = ty.weights;
     if (tx.first >= 0 && tx.first + kLanczosTaps <= width && ty.first >= 0 && ty.first + kLanczosTaps <= height) {
       const size_t offset = size_t(ty.first) * step + size_t(tx.first);
-      for (int c = 0; c < channels; ++c) bases[c] = origin[c] + offset;
-      Kernel(bases, step, channels, tx.weights, ty.weights, out);
-      continue;
-    }
-    // Taps outside the source mirror it (BORDER_REFLECT_101).
-    int columns[kLanczosTaps], rows[kLanczosTaps];
-    for (int k = 0; k < kLanczosTaps; ++k)
-      columns[k] = reflect_101(tx.first + k, width), rows[k] = reflect_101(ty.first + k, height);
-    for (int c = 0; c < channels; ++c) {
-      for (int r = 0; r < kLanczosTaps; ++r) {
-        const float* row = planes[size_t(c)].ptr<float>(rows[r]);
-        for (int k = 0; k < kLanczosTaps; ++k) patch[c][r * kLanczosTaps + k] = row[columns[k]];
+      for (int c = 0; c < channels; ++c) bases[first_lane + c] = origin[c] + offset, steps[first_lane + c] = step;
+    } else {
+      // Taps outside the source mirror it (BORDER_REFLECT_101).
+      int columns[kLanczosTaps], rows[kLanczosTaps];
+      for (int k = 0; k < kLanczosTaps; ++k)
+        columns[k] = reflect_101(tx.first + k, width), rows[k] = reflect_101(ty.first + k, height);
+      for (int c = 0; c < channels; ++c) {
+        float* copy = patch[first_lane + c];
+        for (int r = 0; r < kLanczosTaps; ++r) {
+          const float* row = planes[size_t(c)].ptr<float>(rows[r]);
+          for (int k = 0; k < kLanczosTaps; ++k) copy[r * kLanczosTaps + k] = row[columns[k]];
+        }
+        bases[first_lane + c] = copy, steps[first_lane + c] = kLanczosTaps;
       }
-      bases[c] = patch[c];
     }
-    Kernel(bases, kLanczosTaps, channels, tx.weights, ty.weights, out);
+    if (!batched) {
+      Kernel(bases, steps, wx, wy, channels, out + size_t(x) * size_t(channels));
+    } else if (++lane == 4 || x + 1 == count) {
+      Kernel(bases, steps, wx, wy, lane, out + x + 1 - lane);
+      lane = 0;
+    }
   }
 }
 

@@ -229,6 +229,31 @@ TEST(RemapImage, LanczosKeepsFarMoreDetailThanBilinearOverAWarpAndBack) {
   EXPECT_GT(lanczos, bilinear + 0.1);
 }
 
+TEST(RemapImage, OnePlaneGivesEachChannelOfThreeToTheBit) {
+  // One plane is resampled four pixels per kernel call, several planes one pixel per call: the same
+  // operations per output value, inside the frame and where the taps mirror at its edges.
+  const cv::Mat image = read_image(testing::sample_faces()[3]).pixels;
+  const cv::Size size(301, 203);  // odd widths: rows end mid-batch
+  const Points target = border_points(size, 3);
+  Points source = target;
+  source.col(0) = source.col(0).array() * 1.1 - 12.0;  // pulls the frame's edge inside: mirrored taps
+  source.col(1) = source.col(1).array() * 0.95 + 7.3;
+  cv::Mat map, colour, source_image;
+  cv::resize(image, source_image, size);
+  warp_map(target, source, size, {}, map);
+  remap_image(source_image, map, colour);
+  std::vector<cv::Mat> channels;
+  cv::split(source_image, channels);
+  std::vector<cv::Mat> resampled;
+  cv::split(colour, resampled);
+  for (int c = 0; c < 3; ++c) {
+    cv::Mat alone;
+    remap_image(channels[size_t(c)], map, alone);
+    ASSERT_EQ(alone.type(), CV_32FC1);
+    EXPECT_EQ(cv::norm(alone, resampled[size_t(c)], cv::NORM_INF), 0.0) << "channel " << c;
+  }
+}
+
 TEST(BorderPoints, CoverTheFrameCornersOnce) {
   const Points points = border_points({101, 51}, 4);
   ASSERT_EQ(points.rows(), 16);
