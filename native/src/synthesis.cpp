@@ -360,7 +360,6 @@ void restore_energy(const std::vector<float>& covariance, size_t P, double limit
 // Scratch buffers one thread reuses from call to call (a model's sizes rarely change between calls).
 struct Workspace {
   std::vector<std::vector<cv::Mat>> planes;  // [size index][channel]
-  std::vector<LayerScratch> layers;         // [layer]
   std::vector<TwiceUpsampler> upsamplers;  // [channel]
   std::vector<cv::Mat> direct;             // [channel]: partial sums FFT-upsampled straight to full size
   cv::Mat upsampled;
@@ -479,7 +478,6 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
     work.planes[s].resize(size_t(C));
     for (cv::Mat& plane : work.planes[s]) plane.create(sizes_[s], CV_32FC1);
   }
-  work.layers.resize(size_t(L));
   work.upsamplers.resize(size_t(C));
   work.direct.resize(size_t(C));
 
@@ -519,14 +517,25 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
       else
         planes[size_t(c)].setTo(0);
     }
-    std::vector<WeightedLayer> layers;
-    for (int g = 0; g < L; ++g)
-      if (size_index_[size_t(g)] == int(index)) layers.emplace_back(m, g, *cell_weights[size_t(g)], tiles[size_t(g)], work.layers[size_t(g)]);
-    for (int y = 0; y < sizes_[index].height; ++y) {
-      if (from_below)
-        for (int c = 0; c < C; ++c) work.upsamplers[size_t(c)].row(y, planes[size_t(c)].ptr<float>(y), false);
-      for (const WeightedLayer& layer : layers) layer.add_row(y, planes);
-    }
+    // Bands of rows in parallel (a host with cores to spare, such as Blender, gets them; one core runs the
+    // bands in turn): rows are independent, and each band builds its grid rows' weights in its thread's
+    // scratch.
+    // (A thread_local named inside the lambda would be the worker's own: the caller's upsamplers by reference.)
+    const std::vector<TwiceUpsampler>& upsamplers = work.upsamplers;
+    const auto add_rows = [&](const cv::Range& rows) {
+      thread_local std::vector<LayerScratch> scratch;
+      scratch.resize(size_t(L));
+      std::vector<WeightedLayer> layers;
+      for (int g = 0; g < L; ++g)
+        if (size_index_[size_t(g)] == int(index))
+          layers.emplace_back(m, g, *cell_weights[size_t(g)], tiles[size_t(g)], scratch[size_t(g)]);
+      for (int y = rows.start; y < rows.end; ++y) {
+        if (from_below)
+          for (int c = 0; c < C; ++c) upsamplers[size_t(c)].row(y, planes[size_t(c)].ptr<float>(y), false);
+        for (const WeightedLayer& layer : layers) layer.add_row(y, planes);
+      }
+    };
+    cv::parallel_for_(cv::Range(0, sizes_[index].height), add_rows, double(std::max(1, cv::getNumThreads())));
     if (index + 1 < sizes_.size() && !doubled(index)) {
       const int layer = int(std::find(size_index_.begin(), size_index_.end(), int(index)) - size_index_.begin());
       for (int c = 0; c < C; ++c) {
