@@ -454,19 +454,59 @@ const std::vector<LanczosWeights>& lanczos_table() {
   return table;
 }
 
-struct Taps {
-  int first;             // source index of tap 0
-  const float* weights;  // kLanczosTaps
+// Where the taps of a run of output pixels start: for each position (interleaved x, y), the source index of
+// tap 0 and the sub-pixel phase along each axis. Far outside the source the taps mirror anyway, so the
+// coordinates are clamped (NaN to the low end) to keep the integers small. Portable and AVX2 builds compute
+// the same integers.
+constexpr int kTapRun = 256;  // pixels per call
+struct TapRun {
+  int first_x[kTapRun], phase_x[kTapRun], first_y[kTapRun], phase_y[kTapRun];
 };
 
-// table: lanczos_table().data(), fetched once by the caller.
-__attribute__((always_inline)) inline Taps lanczos_taps(float coordinate, int extent, const LanczosWeights* table) {
-  // Far outside the source the taps mirror anyway; clamping keeps the integers small.
-  const float c = std::clamp(coordinate, -8.0f, float(extent) + 8.0f);
-  const float whole = std::floor(c);
-  const int phase = int((c - whole) * kLanczosPhases + 0.5f);
-  return {int(whole) - 3, table[phase].data()};
+inline void tap_run_portable(const float* xy, int count, int width, int height, TapRun& run) {
+  const auto one = [](float coordinate, float high, int& first, int& phase) {
+    const float c = !(coordinate >= -8.0f) ? -8.0f : coordinate > high ? high : coordinate;
+    const float whole = std::floor(c);
+    phase = int((c - whole) * float(kLanczosPhases) + 0.5f);
+    first = int(whole) - 3;
+  };
+  for (int i = 0; i < count; ++i) {
+    one(xy[2 * i], float(width) + 8.0f, run.first_x[i], run.phase_x[i]);
+    one(xy[2 * i + 1], float(height) + 8.0f, run.first_y[i], run.phase_y[i]);
+  }
 }
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target("avx2"))) inline void tap_run_avx2(const float* xy, int count, int width, int height,
+                                                         TapRun& run) {
+  const __m256 low = _mm256_set1_ps(-8.0f), high_x = _mm256_set1_ps(float(width) + 8.0f),
+               high_y = _mm256_set1_ps(float(height) + 8.0f), phases = _mm256_set1_ps(float(kLanczosPhases)),
+               half = _mm256_set1_ps(0.5f);
+  const __m256i three = _mm256_set1_epi32(3);
+  const auto one = [&](__m256 coordinate, __m256 high, int* first, int* phase) __attribute__((target("avx2"))) {
+    // max(c, low) gives low for NaN (the second operand), as the portable build's comparison does.
+    const __m256 c = _mm256_min_ps(_mm256_max_ps(coordinate, low), high);
+    const __m256 whole = _mm256_floor_ps(c);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(phase),
+                        _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(c, whole), phases), half)));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(first), _mm256_sub_epi32(_mm256_cvttps_epi32(whole), three));
+  };
+  int i = 0;
+  for (; i + 8 <= count; i += 8) {
+    const __m256 a = _mm256_loadu_ps(xy + 2 * i), b = _mm256_loadu_ps(xy + 2 * i + 8);
+    // [x0 y0 .. x3 y3], [x4 y4 .. x7 y7] -> [x0 .. x7], [y0 .. y7]
+    const __m256 xs = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(a, b, 0x88)), 0xD8));
+    const __m256 ys = _mm256_castpd_ps(_mm256_permute4x64_pd(_mm256_castps_pd(_mm256_shuffle_ps(a, b, 0xDD)), 0xD8));
+    one(xs, high_x, run.first_x + i, run.phase_x + i);
+    one(ys, high_y, run.first_y + i, run.phase_y + i);
+  }
+  TapRun rest;
+  tap_run_portable(xy + 2 * i, count - i, width, height, rest);
+  for (int j = 0; j < count - i; ++j)
+    run.first_x[i + j] = rest.first_x[j], run.phase_x[i + j] = rest.phase_x[j], run.first_y[i + j] = rest.first_y[j],
+    run.phase_y[i + j] = rest.phase_y[j];
+}
+#endif
 
 // For each of `lanes` (1 to 4) sums — the channels of one pixel, or one plane at up to four pixels —
 // out[l] = Σ_k wx[l][k] Σ_r wy[l][r] base[l][r * step[l] + k], in one fixed order of IEEE operations: the 8 rows
@@ -536,7 +576,7 @@ int reflect_101(int i, int n) {
 // (the channel loops then unroll and the sums stay in registers) and for any count (Fixed = 0). One plane is
 // resampled four pixels per kernel call, so the horizontal sums are shared as they are between channels.
 template <void (*Kernel)(const float* const*, const size_t*, const float* const*, const float* const*, int, float*),
-          int Fixed>
+          void (*Taps)(const float*, int, int, int, TapRun&), int Fixed>
 __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
                                                      int count, float* out) {
   const int channels = Fixed > 0 ? Fixed : int(planes.size()), width = planes.front().cols,
@@ -552,18 +592,22 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
   for (int c = 0; c < channels; ++c) origin[c] = planes[size_t(c)].ptr<float>();
   const LanczosWeights* table = lanczos_table().data();
   int lane = 0;
+  TapRun run;
   for (int x = 0; x < count; ++x) {
-    const Taps tx = lanczos_taps(position[x][0], width, table), ty = lanczos_taps(position[x][1], height, table);
+    const int i = x % kTapRun;
+    if (i == 0) Taps(position[x].val, std::min(kTapRun, count - x), width, height, run);
+    const int first_x = run.first_x[i], first_y = run.first_y[i];
     const int first_lane = batched ? lane : 0, lanes = batched ? 1 : channels;
-    for (int l = first_lane; l < first_lane + lanes; ++l) wx[l] = tx.weights, wy[l] = ty.weights;
-    if (tx.first >= 0 && tx.first + kLanczosTaps <= width && ty.first >= 0 && ty.first + kLanczosTaps <= height) {
-      const size_t offset = size_t(ty.first) * step + size_t(tx.first);
+    for (int l = first_lane; l < first_lane + lanes; ++l)
+      wx[l] = table[run.phase_x[i]].data(), wy[l] = table[run.phase_y[i]].data();
+    if (first_x >= 0 && first_x + kLanczosTaps <= width && first_y >= 0 && first_y + kLanczosTaps <= height) {
+      const size_t offset = size_t(first_y) * step + size_t(first_x);
       for (int c = 0; c < channels; ++c) bases[first_lane + c] = origin[c] + offset, steps[first_lane + c] = step;
     } else {
       // Taps outside the source mirror it (BORDER_REFLECT_101).
       int columns[kLanczosTaps], rows[kLanczosTaps];
       for (int k = 0; k < kLanczosTaps; ++k)
-        columns[k] = reflect_101(tx.first + k, width), rows[k] = reflect_101(ty.first + k, height);
+        columns[k] = reflect_101(first_x + k, width), rows[k] = reflect_101(first_y + k, height);
       for (int c = 0; c < channels; ++c) {
         float* copy = patch[first_lane + c];
         for (int r = 0; r < kLanczosTaps; ++r) {
@@ -575,22 +619,24 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
     }
     if (!batched) {
       Kernel(bases, steps, wx, wy, channels, out + size_t(x) * size_t(channels));
-    } else if (++lane == 4 || x + 1 == count) {
-      Kernel(bases, steps, wx, wy, lane, out + x + 1 - lane);
+    } else if (++lane == 4) {
+      Kernel(bases, steps, wx, wy, 4, out + x - 3);  // a constant lane count: the sums stay in registers
       lane = 0;
+    } else if (x + 1 == count) {
+      Kernel(bases, steps, wx, wy, lane, out + x + 1 - lane);
     }
   }
 }
 
 template <int Fixed>
 void remap_row_portable(const std::vector<cv::Mat>& planes, const cv::Vec2f* position, int count, float* out) {
-  remap_row<lanczos_portable, Fixed>(planes, position, count, out);
+  remap_row<lanczos_portable, tap_run_portable, Fixed>(planes, position, count, out);
 }
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 template <int Fixed>
 __attribute__((target("avx2,fma"))) void remap_row_avx2(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
                                                     int count, float* out) {
-  remap_row<lanczos_avx2, Fixed>(planes, position, count, out);
+  remap_row<lanczos_avx2, tap_run_avx2, Fixed>(planes, position, count, out);
 }
 #endif
 
