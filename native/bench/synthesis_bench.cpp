@@ -1,7 +1,8 @@
 // One online synthesis (issue 4 targets, one core): 1024 by 1024 RGB from 22 prototypes <= 16 ms, 512 by 512
 // <= 4 ms, 2048 by 2048 single-channel displacement <= 60 ms. Each is timed whole (points in, post-warped
 // image out, into a preallocated buffer) and without the post-warp (the expression in the neutral geometry),
-// by both methods, at points between two prototypes.
+// by both methods, at points between two prototypes. The issue's figures are for one core
+// (`taskset -c 1`); without it the calls use every core through OpenCV's thread pool.
 // The prototypes are real: the 11 sample stills (scripts/install-deps) cropped to 576 by 576 and their 11
 // mirror images, with dlib points found once at 512 and scaled; 2048: luminance of 4 stills (as a set of
 // 4 displacement scans, like spacetime-faces). The models are analysed once per size, outside the timing.

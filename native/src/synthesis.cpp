@@ -230,10 +230,13 @@ class WeightedLayer {
     const size_t P = m.prototypes.size();
     for (CellRowWeights& slot : s_.slots) {
       slot.grid_row = -1;  // weights change from call to call
-      slot.begin.resize(P), slot.end.resize(P), slot.values.resize(P);
-      for (std::vector<float>& row : slot.values) row.assign(size_t(size_.width), 0.0f);
-      for (size_t i = 0; i < P; ++i) slot.begin[i] = slot.end[i] = 0;
-      slot.present.clear();
+      const bool reusable = slot.values.size() == P && (P == 0 || slot.values.front().size() == size_t(size_.width));
+      if (reusable) {
+        clear(slot);  // only the spans the last use wrote
+      } else {
+        slot.begin.assign(P, 0), slot.end.assign(P, 0), slot.present.clear();
+        slot.values.assign(P, std::vector<float>(size_t(size_.width), 0.0f));
+      }
     }
     s_.seen.assign(P, 0);
   }
@@ -270,12 +273,7 @@ class WeightedLayer {
     for (CellRowWeights& slot : s_.slots)
       if (slot.grid_row == r) return slot;
     CellRowWeights& slot = s_.slots[0].grid_row == keep && keep != r ? s_.slots[1] : s_.slots[0];
-    for (int i : slot.present) {
-      const size_t p = size_t(i);
-      std::fill(slot.values[p].begin() + slot.begin[p], slot.values[p].begin() + slot.end[p], 0.0f);
-      slot.begin[p] = slot.end[p] = 0;
-    }
-    slot.present.clear();
+    clear(slot);
     slot.grid_row = r;
     const int G = m_.grid;
     for (int x0 = 0; x0 < size_.width;) {
@@ -297,6 +295,16 @@ class WeightedLayer {
       x0 = x1;
     }
     return slot;
+  }
+
+  // Back to all zeros, rewriting only the spans in use.
+  static void clear(CellRowWeights& slot) {
+    for (int i : slot.present) {
+      const size_t p = size_t(i);
+      std::fill(slot.values[p].begin() + slot.begin[p], slot.values[p].begin() + slot.end[p], 0.0f);
+      slot.begin[p] = slot.end[p] = 0;
+    }
+    slot.present.clear();
   }
 
   const Model& m_;

@@ -97,7 +97,9 @@ class Synthesizer {
 
   // The expression at `points` (N by 2, image coordinates, the model's point layout): out is H by W by C
   // CV_32F (the neutral's size and channels). A preallocated `out` of that size and type is written in
-  // place. Thread-safe: any number of threads may synthesise from one Synthesizer.
+  // place. Thread-safe: any number of threads may synthesise from one Synthesizer. Each call also spreads
+  // its own work over OpenCV's thread pool (cv::setNumThreads; bands of rows for the layer sums and the
+  // collapse, the warp map and the resampling): one core gives the same result, only slower.
   void synthesize(const Points& points, const SynthesisOptions& options, cv::Mat& out) const;
 
  private:
