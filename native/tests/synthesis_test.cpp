@@ -120,6 +120,27 @@ TEST(Synthesis, WritesIntoAPreallocatedBufferAndIsThreadSafe) {
   for (const cv::Mat& r : results) EXPECT_EQ(cv::norm(r, serial, cv::NORM_INF), 0.0);
 }
 
+TEST(Synthesis, GivesTheSameFrameWhateverTheThreadPool) {
+  // Each call spreads its rows over OpenCV's pool: a farm node with one core and an artist's workstation
+  // with many must render the same frame, to the bit, by both methods.
+  const Model& model = *shared_model();
+  const Points target = 0.6 * model.prototypes[1].points + 0.4 * model.prototypes[3].points;
+  const int threads = cv::getNumThreads();
+  for (const SynthesisMethod method : {SynthesisMethod::multilayer, SynthesisMethod::blendshape}) {
+    SynthesisOptions options;
+    options.method = method;
+    cv::Mat pooled, alone, wide;
+    synthesizer().synthesize(target, options, pooled);
+    cv::setNumThreads(1);
+    synthesizer().synthesize(target, options, alone);
+    cv::setNumThreads(7);  // more bands than this machine's cores, of uneven heights
+    synthesizer().synthesize(target, options, wide);
+    cv::setNumThreads(threads);
+    EXPECT_EQ(cv::norm(alone, pooled, cv::NORM_INF), 0.0);
+    EXPECT_EQ(cv::norm(wide, pooled, cv::NORM_INF), 0.0);
+  }
+}
+
 // Single-channel float "displacement maps" in a UV layout with 16 feature points: a smooth bulge that the
 // points move, plus fine ridges (wrinkles) of each prototype's own, values far outside [0, 1].
 TEST(Synthesis, KeepsTheFloatRangeOfDisplacementMaps) {
