@@ -74,7 +74,8 @@ void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine);
 // add_upsampled_twice one fine row at a time: a collapse writes each row of the next partial sum from the
 // coarser one and adds that size's layers to it while the row is in cache, instead of zeroing the sum, adding
 // the layers and then reading and writing it all again for the upsampled part. prepare() interpolates every
-// coarse row along x (kept: h by 2w); row() then writes or adds fine row Y. Not shared between threads.
+// coarse row along x (kept: h by 2w); row() then writes or adds fine row Y. After prepare(), row() may be
+// called from any number of threads at once (it only reads); prepare() must not run concurrently with it.
 class TwiceUpsampler {
  public:
   // coarse: h by w CV_32FC1.
