@@ -431,9 +431,10 @@ namespace {
 // An odd fine row: out[x] (=|+=) Σ_k taps[k] (above[k][x] + below[k][x]), the sum in tap order — the portable
 // build and the AVX2 one (8 samples per step, the 16 source rows held in registers' worth of loads) do the
 // same IEEE operations in the same order, so they agree to the bit.
-void odd_row_portable(const float* const* above, const float* const* below, const float* taps, int n, bool accumulate,
-                      float* out) {
-  for (int x = 0; x < n; ++x) {
+// Samples [begin, n) (the AVX2 build hands its tail to this one).
+void odd_row_portable(const float* const* above, const float* const* below, const float* taps, int begin, int n,
+                      bool accumulate, float* out) {
+  for (int x = begin; x < n; ++x) {
     float sum = taps[0] * (above[0][x] + below[0][x]);
     for (int k = 1; k < kHalfTaps; ++k) sum = sum + taps[k] * (above[k][x] + below[k][x]);
     out[x] = accumulate ? out[x] + sum : sum;
@@ -442,20 +443,17 @@ void odd_row_portable(const float* const* above, const float* const* below, cons
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 __attribute__((target("avx2"))) void odd_row_avx2(const float* const* above, const float* const* below,
-                                                  const float* taps, int n, bool accumulate, float* out) {
+                                                  const float* taps, int begin, int n, bool accumulate, float* out) {
   __m256 t[kHalfTaps];
   for (int k = 0; k < kHalfTaps; ++k) t[k] = _mm256_set1_ps(taps[k]);
-  int x = 0;
+  int x = begin;
   for (; x + 8 <= n; x += 8) {
     __m256 sum = _mm256_mul_ps(t[0], _mm256_add_ps(_mm256_loadu_ps(above[0] + x), _mm256_loadu_ps(below[0] + x)));
     for (int k = 1; k < kHalfTaps; ++k)
       sum = _mm256_add_ps(sum, _mm256_mul_ps(t[k], _mm256_add_ps(_mm256_loadu_ps(above[k] + x), _mm256_loadu_ps(below[k] + x))));
     _mm256_storeu_ps(out + x, accumulate ? _mm256_add_ps(_mm256_loadu_ps(out + x), sum) : sum);
   }
-  const float* rest_above[kHalfTaps];
-  const float* rest_below[kHalfTaps];
-  for (int k = 0; k < kHalfTaps; ++k) rest_above[k] = above[k] + x, rest_below[k] = below[k] + x;
-  odd_row_portable(rest_above, rest_below, taps, n - x, accumulate, out + x);
+  odd_row_portable(above, below, taps, x, n, accumulate, out);
 }
 #endif
 
@@ -496,7 +494,7 @@ InterleaveRow interleave_row_kernel() {
   return interleave_row_portable;
 }
 
-using OddRow = void (*)(const float* const*, const float* const*, const float*, int, bool, float*);
+using OddRow = void (*)(const float* const*, const float* const*, const float*, int, int, bool, float*);
 OddRow odd_row_kernel() {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   if (detail::has_avx2_fma_f16c()) return odd_row_avx2;
@@ -540,7 +538,7 @@ void TwiceUpsampler::row(int Y, float* out, bool accumulate) const {
   const float* above[kHalfTaps];
   const float* below[kHalfTaps];
   for (int k = 0; k < kHalfTaps; ++k) above[k] = along_x_.ptr<float>(((j - k) % h + h) % h), below[k] = along_x_.ptr<float>((j + 1 + k) % h);
-  odd_row_kernel()(above, below, taps.data(), W, accumulate, out);
+  odd_row_kernel()(above, below, taps.data(), 0, W, accumulate, out);
 }
 
 void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine) {

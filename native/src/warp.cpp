@@ -463,21 +463,22 @@ struct TapRun {
   int first_x[kTapRun], phase_x[kTapRun], first_y[kTapRun], phase_y[kTapRun];
 };
 
-inline void tap_run_portable(const float* xy, int count, int width, int height, TapRun& run) {
+// Positions [begin, count) of the run (the AVX2 build hands its tail to this one).
+inline void tap_run_portable(const float* xy, int begin, int count, int width, int height, TapRun& run) {
   const auto one = [](float coordinate, float high, int& first, int& phase) {
     const float c = !(coordinate >= -8.0f) ? -8.0f : coordinate > high ? high : coordinate;
     const float whole = std::floor(c);
     phase = int((c - whole) * float(kLanczosPhases) + 0.5f);
     first = int(whole) - 3;
   };
-  for (int i = 0; i < count; ++i) {
+  for (int i = begin; i < count; ++i) {
     one(xy[2 * i], float(width) + 8.0f, run.first_x[i], run.phase_x[i]);
     one(xy[2 * i + 1], float(height) + 8.0f, run.first_y[i], run.phase_y[i]);
   }
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-__attribute__((target("avx2"))) inline void tap_run_avx2(const float* xy, int count, int width, int height,
+__attribute__((target("avx2"))) inline void tap_run_avx2(const float* xy, int begin, int count, int width, int height,
                                                          TapRun& run) {
   const __m256 low = _mm256_set1_ps(-8.0f), high_x = _mm256_set1_ps(float(width) + 8.0f),
                high_y = _mm256_set1_ps(float(height) + 8.0f), phases = _mm256_set1_ps(float(kLanczosPhases)),
@@ -491,7 +492,7 @@ __attribute__((target("avx2"))) inline void tap_run_avx2(const float* xy, int co
                         _mm256_cvttps_epi32(_mm256_add_ps(_mm256_mul_ps(_mm256_sub_ps(c, whole), phases), half)));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(first), _mm256_sub_epi32(_mm256_cvttps_epi32(whole), three));
   };
-  int i = 0;
+  int i = begin;
   for (; i + 8 <= count; i += 8) {
     const __m256 a = _mm256_loadu_ps(xy + 2 * i), b = _mm256_loadu_ps(xy + 2 * i + 8);
     // [x0 y0 .. x3 y3], [x4 y4 .. x7 y7] -> [x0 .. x7], [y0 .. y7]
@@ -500,11 +501,7 @@ __attribute__((target("avx2"))) inline void tap_run_avx2(const float* xy, int co
     one(xs, high_x, run.first_x + i, run.phase_x + i);
     one(ys, high_y, run.first_y + i, run.phase_y + i);
   }
-  TapRun rest;
-  tap_run_portable(xy + 2 * i, count - i, width, height, rest);
-  for (int j = 0; j < count - i; ++j)
-    run.first_x[i + j] = rest.first_x[j], run.phase_x[i + j] = rest.phase_x[j], run.first_y[i + j] = rest.first_y[j],
-    run.phase_y[i + j] = rest.phase_y[j];
+  tap_run_portable(xy, i, count, width, height, run);
 }
 #endif
 
@@ -560,7 +557,6 @@ __attribute__((target("avx2,fma"))) inline void lanczos_avx2(const float* const*
 }
 #endif
 
-
 // Index i of an axis n long, mirrored about its end pixels (... 2 1 | 0 1 2 ... n-1 | n-2 ...).
 int reflect_101(int i, int n) {
   if (n == 1) return 0;
@@ -576,7 +572,7 @@ int reflect_101(int i, int n) {
 // (the channel loops then unroll and the sums stay in registers) and for any count (Fixed = 0). One plane is
 // resampled four pixels per kernel call, so the horizontal sums are shared as they are between channels.
 template <void (*Kernel)(const float* const*, const size_t*, const float* const*, const float* const*, int, float*),
-          void (*Taps)(const float*, int, int, int, TapRun&), int Fixed>
+          void (*Taps)(const float*, int, int, int, int, TapRun&), int Fixed>
 __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
                                                      int count, float* out) {
   const int channels = Fixed > 0 ? Fixed : int(planes.size()), width = planes.front().cols,
@@ -595,7 +591,7 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
   TapRun run;
   for (int x = 0; x < count; ++x) {
     const int i = x % kTapRun;
-    if (i == 0) Taps(position[x].val, std::min(kTapRun, count - x), width, height, run);
+    if (i == 0) Taps(position[x].val, 0, std::min(kTapRun, count - x), width, height, run);
     const int first_x = run.first_x[i], first_y = run.first_y[i];
     const int first_lane = batched ? lane : 0, lanes = batched ? 1 : channels;
     for (int l = first_lane; l < first_lane + lanes; ++l)
