@@ -229,6 +229,69 @@ TEST(RemapImage, LanczosKeepsFarMoreDetailThanBilinearOverAWarpAndBack) {
   EXPECT_GT(lanczos, bilinear + 0.1);
 }
 
+// Lanczos-4 evaluated directly, in double: the weights sinc(d) sinc(d / 4) at the 8 taps around x, normalised
+// to sum to one, at x's sub-pixel phase rounded to 1/1024 (remap_image's table), taps mirrored at the edges.
+double reference_lanczos(const cv::Mat& plane, double x, double y) {
+  const auto weights = [](double coordinate, int& first, double w[8]) {
+    const double whole = std::floor(coordinate);
+    const double phase = std::floor((coordinate - whole) * 1024 + 0.5) / 1024;
+    first = int(whole) - 3;
+    double total = 0;
+    for (int k = 0; k < 8; ++k) {
+      const double d = phase + 3 - k;
+      w[k] = std::abs(d) < 1e-12 ? 1.0 : 4 * std::sin(CV_PI * d) * std::sin(CV_PI * d / 4) / (CV_PI * CV_PI * d * d);
+      total += w[k];
+    }
+    for (int k = 0; k < 8; ++k) w[k] /= total;
+  };
+  int first_x = 0, first_y = 0;
+  double wx[8], wy[8];
+  weights(x, first_x, wx);
+  weights(y, first_y, wy);
+  double sum = 0;
+  for (int r = 0; r < 8; ++r)
+    for (int k = 0; k < 8; ++k)
+      sum += wy[r] * wx[k] *
+             plane.at<float>(cv::borderInterpolate(first_y + r, plane.rows, cv::BORDER_REFLECT_101),
+                             cv::borderInterpolate(first_x + k, plane.cols, cv::BORDER_REFLECT_101));
+  return sum;
+}
+
+TEST(RemapImage, MatchesADirectLanczosSumInsideAndAtMirroredEdges) {
+  // A rotated, zoomed map whose corners leave the source (mirrored taps), on a real face; 1 and 3 planes.
+  const cv::Mat image = read_image(testing::sample_faces()[2]).pixels;
+  const cv::Size size(157, 131);  // odd: rows end mid-batch
+  cv::Mat source_image;
+  cv::resize(image, source_image, size, 0, 0, cv::INTER_AREA);
+  cv::Mat map(size, CV_32FC2);
+  const double c = 1.07 * std::cos(0.2), s = 1.07 * std::sin(0.2);
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      const double dx = x - 70.3, dy = y - 60.8;
+      map.at<cv::Vec2f>(y, x) = cv::Vec2f(float(75 + c * dx - s * dy), float(62 + s * dx + c * dy));
+    }
+  std::vector<cv::Mat> channels;
+  cv::split(source_image, channels);
+  for (const int planes : {1, 3}) {
+    cv::Mat resampled;
+    if (planes == 1) remap_image(channels[1], map, resampled);
+    else remap_image(source_image, map, resampled);
+    double worst = 0;
+    int mirrored = 0;
+    for (int y = 0; y < size.height; ++y)
+      for (int x = 0; x < size.width; ++x) {
+        const cv::Vec2f p = map.at<cv::Vec2f>(y, x);
+        mirrored += p[0] < 3 || p[1] < 3 || p[0] > size.width - 5 || p[1] > size.height - 5;
+        for (int ch = 0; ch < planes; ++ch) {
+          const double expected = reference_lanczos(channels[size_t(planes == 1 ? 1 : ch)], p[0], p[1]);
+          worst = std::max(worst, std::abs(resampled.ptr<float>(y)[x * planes + ch] - expected));
+        }
+      }
+    EXPECT_GT(mirrored, size.area() / 10) << planes;
+    EXPECT_LT(worst, 2e-5) << planes << " plane(s)";  // float sums of 64 products of values in [0, 1]
+  }
+}
+
 TEST(RemapImage, OnePlaneGivesEachChannelOfThreeToTheBit) {
   // One plane is resampled four pixels per kernel call, several planes one pixel per call: the same
   // operations per output value, inside the frame and where the taps mirror at its edges.
