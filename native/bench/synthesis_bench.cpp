@@ -72,15 +72,14 @@ void BM_Synthesis512Rgb22(benchmark::State& state) { synthesize_between(state, 5
 void BM_Synthesis1024Rgb22(benchmark::State& state) { synthesize_between(state, 1024, 22, false); }
 void BM_Synthesis2048Gray4(benchmark::State& state) { synthesize_between(state, 2048, 4, true); }
 
-// The post-warp's two halves on the 1024 model, at the same points: 0 = the warp map (TPS), 1 = the
-// Lanczos-4 resampling of three planes through it.
-void BM_PostWarp1024(benchmark::State& state) {
-  const auto model = model_at(1024, 22, false);
+// The post-warp's two halves on the 1024 RGB and 2048 single-channel models, at the same points: 0 = the
+// warp map (TPS), 1 = the Lanczos-4 resampling of the model's planes through it.
+void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model>& model) {
   const Points points = 0.4 * model->prototypes[1].points + 0.6 * model->prototypes[3].points;
   AlignmentWarp warp = alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment);
-  std::vector<cv::Mat> planes(3);
+  std::vector<cv::Mat> planes(size_t(model->channels));
   for (cv::Mat& plane : planes) plane.create(model->image_size, CV_32FC1), cv::randu(plane, 0.0, 1.0);
-  cv::Mat out(model->image_size, CV_32FC3);
+  cv::Mat out(model->image_size, CV_32FC(model->channels));
   for (auto _ : state) {
     if (state.range(0) == 0) {
       warp = alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment);
@@ -93,9 +92,13 @@ void BM_PostWarp1024(benchmark::State& state) {
   state.SetLabel(state.range(0) == 0 ? "warp map" : "remap");
 }
 
+void BM_PostWarp1024(benchmark::State& state) { post_warp_halves(state, model_at(1024, 22, false)); }
+void BM_PostWarp2048Gray(benchmark::State& state) { post_warp_halves(state, model_at(2048, 4, true)); }
+
 }  // namespace
 
 BENCHMARK(BM_PostWarp1024)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_PostWarp2048Gray)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 // Arguments: {method (0 multilayer, 1 blendshape), post-warp (1 on, 0 off)}.
 BENCHMARK(BM_Synthesis512Rgb22)->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Synthesis1024Rgb22)->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -4,6 +4,9 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 
+#include <cmath>
+#include <vector>
+
 namespace {
 
 facesynth::Points random_points(int count, cv::Size size, double jitter, unsigned seed) {
@@ -41,7 +44,27 @@ void BM_Remap(benchmark::State& state) {
   }
 }
 
+// Planes resampled through a head-pose-like map (3 degrees, 2 % zoom: every tap phase differs from its
+// neighbour's, as in a real post-warp), at 1024 by 1024: arg = plane count.
+void BM_RemapPlanes(benchmark::State& state) {
+  const cv::Size size(1024, 1024);
+  std::vector<cv::Mat> planes(size_t(state.range(0)));
+  for (cv::Mat& plane : planes) plane = cv::Mat(size.height, size.width + int(state.range(1)), CV_32FC1)(cv::Rect(cv::Point(), size)), cv::randu(plane, 0.0, 1.0);
+  cv::Mat map(size, CV_32FC2), out;
+  const double angle = 3 * CV_PI / 180, zoom = 1.02, c = zoom * std::cos(angle), s = zoom * std::sin(angle);
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x) {
+      const double dx = x - 512.0, dy = y - 512.0;
+      map.at<cv::Vec2f>(y, x) = cv::Vec2f(float(512 + c * dx - s * dy), float(512 + s * dx + c * dy));
+    }
+  for (auto _ : state) {
+    facesynth::remap_planes(planes, map, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+
 }  // namespace
 
+BENCHMARK(BM_RemapPlanes)->ArgsProduct({{1, 3}, {0, 16, 48}})->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WarpMap)->Arg(1)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Remap)->Unit(benchmark::kMillisecond);
