@@ -49,7 +49,7 @@ void BM_Remap(benchmark::State& state) {
 void BM_RemapPlanes(benchmark::State& state) {
   const cv::Size size(1024, 1024);
   std::vector<cv::Mat> planes(size_t(state.range(0)));
-  for (cv::Mat& plane : planes) plane = cv::Mat(size.height, size.width + int(state.range(1)), CV_32FC1)(cv::Rect(cv::Point(), size)), cv::randu(plane, 0.0, 1.0);
+  for (cv::Mat& plane : planes) plane.create(size, CV_32FC1), cv::randu(plane, 0.0, 1.0);
   cv::Mat map(size, CV_32FC2), out;
   const double angle = 3 * CV_PI / 180, zoom = 1.02, c = zoom * std::cos(angle), s = zoom * std::sin(angle);
   for (int y = 0; y < size.height; ++y)
@@ -65,6 +65,6 @@ void BM_RemapPlanes(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_RemapPlanes)->ArgsProduct({{1, 3}, {0, 16, 48}})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RemapPlanes)->Arg(1)->Arg(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WarpMap)->Arg(1)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Remap)->Unit(benchmark::kMillisecond);

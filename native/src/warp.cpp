@@ -509,18 +509,19 @@ __attribute__((target("avx2"))) inline void tap_run_avx2(const float* xy, int be
 #endif
 
 // For each of `lanes` (1 to 4) sums — the channels of one pixel, or one plane at up to four pixels —
-// out[l] = Σ_k wx[l][k] Σ_r wy[l][r] base[l][r * step[l] + k], in one fixed order of IEEE operations: the 8 rows
+// out[l] = Σ_k wx[l][k] Σ_r wy[l][r] base[l][r * step[l] + k] (step[0] for all lanes if one_step: a
+// constant, after inlining, that keeps the row addresses in registers), in one fixed order of IEEE operations: the 8 rows
 // taken in pairs, p_r = fma(wy[r+1], row r+1, wy[r] row r), summed as (p0 + p2) + (p4 + p6); then the 8
 // columns' products as a tree ((0+1) + (2+3)) + ((4+5) + (6+7)) — the order of the AVX2 + FMA build (a tree
 // keeps its dependency chains short), so both builds agree to the bit.
 inline float tree_sum(const float v[8]) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
 
 __attribute__((always_inline)) inline void lanczos_portable(const float* const* bases, const size_t* steps,
-                                                            const float* const* wx, const float* const* wy, int lanes,
-                                                            float* out) {
+                                                            bool one_step, const float* const* wx,
+                                                            const float* const* wy, int lanes, float* out) {
   for (int l = 0; l < lanes; ++l) {
     float s[kLanczosTaps];
-    const size_t step = steps[l];
+    const size_t step = steps[one_step ? 0 : l];
     for (int k = 0; k < kLanczosTaps; ++k) {
       const float* v = bases[l] + k;
       const float* w = wy[l];
@@ -533,13 +534,13 @@ __attribute__((always_inline)) inline void lanczos_portable(const float* const* 
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 __attribute__((target("avx2,fma"))) inline void lanczos_avx2(const float* const* bases, const size_t* steps,
-                                                             const float* const* wx, const float* const* wy, int lanes,
-                                                             float* out) {
+                                                             bool one_step, const float* const* wx,
+                                                             const float* const* wy, int lanes, float* out) {
   __m256 s[4] = {_mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps(), _mm256_setzero_ps()};
   for (int l = 0; l < lanes; ++l) {
     const float* base = bases[l];
     const float* w = wy[l];
-    const size_t step = steps[l];
+    const size_t step = steps[one_step ? 0 : l];
     __m256 p[kLanczosTaps / 2];
     for (int r = 0; r < kLanczosTaps; r += 2)
       p[r / 2] = _mm256_fmadd_ps(_mm256_set1_ps(w[r + 1]), _mm256_loadu_ps(base + size_t(r + 1) * step),
@@ -574,7 +575,10 @@ int reflect_101(int i, int n) {
 // One output row of remap_planes, with the kernel inlined: each build instantiates it for 1 and 3 planes
 // (the channel loops then unroll and the sums stay in registers) and for any count (Fixed = 0). One plane is
 // resampled four pixels per kernel call, so the horizontal sums are shared as they are between channels.
-template <void (*Kernel)(const float* const*, const size_t*, const float* const*, const float* const*, int, float*),
+// Pixels whose 8 by 8 taps lie inside the source (nearly all) take a path with no per-tap bookkeeping: their
+// taps are read in place at one row stride; the others copy their mirrored taps into a patch first.
+template <void (*Kernel)(const float* const*, const size_t*, bool, const float* const*, const float* const*, int,
+                         float*),
           void (*Taps)(const float*, int, int, int, int, TapRun&), int Fixed>
 __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>& planes, const cv::Vec2f* position,
                                                      int count, float* out) {
@@ -590,39 +594,69 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
   const float* origin[4];
   for (int c = 0; c < channels; ++c) origin[c] = planes[size_t(c)].ptr<float>();
   const LanczosWeights* table = lanczos_table().data();
-  int lane = 0;
   TapRun run;
-  for (int x = 0; x < count; ++x) {
-    const int i = x % kTapRun;
-    if (i == 0) Taps(position[x].val, 0, std::min(kTapRun, count - x), width, height, run);
-    const int first_x = run.first_x[i], first_y = run.first_y[i];
-    const int first_lane = batched ? lane : 0, lanes = batched ? 1 : channels;
-    for (int l = first_lane; l < first_lane + lanes; ++l)
+  const auto inside = [&](int i) {
+    return run.first_x[i] >= 0 && run.first_x[i] <= width - kLanczosTaps && run.first_y[i] >= 0 &&
+           run.first_y[i] <= height - kLanczosTaps;
+  };
+  // Lane `lane` (the first of pixel i's channels) reads pixel i's taps: in place, or mirrored into a patch.
+  const auto point_lanes = [&](int i, int lane) {
+    for (int l = lane; l < lane + (batched ? 1 : channels); ++l)
       wx[l] = table[run.phase_x[i]].data(), wy[l] = table[run.phase_y[i]].data();
-    if (first_x >= 0 && first_x + kLanczosTaps <= width && first_y >= 0 && first_y + kLanczosTaps <= height) {
-      const size_t offset = size_t(first_y) * step + size_t(first_x);
-      for (int c = 0; c < channels; ++c) bases[first_lane + c] = origin[c] + offset, steps[first_lane + c] = step;
-    } else {
-      // Taps outside the source mirror it (BORDER_REFLECT_101).
-      int columns[kLanczosTaps], rows[kLanczosTaps];
-      for (int k = 0; k < kLanczosTaps; ++k)
-        columns[k] = reflect_101(first_x + k, width), rows[k] = reflect_101(first_y + k, height);
-      for (int c = 0; c < channels; ++c) {
-        float* copy = patch[first_lane + c];
-        for (int r = 0; r < kLanczosTaps; ++r) {
-          const float* row = planes[size_t(c)].ptr<float>(rows[r]);
-          for (int k = 0; k < kLanczosTaps; ++k) copy[r * kLanczosTaps + k] = row[columns[k]];
-        }
-        bases[first_lane + c] = copy, steps[first_lane + c] = kLanczosTaps;
-      }
+    if (inside(i)) {
+      const size_t offset = size_t(run.first_y[i]) * step + size_t(run.first_x[i]);
+      for (int c = 0; c < channels; ++c) bases[lane + c] = origin[c] + offset, steps[lane + c] = step;
+      return;
     }
-    if (!batched) {
-      Kernel(bases, steps, wx, wy, channels, out + size_t(x) * size_t(channels));
-    } else if (++lane == 4) {
-      Kernel(bases, steps, wx, wy, 4, out + x - 3);  // a constant lane count: the sums stay in registers
-      lane = 0;
-    } else if (x + 1 == count) {
-      Kernel(bases, steps, wx, wy, lane, out + x + 1 - lane);
+    // Taps outside the source mirror it (BORDER_REFLECT_101).
+    int columns[kLanczosTaps], rows[kLanczosTaps];
+    for (int k = 0; k < kLanczosTaps; ++k)
+      columns[k] = reflect_101(run.first_x[i] + k, width), rows[k] = reflect_101(run.first_y[i] + k, height);
+    for (int c = 0; c < channels; ++c) {
+      float* copy = patch[lane + c];
+      for (int r = 0; r < kLanczosTaps; ++r) {
+        const float* row = planes[size_t(c)].ptr<float>(rows[r]);
+        for (int k = 0; k < kLanczosTaps; ++k) copy[r * kLanczosTaps + k] = row[columns[k]];
+      }
+      bases[lane + c] = copy, steps[lane + c] = kLanczosTaps;
+    }
+  };
+  for (int start = 0; start < count; start += kTapRun) {
+    const int n = std::min(kTapRun, count - start);
+    Taps(position[start].val, 0, n, width, height, run);
+    float* run_out = out + size_t(start) * size_t(channels);
+    if (batched) {
+      int i = 0;
+      for (; i + 4 <= n; i += 4) {
+        if (inside(i) && inside(i + 1) && inside(i + 2) && inside(i + 3)) {
+          for (int l = 0; l < 4; ++l) {
+            bases[l] = origin[0] + size_t(run.first_y[i + l]) * step + size_t(run.first_x[i + l]);
+            wx[l] = table[run.phase_x[i + l]].data(), wy[l] = table[run.phase_y[i + l]].data();
+          }
+          Kernel(bases, &step, true, wx, wy, 4, run_out + i);  // a constant lane count: sums stay in registers
+        } else {
+          for (int l = 0; l < 4; ++l) point_lanes(i + l, l);
+          Kernel(bases, steps, false, wx, wy, 4, run_out + i);
+        }
+      }
+      if (i < n) {
+        for (int l = 0; l < n - i; ++l) point_lanes(i + l, l);
+        Kernel(bases, steps, false, wx, wy, n - i, run_out + i);
+      }
+    } else {
+      for (int i = 0; i < n; ++i) {
+        float* pixel_out = run_out + size_t(i) * size_t(channels);
+        if (inside(i)) {
+          const size_t offset = size_t(run.first_y[i]) * step + size_t(run.first_x[i]);
+          for (int c = 0; c < channels; ++c) bases[c] = origin[c] + offset;
+          wx[0] = table[run.phase_x[i]].data(), wy[0] = table[run.phase_y[i]].data();
+          for (int c = 1; c < channels; ++c) wx[c] = wx[0], wy[c] = wy[0];
+          Kernel(bases, &step, true, wx, wy, channels, pixel_out);
+        } else {
+          point_lanes(i, 0);
+          Kernel(bases, steps, false, wx, wy, channels, pixel_out);
+        }
+      }
     }
   }
 }
