@@ -415,9 +415,12 @@ std::vector<float> cell_covariances(const Model& m, int g) {
 
 }  // namespace
 
-Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cells) : model_(std::move(model)) {
+Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cells, double rim_fraction)
+    : model_(std::move(model)) {
   if (!model_) throw InvalidArgument("synthesizer: no model");
   if (!(feather_cells > 0)) throw InvalidArgument("synthesizer: feather_cells must be > 0");
+  if (!(rim_fraction >= 0 && rim_fraction <= 0.5))
+    throw InvalidArgument("synthesizer: rim_fraction must be in [0, 0.5] (of the face's size)");
   const Model& m = *model_;
   const int regions = m.segmentation.region_count;
   // σ of every high sub-band, laid out [cell][sub-band][prototype] so a cell's match reads one block.
@@ -441,9 +444,21 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   // The region maps f_R at cell resolution (plus outside the face), feathered by a Gaussian and normalised
   // to sum to one: interpolated linearly between cell centres, they give the blend weights W_i(x).
   cv::Mat cell_labels = m.segmentation.cell_labels.reshape(1, m.grid), total = cv::Mat::zeros(m.grid, m.grid, CV_32F);
+  cv::Mat outside;
+  cv::compare(cell_labels, -1, outside, cv::CMP_EQ);
+  // The rim (step 3 of synthesis.h): face cells this close to the outside count as outside.
+  const double face_px = std::sqrt(double(cv::countNonZero(m.face_mask)));
+  const double cell_px = std::sqrt(double(m.image_size.area())) / m.grid;
+  const int rim = int(std::lround(rim_fraction * face_px / cell_px));
+  if (rim > 0) cv::dilate(outside, outside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rim + 1, 2 * rim + 1)));
   for (int r = 0; r <= regions; ++r) {
     cv::Mat indicator;
-    cv::compare(cell_labels, r < regions ? r : -1, indicator, cv::CMP_EQ);
+    if (r < regions) {
+      cv::compare(cell_labels, r, indicator, cv::CMP_EQ);
+      indicator.setTo(0, outside);
+    } else {
+      indicator = outside.clone();
+    }
     indicator.convertTo(indicator, CV_32F, 1.0 / 255);
     cv::GaussianBlur(indicator, indicator, cv::Size(0, 0), feather_cells, 0, cv::BORDER_REPLICATE);
     total += indicator;

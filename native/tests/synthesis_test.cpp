@@ -49,19 +49,63 @@ TEST(Synthesis, ReproducesTheNeutralAtItsOwnPoints) {
   EXPECT_GT(detail_energy(out, mask), 0.85 * detail_energy(neutral, mask));
 }
 
+cv::Mat aligned_prototype(const Model& model, int i) {
+  std::vector<cv::Mat> planes;
+  for (int c = 0; c < model.channels; ++c) planes.push_back(model.reassemble(i, c));
+  cv::Mat aligned;
+  cv::merge(planes, aligned);
+  return aligned;
+}
+
+// The face mask's pixels whose distance to its outside is within [near, far) times the face's size.
+cv::Mat face_band(const Model& model, double near, double far) {
+  cv::Mat distance, band;
+  cv::distanceTransform(model.face_mask, distance, cv::DIST_L2, 5);
+  const double face = std::sqrt(double(cv::countNonZero(model.face_mask)));
+  cv::inRange(distance, near * face + 1e-9, far * face, band);
+  return band;
+}
+
 TEST(Synthesis, ReproducesEachPrototypeInTheNeutralGeometry) {
+  // Over the whole face without the rim; inside it with the rim (which shows the neutral's skin).
   const Model& model = *shared_model();
+  const Synthesizer rimless(shared_model(), 1.5, 0.0);
+  const cv::Mat inside = face_band(model, 0.15, 1.0);
   SynthesisOptions options;
   options.post_warp = false;
   for (int i = 0; i < int(model.prototypes.size()); ++i) {
-    cv::Mat out;
+    cv::Mat out, out_rimless;
     synthesizer().synthesize(model.prototypes[size_t(i)].points, options, out);
-    std::vector<cv::Mat> planes;
-    for (int c = 0; c < 3; ++c) planes.push_back(model.reassemble(i, c));
-    cv::Mat aligned;
-    cv::merge(planes, aligned);
-    EXPECT_LT(mean_abs_difference(out, aligned, model.face_mask), 0.02) << model.prototypes[size_t(i)].name;
+    rimless.synthesize(model.prototypes[size_t(i)].points, options, out_rimless);
+    const cv::Mat aligned = aligned_prototype(model, i);
+    EXPECT_LT(mean_abs_difference(out_rimless, aligned, model.face_mask), 0.02) << model.prototypes[size_t(i)].name;
+    EXPECT_LT(mean_abs_difference(out, aligned, inside), 0.02) << model.prototypes[size_t(i)].name;
   }
+}
+
+TEST(Synthesis, TakesTheFaceSilhouetteFromTheNeutral) {
+  // In the outer band of the face mask (jaw line, cheeks against the background) the prototypes' aligned
+  // silhouettes disagree; there the output is mostly the neutral's, at any prototype's points. The rim is
+  // whole cells: on this small model (grid 32) the default is 1 cell, which the feathering (1.5 cells)
+  // half covers; 2 cells, the default's width on full-size stills at grid 64, leave the neutral nearly alone.
+  const Model& model = *shared_model();
+  const cv::Mat band = face_band(model, 0.0, 0.03);
+  const cv::Mat neutral = aligned_prototype(model, model.neutral_index);
+  SynthesisOptions options;
+  options.post_warp = false;
+  const Synthesizer rimless(shared_model(), 1.5, 0.0), two_cells(shared_model(), 1.5, 0.14);
+  for (const auto& [synthesizer_used, most] :
+       {std::pair{&rimless, 1.0}, std::pair{&synthesizer(), 0.35}, std::pair{&two_cells, 0.15}})
+    for (int i = 0; i < int(model.prototypes.size()); ++i) {
+      if (i == model.neutral_index) continue;
+      cv::Mat out;
+      synthesizer_used->synthesize(model.prototypes[size_t(i)].points, options, out);
+      const double prototype_change = mean_abs_difference(aligned_prototype(model, i), neutral, band);
+      ASSERT_GT(prototype_change, 0.01) << model.prototypes[size_t(i)].name;
+      const double change = mean_abs_difference(out, neutral, band) / prototype_change;
+      if (synthesizer_used == &rimless) EXPECT_GT(change, 0.45) << model.prototypes[size_t(i)].name;  // the ghost
+      else EXPECT_LT(change, most) << model.prototypes[size_t(i)].name << ", rim " << most;
+    }
 }
 
 TEST(Synthesis, MultilayerKeepsMoreDetailThanBlendShape) {
@@ -230,7 +274,8 @@ TEST(Synthesis, EnergyRestorationGivesBackTheContrastABlendLoses) {
   cv::Mat with, without;
   synthesizer().synthesize(own, restored, with);
   synthesizer().synthesize(own, plain, without);
-  EXPECT_LT(mean_abs_difference(with, without, model.face_mask), 2e-3);
+  // Inside the rim, where the prototype is alone (the rim blends it with the neutral: that blend is restored).
+  EXPECT_LT(mean_abs_difference(with, without, face_band(model, 0.15, 1.0)), 2e-3);
 }
 
 // Step 2: the soft threshold leaves convex weights, drops the ones within the floor, and is continuous.

@@ -10,6 +10,14 @@
 //      are the region maps feathered by a Gaussian of `feather_cells` cells and normalised to sum to one,
 //      so region borders never show (eq. 9). Regions are unions of grid cells, so f_R is computed per cell
 //      and interpolated linearly between cell centres (a Gaussian of 1.5 cells is smooth at that scale).
+//      The face's rim (not in the paper): face cells within `rim_fraction` (0.07) of the face's size
+//      (√ of the face mask's area, rounded to whole cells: 2 cells on the sample stills and yalefaces at
+//      the default grid) from the outside count as outside, so the neutral alone gives the silhouette —
+//      jaw line, cheeks against the background, hairline. Why: alignment matches the feature points, not
+//      the silhouette a turned head shows, and the prototypes' jaw lines lie up to 30 px apart after it;
+//      blended, they left a grey ghost of background across the cheek (sample stills, held-out laugh). The
+//      post-warp then moves the neutral's silhouette to the new points. Cost: at a prototype's own points
+//      the rim shows the neutral's skin there, not the prototype's.
 //   4. High bands (the high-pass layer and every level's layer): per grid cell k of region R, the expected
 //      deviations Sigma_f = Σ_i w_i^R σ(P_i^f, k) (eq. 11) are matched by each prototype's σ(P_i^f, k) over
 //      the layer's orientations jointly, d_i = Σ_f |Sigma_f − σ_i^f| / Σ_f Sigma_f, and the closest prototype's
@@ -88,7 +96,7 @@ class Synthesizer {
   // Precomputes what does not depend on the points: the feathered region maps per cell and, per level, the
   // cell covariances of the prototypes (P² / 2 products per pixel: loading a 1024² model of 11 prototypes takes
   // 0.35 s in all, this included).
-  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = 1.5);
+  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = 1.5, double rim_fraction = 0.07);
 
   const Model& model() const { return *model_; }
 
