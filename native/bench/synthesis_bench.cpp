@@ -82,7 +82,7 @@ void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model
   cv::Mat out(model->image_size, CV_32FC(model->channels));
   for (auto _ : state) {
     if (state.range(0) == 0) {
-      warp = alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment);
+      alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment, warp);  // in place, as synthesis
       benchmark::DoNotOptimize(warp.map.data);
     } else {
       remap_planes(planes, warp.map, out);
