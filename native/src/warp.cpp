@@ -40,60 +40,66 @@ std::vector<Eigen::Index> transitive_groups(Eigen::Index n, Linked linked) {
 }
 
 // The TPS kernel U(r) = r² log r² of the squared distance, with log computed by facesynth itself: a
-// warp map evaluates it ~2 million times per 1024² frame, and glibc's scalar log was 94 % of the map's cost.
-// log v = e ln 2 + 2 atanh((m - 1) / (m + 1)) for v = m 2^e, m in [√½, √2): |s| < 0.172, so nine terms of
-// the atanh series are exact to 3e-16 relative, summed by Horner's rule in fused multiply-adds (a third fewer
-// operations than separate ones: the map's TPS nodes take 14 % less time). The portable and AVX2 builds below
-// do the same IEEE operations in the same order (std::fma in the portable one, and the core is built
-// without contraction), so they agree to the bit.
-constexpr int kKernelLanes = 4;
+// warp map evaluates it ~7 million times per 2048² frame, and glibc's scalar log was 94 % of the map's cost.
+// log v = e ln 2 + 2 atanh((m - 1) / (m + 1)) for v = m 2^e, m in [√½, √2) (found from v's bits offset by
+// √½'s, as fdlibm's log does, without a compare and select): |s| < 0.172, so nine terms of the atanh
+// series are exact to 3e-16 relative, summed by Horner's rule in fused multiply-adds. Sums over centres
+// accumulate in kKernelLanes lanes (centre i in lane i mod 8), reduced ((0+4) + (2+6)) + ((1+5) + (3+7)).
+// The portable, AVX2 and AVX-512 builds below do the same IEEE operations in the same order (std::fma in the
+// portable one; the core is built without contraction), so they agree to the bit.
+constexpr int kKernelLanes = 8;
 constexpr double kLn2 = 0.69314718055994530942;
-constexpr double kSqrt2 = 1.41421356237309504880;
+constexpr uint64_t kSqrtHalfBits = 0x3FE6A09E667F3BCDull;           // √½, rounded down
+constexpr uint64_t kReductionOffset = 0x3FF0000000000000ull - kSqrtHalfBits;
 constexpr double kAtanhSeries[9] = {2.0, 2.0 / 3, 2.0 / 5, 2.0 / 7, 2.0 / 9, 2.0 / 11, 2.0 / 13, 2.0 / 15, 2.0 / 17};
-constexpr double kTwo52 = 4503599627370496.0;  // 2^52: its bit pattern plus k is the double 2^52 + k
+constexpr double kTwo52Plus1023 = 4503599627371519.0;  // 2^52 + 1023: the double of bits 0x433 << 52 | (e + 1023), less e
 
 namespace portable {
 inline double tps_kernel(double squared_distance) {
   if (!(squared_distance >= std::numeric_limits<double>::min())) return 0.0;  // zero (and subnormals: U ≈ 0)
   uint64_t bits;
   std::memcpy(&bits, &squared_distance, sizeof bits);
+  bits += kReductionOffset;  // carries into the exponent exactly when the mantissa is at least √2
   const uint64_t exponent_bits = (bits >> 52) | 0x4330000000000000ull;
   double exponent;
   std::memcpy(&exponent, &exponent_bits, sizeof exponent);
-  exponent = (exponent - kTwo52) - 1023.0;
-  bits = (bits & 0x000FFFFFFFFFFFFFull) | 0x3FF0000000000000ull;
+  exponent = exponent - kTwo52Plus1023;
+  bits = (bits & 0x000FFFFFFFFFFFFFull) + kSqrtHalfBits;
   double m;
   std::memcpy(&m, &bits, sizeof m);
-  if (m > kSqrt2) m = m * 0.5, exponent = exponent + 1.0;
   const double t = (m - 1.0) / (m + 1.0), t2 = t * t;
   double series = kAtanhSeries[8];
   for (int k = 7; k >= 0; --k) series = std::fma(series, t2, kAtanhSeries[k]);
-  return squared_distance * (exponent * kLn2 + t * series);
+  return squared_distance * std::fma(exponent, kLn2, t * series);
 }
 
-// Σ_i w_i U(|p - c_i|²) over `count` centres (a multiple of kKernelLanes), lane-wise then (l0 + l2) + (l1 + l3).
+inline double squared_distance(double dx, double dy) { return std::fma(dx, dx, dy * dy); }
+
+inline double reduce_lanes(const double a[kKernelLanes]) {
+  return ((a[0] + a[4]) + (a[2] + a[6])) + ((a[1] + a[5]) + (a[3] + a[7]));
+}
+
+// Σ_i w_i U(|p - c_i|²) over `count` centres (a multiple of kKernelLanes).
 void kernel_sum(const double* cx, const double* cy, const double* wx, const double* wy, int count, double px,
                 double py, double* sum) {
   double ax[kKernelLanes] = {}, ay[kKernelLanes] = {};
   for (int i = 0; i < count; i += kKernelLanes)
     for (int l = 0; l < kKernelLanes; ++l) {
-      const double dx = px - cx[i + l], dy = py - cy[i + l];
-      const double u = tps_kernel(dx * dx + dy * dy);
-      ax[l] = ax[l] + wx[i + l] * u;
-      ay[l] = ay[l] + wy[i + l] * u;
+      const double u = tps_kernel(squared_distance(px - cx[i + l], py - cy[i + l]));
+      ax[l] = std::fma(wx[i + l], u, ax[l]);
+      ay[l] = std::fma(wy[i + l], u, ay[l]);
     }
-  sum[0] = (ax[0] + ax[2]) + (ax[1] + ax[3]);
-  sum[1] = (ay[0] + ay[2]) + (ay[1] + ay[3]);
+  sum[0] = reduce_lanes(ax);
+  sum[1] = reduce_lanes(ay);
 }
 
 // One centre's term at `count` positions (a multiple of kKernelLanes): ox[j] += wx U(|p_j - c|²), oy likewise.
 void terms_at(const double* px, const double* py, int count, double cx, double cy, double wx, double wy, double* ox,
               double* oy) {
   for (int j = 0; j < count; ++j) {
-    const double dx = px[j] - cx, dy = py[j] - cy;
-    const double u = tps_kernel(dx * dx + dy * dy);
-    ox[j] = ox[j] + wx * u;
-    oy[j] = oy[j] + wy * u;
+    const double u = tps_kernel(squared_distance(px[j] - cx, py[j] - cy));
+    ox[j] = std::fma(wx, u, ox[j]);
+    oy[j] = std::fma(wy, u, oy[j]);
   }
 }
 }  // namespace portable
@@ -101,58 +107,120 @@ void terms_at(const double* px, const double* py, int count, double cx, double c
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 namespace avx2 {
 __attribute__((target("avx2,fma"))) inline __m256d tps_kernel(__m256d d2) {
-  const __m256i bits = _mm256_castpd_si256(d2);
-  const __m256d exponent_bits =
-      _mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64(bits, 52), _mm256_set1_epi64x(0x4330000000000000ll)));
-  __m256d exponent = _mm256_sub_pd(_mm256_sub_pd(exponent_bits, _mm256_set1_pd(kTwo52)), _mm256_set1_pd(1023.0));
-  __m256d m = _mm256_castsi256_pd(_mm256_or_si256(_mm256_and_si256(bits, _mm256_set1_epi64x(0x000FFFFFFFFFFFFFll)),
-                                                  _mm256_set1_epi64x(0x3FF0000000000000ll)));
-  const __m256d above = _mm256_cmp_pd(m, _mm256_set1_pd(kSqrt2), _CMP_GT_OQ);
-  m = _mm256_blendv_pd(m, _mm256_mul_pd(m, _mm256_set1_pd(0.5)), above);
-  exponent = _mm256_blendv_pd(exponent, _mm256_add_pd(exponent, _mm256_set1_pd(1.0)), above);
+  const __m256i bits = _mm256_add_epi64(_mm256_castpd_si256(d2), _mm256_set1_epi64x(int64_t(kReductionOffset)));
+  const __m256d exponent = _mm256_sub_pd(
+      _mm256_castsi256_pd(_mm256_or_si256(_mm256_srli_epi64(bits, 52), _mm256_set1_epi64x(0x4330000000000000ll))),
+      _mm256_set1_pd(kTwo52Plus1023));
+  const __m256d m = _mm256_castsi256_pd(_mm256_add_epi64(
+      _mm256_and_si256(bits, _mm256_set1_epi64x(0x000FFFFFFFFFFFFFll)), _mm256_set1_epi64x(int64_t(kSqrtHalfBits))));
   const __m256d one = _mm256_set1_pd(1.0);
   const __m256d t = _mm256_div_pd(_mm256_sub_pd(m, one), _mm256_add_pd(m, one)), t2 = _mm256_mul_pd(t, t);
   __m256d series = _mm256_set1_pd(kAtanhSeries[8]);
   for (int k = 7; k >= 0; --k) series = _mm256_fmadd_pd(series, t2, _mm256_set1_pd(kAtanhSeries[k]));
-  const __m256d log = _mm256_add_pd(_mm256_mul_pd(exponent, _mm256_set1_pd(kLn2)), _mm256_mul_pd(t, series));
+  const __m256d log = _mm256_fmadd_pd(exponent, _mm256_set1_pd(kLn2), _mm256_mul_pd(t, series));
   const __m256d normal = _mm256_cmp_pd(d2, _mm256_set1_pd(std::numeric_limits<double>::min()), _CMP_GE_OQ);
   return _mm256_and_pd(_mm256_mul_pd(d2, log), normal);
 }
 
-__attribute__((target("avx2,fma"))) void kernel_sum(const double* cx, const double* cy, const double* wx,
-                                                const double* wy, int count, double px, double py, double* sum) {
-  const __m256d x = _mm256_set1_pd(px), y = _mm256_set1_pd(py);
-  __m256d ax = _mm256_setzero_pd(), ay = _mm256_setzero_pd();
-  for (int i = 0; i < count; i += kKernelLanes) {
-    const __m256d dx = _mm256_sub_pd(x, _mm256_loadu_pd(cx + i)), dy = _mm256_sub_pd(y, _mm256_loadu_pd(cy + i));
-    const __m256d u = tps_kernel(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
-    ax = _mm256_add_pd(ax, _mm256_mul_pd(_mm256_loadu_pd(wx + i), u));
-    ay = _mm256_add_pd(ay, _mm256_mul_pd(_mm256_loadu_pd(wy + i), u));
-  }
-  const __m128d hx = _mm_add_pd(_mm256_castpd256_pd128(ax), _mm256_extractf128_pd(ax, 1));
-  const __m128d hy = _mm_add_pd(_mm256_castpd256_pd128(ay), _mm256_extractf128_pd(ay, 1));
-  sum[0] = _mm_cvtsd_f64(_mm_add_sd(hx, _mm_unpackhi_pd(hx, hx)));
-  sum[1] = _mm_cvtsd_f64(_mm_add_sd(hy, _mm_unpackhi_pd(hy, hy)));
+__attribute__((target("avx2,fma"))) inline __m256d squared_distance(__m256d dx, __m256d dy) {
+  return _mm256_fmadd_pd(dx, dx, _mm256_mul_pd(dy, dy));
 }
 
-__attribute__((target("avx2,fma"))) void terms_at(const double* px, const double* py, int count, double cx, double cy,
-                                              double wx, double wy, double* ox, double* oy) {
+// ((0+4) + (2+6)) + ((1+5) + (3+7)) of lanes 0-3 in `low` and 4-7 in `high`.
+__attribute__((target("avx2,fma"))) inline double reduce_lanes(__m256d low, __m256d high) {
+  const __m256d s = _mm256_add_pd(low, high);  // 0+4, 1+5, 2+6, 3+7
+  const __m128d h = _mm_add_pd(_mm256_castpd256_pd128(s), _mm256_extractf128_pd(s, 1));  // (0+4)+(2+6), (1+5)+(3+7)
+  return _mm_cvtsd_f64(_mm_add_sd(h, _mm_unpackhi_pd(h, h)));
+}
+
+__attribute__((target("avx2,fma"))) void kernel_sum(const double* cx, const double* cy, const double* wx,
+                                                    const double* wy, int count, double px, double py, double* sum) {
+  const __m256d x = _mm256_set1_pd(px), y = _mm256_set1_pd(py);
+  __m256d ax[2] = {_mm256_setzero_pd(), _mm256_setzero_pd()}, ay[2] = {_mm256_setzero_pd(), _mm256_setzero_pd()};
+  for (int i = 0; i < count; i += kKernelLanes)
+    for (int h = 0; h < 2; ++h) {
+      const int j = i + 4 * h;
+      const __m256d u = tps_kernel(
+          squared_distance(_mm256_sub_pd(x, _mm256_loadu_pd(cx + j)), _mm256_sub_pd(y, _mm256_loadu_pd(cy + j))));
+      ax[h] = _mm256_fmadd_pd(_mm256_loadu_pd(wx + j), u, ax[h]);
+      ay[h] = _mm256_fmadd_pd(_mm256_loadu_pd(wy + j), u, ay[h]);
+    }
+  sum[0] = reduce_lanes(ax[0], ax[1]);
+  sum[1] = reduce_lanes(ay[0], ay[1]);
+}
+
+__attribute__((target("avx2,fma"))) void terms_at(const double* px, const double* py, int count, double cx,
+                                                  double cy, double wx, double wy, double* ox, double* oy) {
   const __m256d x = _mm256_set1_pd(cx), y = _mm256_set1_pd(cy), weight_x = _mm256_set1_pd(wx),
                 weight_y = _mm256_set1_pd(wy);
-  for (int j = 0; j < count; j += kKernelLanes) {
-    const __m256d dx = _mm256_sub_pd(_mm256_loadu_pd(px + j), x), dy = _mm256_sub_pd(_mm256_loadu_pd(py + j), y);
-    const __m256d u = tps_kernel(_mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)));
-    _mm256_storeu_pd(ox + j, _mm256_add_pd(_mm256_loadu_pd(ox + j), _mm256_mul_pd(weight_x, u)));
-    _mm256_storeu_pd(oy + j, _mm256_add_pd(_mm256_loadu_pd(oy + j), _mm256_mul_pd(weight_y, u)));
+  for (int j = 0; j < count; j += 4) {
+    const __m256d u = tps_kernel(
+        squared_distance(_mm256_sub_pd(_mm256_loadu_pd(px + j), x), _mm256_sub_pd(_mm256_loadu_pd(py + j), y)));
+    _mm256_storeu_pd(ox + j, _mm256_fmadd_pd(weight_x, u, _mm256_loadu_pd(ox + j)));
+    _mm256_storeu_pd(oy + j, _mm256_fmadd_pd(weight_y, u, _mm256_loadu_pd(oy + j)));
   }
 }
 }  // namespace avx2
+
+// The same with 8 lanes per instruction: twice the terms per operation, which is what bounds the map's nodes.
+namespace avx512 {
+// (The masked forms of the shift and the extract, with all lanes kept: GCC 12's unmasked ones warn of an
+// uninitialised operand, GCC bug 105593.)
+#define FACESYNTH_AVX512 __attribute__((target("avx512f,avx512dq,avx512vl,avx2,fma")))
+FACESYNTH_AVX512 inline __m512d tps_kernel(__m512d d2) {
+  const __m512i bits = _mm512_add_epi64(_mm512_castpd_si512(d2), _mm512_set1_epi64(int64_t(kReductionOffset)));
+  const __m512d exponent = _mm512_sub_pd(
+      _mm512_castsi512_pd(_mm512_or_si512(_mm512_maskz_srli_epi64(0xFF, bits, 52), _mm512_set1_epi64(0x4330000000000000ll))),
+      _mm512_set1_pd(kTwo52Plus1023));
+  const __m512d m = _mm512_castsi512_pd(_mm512_add_epi64(
+      _mm512_and_si512(bits, _mm512_set1_epi64(0x000FFFFFFFFFFFFFll)), _mm512_set1_epi64(int64_t(kSqrtHalfBits))));
+  const __m512d one = _mm512_set1_pd(1.0);
+  const __m512d t = _mm512_div_pd(_mm512_sub_pd(m, one), _mm512_add_pd(m, one)), t2 = _mm512_mul_pd(t, t);
+  __m512d series = _mm512_set1_pd(kAtanhSeries[8]);
+  for (int k = 7; k >= 0; --k) series = _mm512_fmadd_pd(series, t2, _mm512_set1_pd(kAtanhSeries[k]));
+  const __m512d log = _mm512_fmadd_pd(exponent, _mm512_set1_pd(kLn2), _mm512_mul_pd(t, series));
+  const __mmask8 normal = _mm512_cmp_pd_mask(d2, _mm512_set1_pd(std::numeric_limits<double>::min()), _CMP_GE_OQ);
+  return _mm512_maskz_mul_pd(normal, d2, log);
+}
+
+FACESYNTH_AVX512 inline __m512d squared_distance(__m512d dx, __m512d dy) {
+  return _mm512_fmadd_pd(dx, dx, _mm512_mul_pd(dy, dy));
+}
+
+FACESYNTH_AVX512 void kernel_sum(const double* cx, const double* cy, const double* wx, const double* wy, int count,
+                                 double px, double py, double* sum) {
+  const __m512d x = _mm512_set1_pd(px), y = _mm512_set1_pd(py);
+  __m512d ax = _mm512_setzero_pd(), ay = _mm512_setzero_pd();
+  for (int i = 0; i < count; i += kKernelLanes) {
+    const __m512d u = tps_kernel(
+        squared_distance(_mm512_sub_pd(x, _mm512_loadu_pd(cx + i)), _mm512_sub_pd(y, _mm512_loadu_pd(cy + i))));
+    ax = _mm512_fmadd_pd(_mm512_loadu_pd(wx + i), u, ax);
+    ay = _mm512_fmadd_pd(_mm512_loadu_pd(wy + i), u, ay);
+  }
+  sum[0] = avx2::reduce_lanes(_mm512_maskz_extractf64x4_pd(0xF, ax, 0), _mm512_maskz_extractf64x4_pd(0xF, ax, 1));
+  sum[1] = avx2::reduce_lanes(_mm512_maskz_extractf64x4_pd(0xF, ay, 0), _mm512_maskz_extractf64x4_pd(0xF, ay, 1));
+}
+
+FACESYNTH_AVX512 void terms_at(const double* px, const double* py, int count, double cx, double cy, double wx,
+                               double wy, double* ox, double* oy) {
+  const __m512d x = _mm512_set1_pd(cx), y = _mm512_set1_pd(cy), weight_x = _mm512_set1_pd(wx),
+                weight_y = _mm512_set1_pd(wy);
+  for (int j = 0; j < count; j += kKernelLanes) {
+    const __m512d u = tps_kernel(
+        squared_distance(_mm512_sub_pd(_mm512_loadu_pd(px + j), x), _mm512_sub_pd(_mm512_loadu_pd(py + j), y)));
+    _mm512_storeu_pd(ox + j, _mm512_fmadd_pd(weight_x, u, _mm512_loadu_pd(ox + j)));
+    _mm512_storeu_pd(oy + j, _mm512_fmadd_pd(weight_y, u, _mm512_loadu_pd(oy + j)));
+  }
+}
+#undef FACESYNTH_AVX512
+}  // namespace avx512
 #endif
 
 using TermsAt = void (*)(const double*, const double*, int, double, double, double, double, double*, double*);
 
 TermsAt terms_at() {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx512()) return avx512::terms_at;
   if (detail::has_avx2_fma_f16c()) return avx2::terms_at;
 #endif
   return portable::terms_at;
@@ -162,6 +230,7 @@ using KernelSum = void (*)(const double*, const double*, const double*, const do
 
 KernelSum kernel_sum() {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx512()) return avx512::kernel_sum;
   if (detail::has_avx2_fma_f16c()) return avx2::kernel_sum;
 #endif
   return portable::kernel_sum;

@@ -144,18 +144,20 @@ def test_output_is_identical_across_processes(model, tmp_path):
     script = """
 import sys, numpy as np, facesynth
 model = facesynth.Model.load(sys.argv[1])
-for name in [n for n in sys.argv[3:] if n != "portable"]:
+for name in [n for n in sys.argv[3:] if n not in ("portable", "avx2")]:
     image = model.synthesize(np.load(sys.argv[2] + "/" + name + ".npy"))
     np.save(sys.argv[2] + "/" + name + "-" + "-".join(sys.argv[3:]) + ".out.npy", image)
 """
     for order in (["a", "b"], ["b", "a"]):
         subprocess.run([sys.executable, "-c", script, tmp_path / "face.fsm", tmp_path, *order], check=True, timeout=300)
-    # A CPU without AVX2 runs the portable builds of the SIMD loops: the same frame, to the bit.
-    portable = dict(os.environ, FACESYNTH_DISABLE_AVX2="1")
-    subprocess.run([sys.executable, "-c", script, tmp_path / "face.fsm", tmp_path, "a", "portable"], check=True,
-                   timeout=300, env=portable)
+    # A CPU without AVX2 runs the portable builds of the SIMD loops, one without AVX-512 the AVX2 builds: the
+    # same frame, to the bit.
+    for build, switch in (("portable", "FACESYNTH_DISABLE_AVX2"), ("avx2", "FACESYNTH_DISABLE_AVX512")):
+        subprocess.run([sys.executable, "-c", script, tmp_path / "face.fsm", tmp_path, "a", build], check=True,
+                       timeout=300, env=dict(os.environ, **{switch: "1"}))
     here = model.synthesize(np.load(tmp_path / "a.npy"))
     first, second = np.load(tmp_path / "a-a-b.out.npy"), np.load(tmp_path / "a-b-a.out.npy")
     assert first.tobytes() == second.tobytes() == here.tobytes()
     assert np.load(tmp_path / "a-a-portable.out.npy").tobytes() == here.tobytes()
+    assert np.load(tmp_path / "a-a-avx2.out.npy").tobytes() == here.tobytes()
     assert np.load(tmp_path / "b-a-b.out.npy").tobytes() == np.load(tmp_path / "b-b-a.out.npy").tobytes()
