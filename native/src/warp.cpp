@@ -582,7 +582,8 @@ __attribute__((target("avx2"))) inline void tap_run_avx2(const float* xy, int be
 // For each of `lanes` (1 to 4) sums — the channels of one pixel, or one plane at up to four pixels —
 // out[l] = Σ_k wx[l][k] Σ_r wy[l][r] base[l][r * step[l] + k] (step[0] for all lanes if one_step: a
 // constant, after inlining, that keeps the row addresses in registers), in one fixed order of IEEE operations: the 8 rows
-// taken in pairs, p_r = fma(wy[r+1], row r+1, wy[r] row r), summed as (p0 + p2) + (p4 + p6); then the 8
+// in two chains of fused multiply-adds, even rows and odd rows (each c = fma(wy[r], row r, c) from wy[0 or 1] row 0
+// or 1: 9 operations per column vector, two chains to overlap their latency), the chains added; then the 8
 // columns' products as a tree ((0+1) + (2+3)) + ((4+5) + (6+7)) — the order of the AVX2 + FMA build (a tree
 // keeps its dependency chains short), so both builds agree to the bit.
 inline float tree_sum(const float v[8]) { return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7])); }
@@ -596,8 +597,12 @@ __attribute__((always_inline)) inline void lanczos_portable(const float* const* 
     for (int k = 0; k < kLanczosTaps; ++k) {
       const float* v = bases[l] + k;
       const float* w = wy[l];
-      const auto pair = [&](int r) { return std::fma(w[r + 1], v[size_t(r + 1) * step], w[r] * v[size_t(r) * step]); };
-      s[k] = ((pair(0) + pair(2)) + (pair(4) + pair(6))) * wx[l][k];
+      const auto chain = [&](int r) {  // rows r, r + 2, r + 4, r + 6
+        float sum = w[r] * v[size_t(r) * step];
+        for (int q = r + 2; q < kLanczosTaps; q += 2) sum = std::fma(w[q], v[size_t(q) * step], sum);
+        return sum;
+      };
+      s[k] = (chain(0) + chain(1)) * wx[l][k];
     }
     out[l] = tree_sum(s);
   }
@@ -612,11 +617,13 @@ __attribute__((target("avx2,fma"))) inline void lanczos_avx2(const float* const*
     const float* base = bases[l];
     const float* w = wy[l];
     const size_t step = steps[one_step ? 0 : l];
-    __m256 p[kLanczosTaps / 2];
-    for (int r = 0; r < kLanczosTaps; r += 2)
-      p[r / 2] = _mm256_fmadd_ps(_mm256_set1_ps(w[r + 1]), _mm256_loadu_ps(base + size_t(r + 1) * step),
-                                 _mm256_mul_ps(_mm256_set1_ps(w[r]), _mm256_loadu_ps(base + size_t(r) * step)));
-    const __m256 column = _mm256_add_ps(_mm256_add_ps(p[0], p[1]), _mm256_add_ps(p[2], p[3]));
+    __m256 chain[2];
+    for (int r = 0; r < 2; ++r) {
+      chain[r] = _mm256_mul_ps(_mm256_set1_ps(w[r]), _mm256_loadu_ps(base + size_t(r) * step));
+      for (int q = r + 2; q < kLanczosTaps; q += 2)
+        chain[r] = _mm256_fmadd_ps(_mm256_set1_ps(w[q]), _mm256_loadu_ps(base + size_t(q) * step), chain[r]);
+    }
+    const __m256 column = _mm256_add_ps(chain[0], chain[1]);
     s[l] = _mm256_mul_ps(column, _mm256_loadu_ps(wx[l]));
   }
   // All lanes' 8-term sums at once: two rounds of pairwise adds within 128-bit halves, then the halves.
