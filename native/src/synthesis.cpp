@@ -415,10 +415,11 @@ std::vector<float> cell_covariances(const Model& m, int g) {
 
 }  // namespace
 
-Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cells, double rim_fraction)
+Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cells, std::optional<double> rim)
     : model_(std::move(model)) {
   if (!model_) throw InvalidArgument("synthesizer: no model");
   if (!(feather_cells > 0)) throw InvalidArgument("synthesizer: feather_cells must be > 0");
+  const double rim_fraction = rim ? *rim : model_->source_depth == CV_32F ? 0.0 : kPhotoRimFraction;
   if (!(rim_fraction >= 0 && rim_fraction <= 0.5))
     throw InvalidArgument("synthesizer: rim_fraction must be in [0, 0.5] (of the face's size)");
   const Model& m = *model_;
@@ -449,8 +450,9 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   // The rim (step 3 of synthesis.h): face cells this close to the outside count as outside.
   const double face_px = std::sqrt(double(cv::countNonZero(m.face_mask)));
   const double cell_px = std::sqrt(double(m.image_size.area())) / m.grid;
-  const int rim = int(std::lround(rim_fraction * face_px / cell_px));
-  if (rim > 0) cv::dilate(outside, outside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rim + 1, 2 * rim + 1)));
+  const int rim_cells = int(std::lround(rim_fraction * face_px / cell_px));
+  if (rim_cells > 0)
+    cv::dilate(outside, outside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rim_cells + 1, 2 * rim_cells + 1)));
   for (int r = 0; r <= regions; ++r) {
     cv::Mat indicator;
     if (r < regions) {

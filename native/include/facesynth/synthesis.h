@@ -10,7 +10,7 @@
 //      are the region maps feathered by a Gaussian of `feather_cells` cells and normalised to sum to one,
 //      so region borders never show (eq. 9). Regions are unions of grid cells, so f_R is computed per cell
 //      and interpolated linearly between cell centres (a Gaussian of 1.5 cells is smooth at that scale).
-//      The face's rim (not in the paper): face cells within `rim_fraction` (0.07) of the face's size
+//      The face's rim (not in the paper; photos only): face cells within `rim_fraction` (0.07) of the face's size
 //      (√ of the face mask's area, rounded to whole cells: 2 cells on the sample stills and yalefaces at
 //      the default grid) from the outside count as outside, so the neutral alone gives the silhouette —
 //      jaw line, cheeks against the background, hairline. Why: alignment matches the feature points, not
@@ -69,6 +69,7 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <optional>
 #include <opencv2/core.hpp>
 
 namespace facesynth {
@@ -91,12 +92,17 @@ struct SynthesisOptions {
   RegionWeightOptions weights;
 };
 
+constexpr double kPhotoRimFraction = 0.07;
+
 class Synthesizer {
  public:
   // Precomputes what does not depend on the points: the feathered region maps per cell and, per level, the
   // cell covariances of the prototypes (P² / 2 products per pixel: loading a 1024² model of 11 prototypes takes
   // 0.35 s in all, this included).
-  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = 1.5, double rim_fraction = 0.07);
+  // rim_fraction: step 3's rim, in [0, 0.5] of the face's size; unset: kPhotoRimFraction for photos (8 and
+  // 16-bit prototypes), 0 for float maps (displacement in UV space has no silhouette against a background).
+  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = 1.5,
+                       std::optional<double> rim_fraction = std::nullopt);
 
   const Model& model() const { return *model_; }
 
