@@ -40,23 +40,49 @@ AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points,
   return warp;
 }
 
-void alignment_warp(const Points& points, const Points& neutral_points, cv::Size size, const AlignmentOptions& options,
-                    AlignmentWarp& warp) {
+namespace {
+
+// The warp's point pairs: the neutral's points (with the virtual forehead) onto the prototype's, and the
+// frame's border onto itself moved by the head pose; with the warp options they need.
+struct WarpPairs {
+  Similarity head_pose;
+  Points target, source;
+  WarpOptions options;
+};
+
+WarpPairs warp_pairs(const Points& points, const Points& neutral_points, cv::Size size, const AlignmentOptions& options) {
   if (points.rows() != neutral_points.rows())
     throw InvalidArgument("alignment: prototype has " + std::to_string(points.rows()) + " points, the neutral " +
                           std::to_string(neutral_points.rows()));
-  warp.head_pose = fit_similarity(points, neutral_points);
-  warp.points = apply_similarity(warp.head_pose, points);
+  WarpPairs pairs;
+  pairs.head_pose = fit_similarity(points, neutral_points);
   const Points frame = border_points(size, options.border_anchors_per_side);
   const Points neutral_all = with_forehead_points(neutral_points);
   const Points prototype_all = with_forehead_points(points);
-  Points target(neutral_all.rows() + frame.rows(), 2), source(target.rows(), 2);
-  target << neutral_all, frame;
-  source << prototype_all, apply_similarity(invert_similarity(warp.head_pose), frame);
-  WarpOptions warp_options = options.warp;
-  warp_options.merge_distance = options.merge_fraction *
-                                (neutral_points.colwise().maxCoeff() - neutral_points.colwise().minCoeff()).norm();
-  warp_map(target, source, size, warp_options, warp.map);
+  pairs.target.resize(neutral_all.rows() + frame.rows(), 2);
+  pairs.source.resize(pairs.target.rows(), 2);
+  pairs.target << neutral_all, frame;
+  pairs.source << prototype_all, apply_similarity(invert_similarity(pairs.head_pose), frame);
+  pairs.options = options.warp;
+  pairs.options.merge_distance = options.merge_fraction *
+                                 (neutral_points.colwise().maxCoeff() - neutral_points.colwise().minCoeff()).norm();
+  return pairs;
+}
+
+}  // namespace
+
+void alignment_warp(const Points& points, const Points& neutral_points, cv::Size size, const AlignmentOptions& options,
+                    AlignmentWarp& warp) {
+  const WarpPairs pairs = warp_pairs(points, neutral_points, size, options);
+  warp.head_pose = pairs.head_pose;
+  warp.points = apply_similarity(warp.head_pose, points);
+  warp_map(pairs.target, pairs.source, size, pairs.options, warp.map);
+}
+
+BandedWarpMap alignment_warp_bands(const Points& points, const Points& neutral_points, cv::Size size,
+                                   const AlignmentOptions& options) {
+  const WarpPairs pairs = warp_pairs(points, neutral_points, size, options);
+  return BandedWarpMap(pairs.target, pairs.source, size, pairs.options);
 }
 
 cv::Mat motion_field(const AlignmentWarp& warp) {

@@ -581,10 +581,9 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
     cv::merge(full, out);
     return;
   }
-  // Resampled once, straight from the planes into `out` (in place when preallocated).
-  thread_local AlignmentWarp warp;
-  alignment_warp(m.neutral_points, points, m.image_size, m.options.alignment, warp);
-  remap_planes(full, warp.map, out);
+  // Resampled once, straight from the planes into `out` (in place when preallocated), each band of the
+  // warp map made just before it is used.
+  remap_planes(full, alignment_warp_bands(m.neutral_points, points, m.image_size, m.options.alignment), out);
 }
 
 }  // namespace facesynth

@@ -322,36 +322,47 @@ Points ThinPlateSpline::operator()(const Points& x) const {
   return values;
 }
 
-void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
-              const WarpOptions& options, cv::Mat& map) {
+namespace {
+
+// Separable Keys cubic convolution (a = -1/2: exact for quadratics, C1) of the node grid, which has `ring`
+// extra rings outside the image so the interpolation never clamps; the TPS is smooth, so the interpolation
+// error is far below a pixel (tested against direct evaluation).
+constexpr int kRing = 2;
+void cubic_taps(int pixel, int step, int& first, double weights[4]) {
+  const double u = double(pixel) / step + kRing;
+  first = static_cast<int>(std::floor(u)) - 1;
+  const double t = u - std::floor(u);
+  weights[0] = ((-0.5 * t + 1.0) * t - 0.5) * t;
+  weights[1] = (1.5 * t - 2.5) * t * t + 1.0;
+  weights[2] = ((-1.5 * t + 2.0) * t + 0.5) * t;
+  weights[3] = (0.5 * t - 0.5) * t * t;
+}
+
+// Cells within this many cells of a centre are corrected exactly (see BandedWarpMap's constructor).
+constexpr int kNearCells = 3;
+
+}  // namespace
+
+BandedWarpMap::BandedWarpMap(const Points& target_points, const Points& source_points, cv::Size target_size,
+                             const WarpOptions& options)
+    : size_(target_size), step_(options.grid_step) {
   if (target_size.width < 1 || target_size.height < 1) throw InvalidArgument("warp: empty target size");
   if (options.grid_step < 1 || options.grid_step > 64)
     throw InvalidArgument("warp: grid_step must be in [1, 64], got " + std::to_string(options.grid_step));
   Points target = target_points, source = source_points;
   if (options.merge_distance > 0) merge_close_points(target_points, source_points, options.merge_distance, options.merge_stretch, target, source);
-  ThinPlateSpline spline(target, source, options.regularization);
-  const int step = options.grid_step;
-  if (step == 1) {
-    map.create(target_size, CV_32FC2);
-    cv::parallel_for_(cv::Range(0, target_size.height), [&](const cv::Range& rows) {
-      for (int y = rows.start; y < rows.end; ++y)
-        for (int x = 0; x < target_size.width; ++x) {
-          const Eigen::Vector2d s = spline(Eigen::Vector2d(x, y));
-          map.at<cv::Vec2f>(y, x) = cv::Vec2f(float(s.x()), float(s.y()));
-        }
-    });
-    return;
-  }
+  spline_ = std::make_unique<ThinPlateSpline>(target, source, options.regularization);
+  if (step_ == 1) return;  // evaluated exactly at every pixel
+  const int step = step_;
   // Nodes every `step` pixels, with two extra rings outside the image so cubic interpolation never clamps.
-  constexpr int ring = 2;
-  const int columns = (target_size.width - 1) / step + 1 + 2 * ring;
-  const int rows = (target_size.height - 1) / step + 1 + 2 * ring;
+  const int columns = (target_size.width - 1) / step + 1 + 2 * kRing;
+  const int rows = (target_size.height - 1) / step + 1 + 2 * kRing;
   cv::Mat coarse(rows, columns, CV_64FC2);
   const auto evaluate_nodes = [&] {
     cv::parallel_for_(cv::Range(0, rows), [&](const cv::Range& range) {
       for (int i = range.start; i < range.end; ++i)
         for (int j = 0; j < columns; ++j) {
-          const Eigen::Vector2d s = spline(Eigen::Vector2d(double(j - ring) * step, double(i - ring) * step));
+          const Eigen::Vector2d s = (*spline_)(Eigen::Vector2d(double(j - kRing) * step, double(i - kRing) * step));
           coarse.at<cv::Vec2d>(i, j) = cv::Vec2d(s.x(), s.y());
         }
     });
@@ -365,8 +376,8 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
   if (options.fold_guard) {
     const auto smallest_jacobian = [&] {
       double smallest = std::numeric_limits<double>::infinity();
-      for (int i = ring; i + 1 < rows - ring; ++i)
-        for (int j = ring; j + 1 < columns - ring; ++j) {
+      for (int i = kRing; i + 1 < rows - kRing; ++i)
+        for (int j = kRing; j + 1 < columns - kRing; ++j) {
           const cv::Vec2d here = coarse.at<cv::Vec2d>(i, j);
           const cv::Vec2d dx = (coarse.at<cv::Vec2d>(i, j + 1) - here) / step;
           const cv::Vec2d dy = (coarse.at<cv::Vec2d>(i + 1, j) - here) / step;
@@ -376,34 +387,23 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
     };
     double lambda = std::max(options.regularization, 1e-6);
     for (int attempt = 0; attempt < 10 && smallest_jacobian() < kFoldJacobian; ++attempt, lambda *= 10) {
-      spline = ThinPlateSpline(target, source, lambda);
+      spline_ = std::make_unique<ThinPlateSpline>(target, source, lambda);
       evaluate_nodes();
     }
   }
-  // Separable Keys cubic convolution (a = -1/2: exact for quadratics, C1); the TPS is smooth, so the
-  // interpolation error is far below a pixel (tested against direct evaluation).
-  const auto taps = [step](int pixel, int& first, double weights[4]) {
-    const double u = double(pixel) / step + ring;
-    first = static_cast<int>(std::floor(u)) - 1;
-    const double t = u - std::floor(u);
-    weights[0] = ((-0.5 * t + 1.0) * t - 0.5) * t;
-    weights[1] = (1.5 * t - 2.5) * t * t + 1.0;
-    weights[2] = ((-1.5 * t + 2.0) * t + 0.5) * t;
-    weights[3] = (0.5 * t - 0.5) * t * t;
-  };
-  // The node rows interpolated along x, then each pixel row from four of those, in float (the map is stored
-  // as float anyway: its step at 2048 pixels is 1e-4 pixel) so that each pass is one vectorised loop.
+  // The node rows interpolated along x once; rows() takes each pixel row from four of these, in float (the
+  // map is stored as float anyway: its step at 2048 pixels is 1e-4 pixel) so each pass is one vectorised loop.
   std::vector<int> first_column(size_t(target_size.width));
   std::vector<std::array<float, 4>> column_weights(size_t(target_size.width));
   for (int x = 0; x < target_size.width; ++x) {
     double w[4];
-    taps(x, first_column[size_t(x)], w);
+    cubic_taps(x, step, first_column[size_t(x)], w);
     for (int k = 0; k < 4; ++k) column_weights[size_t(x)][size_t(k)] = float(w[k]);
   }
-  cv::Mat along_x(rows, target_size.width, CV_32FC2);
+  along_x_.create(rows, target_size.width, CV_32FC2);
   for (int i = 0; i < rows; ++i) {
     const cv::Vec2d* node = coarse.ptr<cv::Vec2d>(i);
-    cv::Vec2f* out = along_x.ptr<cv::Vec2f>(i);
+    cv::Vec2f* out = along_x_.ptr<cv::Vec2f>(i);
     for (int x = 0; x < target_size.width; ++x) {
       const cv::Vec2d* r = node + first_column[size_t(x)];
       const std::array<float, 4>& w = column_weights[size_t(x)];
@@ -411,19 +411,6 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
                          float(w[0] * r[0][1] + w[1] * r[1][1] + w[2] * r[2][1] + w[3] * r[3][1]));
     }
   }
-  map.create(target_size, CV_32FC2);
-  cv::parallel_for_(cv::Range(0, target_size.height), [&](const cv::Range& range) {
-    for (int y = range.start; y < range.end; ++y) {
-      int first;
-      double w[4];
-      taps(y, first, w);
-      const float w0 = float(w[0]), w1 = float(w[1]), w2 = float(w[2]), w3 = float(w[3]);
-      const float *r0 = along_x.ptr<float>(first), *r1 = along_x.ptr<float>(first + 1),
-                  *r2 = along_x.ptr<float>(first + 2), *r3 = along_x.ptr<float>(first + 3);
-      float* out = map.ptr<float>(y);
-      for (int x = 0; x < 2 * target_size.width; ++x) out[x] = ((w0 * r0[x] + w1 * r1[x]) + (w2 * r2[x] + w3 * r3[x]));
-    }
-  });
   // The kernel's second derivative is singular (logarithmically) at the centres, so near a centre with a
   // large weight the interpolation can be off by a pixel. The interpolation is linear and reproduces the
   // affine part, so its error is the sum of each centre's own: f(x) - I[f](x) = Σ_i w_i (U_i(x) - I[U_i](x)).
@@ -432,70 +419,111 @@ void warp_map(const Points& target_points, const Points& source_points, cv::Size
   // centres per pixel there instead of all of them, and no cell's error depends on a threshold.
   // Centres closer than a cell are corrected together or not at all: close pairs (inner lips) carry large
   // opposite weights whose interpolation errors cancel only as a pair.
-  constexpr int kNearCells = 3;
   const int cells_x = (target_size.width + step - 1) / step, cells_y = (target_size.height + step - 1) / step;
   const Eigen::Index n = target.rows();
   const std::vector<Eigen::Index> group =
       transitive_groups(n, [&](Eigen::Index i, Eigen::Index j) { return (target.row(i) - target.row(j)).norm() < step; });
   std::vector<std::vector<int>> members(static_cast<size_t>(n));
   for (Eigen::Index i = 0; i < n; ++i) members[size_t(group[size_t(i)])].push_back(int(i));
-  std::vector<std::vector<int>> near_centres(size_t(cells_x) * size_t(cells_y));
+  near_centres_.assign(size_t(cells_x) * size_t(cells_y), {});
   for (Eigen::Index i = 0; i < n; ++i) {
     const double cx = std::floor(target(i, 0) / step), cy = std::floor(target(i, 1) / step);
     if (!(std::abs(cx) < 1e6 && std::abs(cy) < 1e6)) continue;  // far outside the frame: no cell is near
     const Eigen::Index g = group[size_t(i)];
     for (int y = std::max(0, int(cy) - kNearCells); y <= std::min(cells_y - 1, int(cy) + kNearCells); ++y)
       for (int x = std::max(0, int(cx) - kNearCells); x <= std::min(cells_x - 1, int(cx) + kNearCells); ++x) {
-        const size_t cell = size_t(y) * size_t(cells_x) + size_t(x);
-        std::vector<int>& list = near_centres[cell];
+        std::vector<int>& list = near_centres_[size_t(y) * size_t(cells_x) + size_t(x)];
         if (std::find_if(list.begin(), list.end(), [&](int k) { return group[size_t(k)] == g; }) != list.end()) continue;
         list.insert(list.end(), members[size_t(g)].begin(), members[size_t(g)].end());
       }
   }
-  std::vector<int> corrected;
-  for (size_t cell = 0; cell < near_centres.size(); ++cell)
-    if (!near_centres[cell].empty()) corrected.push_back(int(cell));
   // Within a cell the interpolation weights depend only on the offset from the cell's corner.
-  std::vector<std::array<double, 4>> offset_weights(static_cast<size_t>(step));
+  offset_weights_.resize(static_cast<size_t>(step));
   for (int o = 0; o < step; ++o) {
     int first;
-    taps(o, first, offset_weights[size_t(o)].data());
+    cubic_taps(o, step, first, offset_weights_[size_t(o)].data());
   }
-  cv::parallel_for_(cv::Range(0, int(corrected.size())), [&](const cv::Range& range) {
-    std::vector<Eigen::Vector2d> positions, exact;
-    for (int index = range.start; index < range.end; ++index) {
-      const int cell = corrected[size_t(index)];
-      const std::vector<int>& near = near_centres[size_t(cell)];
-      const int x0 = (cell % cells_x) * step, y0 = (cell / cells_x) * step;
-      const int x1 = std::min(x0 + step, target_size.width), y1 = std::min(y0 + step, target_size.height);
+}
+
+BandedWarpMap::BandedWarpMap(BandedWarpMap&&) noexcept = default;
+BandedWarpMap& BandedWarpMap::operator=(BandedWarpMap&&) noexcept = default;
+BandedWarpMap::~BandedWarpMap() = default;
+
+void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
+  if (y0 < 0 || y1 > size_.height || y0 >= y1) throw InvalidArgument("warp: rows out of range");
+  out.create(y1 - y0, size_.width, CV_32FC2);  // kept when already of this size and type
+  if (step_ == 1) {
+    for (int y = y0; y < y1; ++y) {
+      cv::Vec2f* row = out.ptr<cv::Vec2f>(y - y0);
+      for (int x = 0; x < size_.width; ++x) {
+        const Eigen::Vector2d s = (*spline_)(Eigen::Vector2d(x, y));
+        row[x] = cv::Vec2f(float(s.x()), float(s.y()));
+      }
+    }
+    return;
+  }
+  const int step = step_;
+  for (int y = y0; y < y1; ++y) {
+    int first;
+    double w[4];
+    cubic_taps(y, step, first, w);
+    const float w0 = float(w[0]), w1 = float(w[1]), w2 = float(w[2]), w3 = float(w[3]);
+    const float *r0 = along_x_.ptr<float>(first), *r1 = along_x_.ptr<float>(first + 1),
+                *r2 = along_x_.ptr<float>(first + 2), *r3 = along_x_.ptr<float>(first + 3);
+    float* row = out.ptr<float>(y - y0);
+    for (int x = 0; x < 2 * size_.width; ++x) row[x] = ((w0 * r0[x] + w1 * r1[x]) + (w2 * r2[x] + w3 * r3[x]));
+  }
+  // The exact corrections of the cells these rows cross.
+  const int cells_x = (size_.width + step - 1) / step;
+  thread_local std::vector<Eigen::Vector2d> positions, exact;
+  for (int cell_y = y0 / step; cell_y <= (y1 - 1) / step; ++cell_y)
+    for (int cell_x = 0; cell_x < cells_x; ++cell_x) {
+      const std::vector<int>& near = near_centres_[size_t(cell_y) * size_t(cells_x) + size_t(cell_x)];
+      if (near.empty()) continue;
+      const int x0 = cell_x * step, top = cell_y * step;
+      const int x1 = std::min(x0 + step, size_.width);
+      const int first_row = std::max(top, y0), end_row = std::min({top + step, size_.height, y1});
       // The near terms' sum at the 4 by 4 nodes every pixel of this cell interpolates from (interpolation is
-      // linear: I[Σ_near] = Σ_near I[U_i]), then at the cell's pixels.
+      // linear: I[Σ_near] = Σ_near I[U_i]), then at the cell's pixels in these rows.
       int first_x, first_y;
       double weights_x[4], weights_y[4];
-      taps(x0, first_x, weights_x);
-      taps(y0, first_y, weights_y);
+      cubic_taps(x0, step, first_x, weights_x);
+      cubic_taps(top, step, first_y, weights_y);
       positions.clear();
       for (int a = 0; a < 4; ++a)
         for (int b = 0; b < 4; ++b)
-          positions.emplace_back(double(first_x + b - ring) * step, double(first_y + a - ring) * step);
-      for (int y = y0; y < y1; ++y)
+          positions.emplace_back(double(first_x + b - kRing) * step, double(first_y + a - kRing) * step);
+      for (int y = first_row; y < end_row; ++y)
         for (int x = x0; x < x1; ++x) positions.emplace_back(x, y);
       exact.resize(positions.size());
-      spline.sum_terms(near, positions.data(), int(positions.size()), exact.data());
+      spline_->sum_terms(near, positions.data(), int(positions.size()), exact.data());
       const Eigen::Vector2d* nodes = exact.data();  // the 16 nodes first, then the pixels row by row
-      for (int y = y0, j = 16; y < y1; ++y) {
-        const std::array<double, 4>& wy = offset_weights[size_t(y - y0)];
+      for (int y = first_row, j = 16; y < end_row; ++y) {
+        const std::array<double, 4>& wy = offset_weights_[size_t(y - top)];
         Eigen::Vector2d along_y[4];
         for (int b = 0; b < 4; ++b)
           along_y[b] = wy[0] * nodes[b] + wy[1] * nodes[4 + b] + wy[2] * nodes[8 + b] + wy[3] * nodes[12 + b];
-        cv::Vec2f* out = map.ptr<cv::Vec2f>(y);
+        cv::Vec2f* row = out.ptr<cv::Vec2f>(y - y0);
         for (int x = x0; x < x1; ++x, ++j) {
-          const std::array<double, 4>& wx = offset_weights[size_t(x - x0)];
+          const std::array<double, 4>& wx = offset_weights_[size_t(x - x0)];
           const Eigen::Vector2d correction =
               exact[size_t(j)] - (wx[0] * along_y[0] + wx[1] * along_y[1] + wx[2] * along_y[2] + wx[3] * along_y[3]);
-          out[x] = cv::Vec2f(float(out[x][0] + correction.x()), float(out[x][1] + correction.y()));
+          row[x] = cv::Vec2f(float(row[x][0] + correction.x()), float(row[x][1] + correction.y()));
         }
       }
+    }
+}
+
+void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
+              const WarpOptions& options, cv::Mat& map) {
+  const BandedWarpMap bands(target_points, source_points, target_size, options);
+  map.create(target_size, CV_32FC2);
+  const int band = bands.band_rows(), count = (target_size.height + band - 1) / band;
+  cv::parallel_for_(cv::Range(0, count), [&](const cv::Range& range) {
+    for (int b = range.start; b < range.end; ++b) {
+      const int y0 = b * band, y1 = std::min(y0 + band, target_size.height);
+      cv::Mat rows = map.rowRange(y0, y1);
+      bands.rows(y0, y1, rows);
     }
   });
 }
@@ -760,9 +788,7 @@ RemapRow remap_row_kernel(int channels) {
   return channels == 1 ? remap_row_portable<1> : channels == 3 ? remap_row_portable<3> : remap_row_portable<0>;
 }
 
-}  // namespace
-
-void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Mat& target) {
+void check_planes(const std::vector<cv::Mat>& planes, const cv::Mat& target) {
   if (planes.empty() || planes.size() > 4) throw InvalidArgument("remap: 1 to 4 source planes");
   for (const cv::Mat& plane : planes) {
     if (plane.type() != CV_32FC1 || plane.size() != planes.front().size() || plane.empty() ||
@@ -770,12 +796,33 @@ void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Ma
       throw InvalidArgument("remap: source planes must be non-empty CV_32FC1 of one size and layout");
     if (!target.empty() && plane.data == target.data) throw InvalidArgument("remap: target must not alias source");
   }
+}
+
+}  // namespace
+
+void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Mat& target) {
+  check_planes(planes, target);
   if (map.type() != CV_32FC2) throw InvalidArgument("remap: map must be CV_32FC2");
   const int channels = int(planes.size());
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
   const RemapRow row = remap_row_kernel(channels);
   cv::parallel_for_(cv::Range(0, map.rows), [&](const cv::Range& range) {
     for (int y = range.start; y < range.end; ++y) row(planes, map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
+  });
+}
+
+void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, cv::Mat& target) {
+  check_planes(planes, target);
+  const int channels = int(planes.size()), band = map.band_rows(), height = map.size().height;
+  target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
+  const RemapRow row = remap_row_kernel(channels);
+  cv::parallel_for_(cv::Range(0, (height + band - 1) / band), [&](const cv::Range& range) {
+    cv::Mat rows;  // one band of the map: W by band_rows() by 8 bytes, in L2
+    for (int b = range.start; b < range.end; ++b) {
+      const int y0 = b * band, y1 = std::min(y0 + band, height);
+      map.rows(y0, y1, rows);
+      for (int y = y0; y < y1; ++y) row(planes, rows.ptr<cv::Vec2f>(y - y0), rows.cols, target.ptr<float>(y));
+    }
   });
 }
 

@@ -292,6 +292,31 @@ TEST(RemapImage, MatchesADirectLanczosSumInsideAndAtMirroredEdges) {
   }
 }
 
+TEST(BandedWarpMap, GivesWarpMapsRowsAndRemapToTheBit) {
+  // Any row range (here ones that start and end mid-cell), and the banded remap, against the whole map.
+  const cv::Mat image = read_image(testing::sample_faces()[5]).pixels;
+  const cv::Size size = image.size();
+  const Points target = scattered_points(40, size, 21), source = jittered(target, 8, 22);
+  cv::Mat whole;
+  warp_map(target, source, size, {}, whole);
+  const BandedWarpMap bands(target, source, size, {});
+  ASSERT_EQ(bands.size(), size);
+  for (const auto& [y0, y1] : {std::pair{0, 8}, std::pair{5, 23}, std::pair{size.height - 13, size.height}}) {
+    cv::Mat rows;
+    bands.rows(y0, y1, rows);
+    EXPECT_EQ(cv::norm(rows, whole.rowRange(y0, y1), cv::NORM_INF), 0.0) << y0 << ".." << y1;
+  }
+  std::vector<cv::Mat> planes;
+  cv::split(image, planes);
+  cv::Mat through_whole, through_bands;
+  remap_planes(planes, whole, through_whole);
+  remap_planes(planes, bands, through_bands);
+  EXPECT_EQ(cv::norm(through_whole, through_bands, cv::NORM_INF), 0.0);
+  cv::Mat rows;
+  EXPECT_THROW(bands.rows(3, 3, rows), InvalidArgument);
+  EXPECT_THROW(bands.rows(0, size.height + 1, rows), InvalidArgument);
+}
+
 TEST(RemapImage, OnePlaneGivesEachChannelOfThreeToTheBit) {
   // One plane is resampled four pixels per kernel call, several planes one pixel per call: the same
   // operations per output value, inside the frame and where the taps mirror at its edges.

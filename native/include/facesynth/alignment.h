@@ -52,6 +52,11 @@ AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points,
 void alignment_warp(const Points& points, const Points& neutral_points, cv::Size neutral_size,
                     const AlignmentOptions& options, AlignmentWarp& warp);
 
+// alignment_warp's map as bands (warp.h), without the head pose and points: synthesis post-warps through it
+// straight into its output.
+BandedWarpMap alignment_warp_bands(const Points& points, const Points& neutral_points, cv::Size neutral_size,
+                                   const AlignmentOptions& options);
+
 // The motion field of an alignment warp: H by W, CV_32FC2, head_pose(map(x)) - x.
 cv::Mat motion_field(const AlignmentWarp& warp);
 

@@ -19,6 +19,8 @@
 
 #include <facesynth/points.h>
 
+#include <array>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <vector>
 
@@ -69,6 +71,33 @@ struct WarpOptions {
 void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
               const WarpOptions& options, cv::Mat& map);
 
+// warp_map's map a band of rows at a time, for callers that consume it row by row (remap_planes below: the
+// post-warp then never holds the whole map — 32 MB at 2048², written and read back through memory). The
+// constructor does everything but the pixels (merging, the spline fit, the nodes, the fold guard, which
+// cells need exact corrections); rows() then gives any rows, to the bit what warp_map gives there.
+class BandedWarpMap {
+ public:
+  BandedWarpMap(const Points& target_points, const Points& source_points, cv::Size target_size,
+                const WarpOptions& options);
+  BandedWarpMap(BandedWarpMap&&) noexcept;
+  BandedWarpMap& operator=(BandedWarpMap&&) noexcept;
+  ~BandedWarpMap();
+  cv::Size size() const { return size_; }
+  // Rows per band: one row of the grid's cells (a band's corrections are its own cells').
+  int band_rows() const { return step_ > 1 ? step_ : 8; }
+  // Rows [y0, y1) of the map into `out`: (y1 - y0) by W, CV_32FC2, written in place when it has that shape.
+  // Thread-safe.
+  void rows(int y0, int y1, cv::Mat& out) const;
+
+ private:
+  cv::Size size_;
+  int step_;
+  std::unique_ptr<ThinPlateSpline> spline_;          // after the fold guard's refits
+  cv::Mat along_x_;                                  // node rows interpolated along x: rows by W, CV_32FC2
+  std::vector<std::vector<int>> near_centres_;       // per grid cell: the centres corrected exactly there
+  std::vector<std::array<double, 4>> offset_weights_;  // cubic weights by offset within a cell
+};
+
 // Resamples `source` (H' by W' by C, CV_32F) through `map` (H by W, CV_32FC2) into `target` (H by W by C) with
 // Lanczos-4 (8 by 8 taps): bilinear keeps only about half of a face's high-frequency energy over a warp and
 // back, and detail is what facesynth exists to keep. facesynth's own implementation: the kernel tabulated at
@@ -81,6 +110,9 @@ void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
 
 // remap_image for a source held as C planes (each H' by W' CV_32FC1, C >= 1): target H by W by C, interleaved.
 void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Mat& target);
+// The same through a banded map (target: map.size() by C), each band's map rows made just before they are
+// used, in cache: the same pixels as through the whole map.
+void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, cv::Mat& target);
 
 // Point pairs that nearly coincide on one side but not the other (a closed mouth's inner lips, 1 px apart,
 // that open to 20 px in another expression; a blink) ask a smooth warp for a near-infinite stretch: the TPS
