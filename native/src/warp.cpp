@@ -563,6 +563,7 @@ constexpr float kFarOutside = 4194304.0f;  // 2^22: coordinates up to 2^22 + any
 constexpr int kTapRun = 256;  // pixels per call
 struct TapRun {
   int first_x[kTapRun], phase_x[kTapRun], first_y[kTapRun], phase_y[kTapRun];
+  int offset[kTapRun];  // of tap (0, 0) in the plane when all 8 by 8 taps lie inside it, else -1 (remap_row)
 };
 
 // Positions [begin, count) of the run (the AVX2 build hands its tail to this one).
@@ -701,17 +702,16 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
   for (int c = 0; c < channels; ++c) origin[c] = planes[size_t(c)].ptr<float>();
   const LanczosWeights* table = lanczos_table().data();
   TapRun run;
-  const auto inside = [&](int i) {
-    return run.first_x[i] >= 0 && run.first_x[i] <= width - kLanczosTaps && run.first_y[i] >= 0 &&
-           run.first_y[i] <= height - kLanczosTaps;
-  };
+  // Offsets fit an int for any plane under 2^31 floats (8 GB); a larger one takes the patch path throughout.
+  const bool compact = size_t(height) * step < (size_t(1) << 31);
+  const int stride = compact ? int(step) : 0;
+  const auto inside = [&](int i) { return run.offset[i] >= 0; };
   // Lane `lane` (the first of pixel i's channels) reads pixel i's taps: in place, or mirrored into a patch.
   const auto point_lanes = [&](int i, int lane) {
     for (int l = lane; l < lane + (batched ? 1 : channels); ++l)
       wx[l] = table[run.phase_x[i]].data(), wy[l] = table[run.phase_y[i]].data();
     if (inside(i)) {
-      const size_t offset = size_t(run.first_y[i]) * step + size_t(run.first_x[i]);
-      for (int c = 0; c < channels; ++c) bases[lane + c] = origin[c] + offset, steps[lane + c] = step;
+      for (int c = 0; c < channels; ++c) bases[lane + c] = origin[c] + run.offset[i], steps[lane + c] = step;
       return;
     }
     // Taps outside the source mirror it (BORDER_REFLECT_101).
@@ -730,13 +730,18 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
   for (int start = 0; start < count; start += kTapRun) {
     const int n = std::min(kTapRun, count - start);
     Taps(position[start].val, 0, n, width, height, run);
+    for (int i = 0; i < n; ++i) {  // a loop the compiler vectorises
+      const int fx = run.first_x[i], fy = run.first_y[i];
+      const bool in_place = compact && fx >= 0 && fx <= width - kLanczosTaps && fy >= 0 && fy <= height - kLanczosTaps;
+      run.offset[i] = in_place ? fy * stride + fx : -1;
+    }
     float* run_out = out + size_t(start) * size_t(channels);
     if (batched) {
       int i = 0;
       for (; i + 4 <= n; i += 4) {
-        if (inside(i) && inside(i + 1) && inside(i + 2) && inside(i + 3)) {
+        if ((run.offset[i] | run.offset[i + 1] | run.offset[i + 2] | run.offset[i + 3]) >= 0) {
           for (int l = 0; l < 4; ++l) {
-            bases[l] = origin[0] + size_t(run.first_y[i + l]) * step + size_t(run.first_x[i + l]);
+            bases[l] = origin[0] + run.offset[i + l];
             wx[l] = table[run.phase_x[i + l]].data(), wy[l] = table[run.phase_y[i + l]].data();
           }
           Kernel(bases, &step, true, wx, wy, 4, run_out + i);  // a constant lane count: sums stay in registers
@@ -753,8 +758,7 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
       for (int i = 0; i < n; ++i) {
         float* pixel_out = run_out + size_t(i) * size_t(channels);
         if (inside(i)) {
-          const size_t offset = size_t(run.first_y[i]) * step + size_t(run.first_x[i]);
-          for (int c = 0; c < channels; ++c) bases[c] = origin[c] + offset;
+          for (int c = 0; c < channels; ++c) bases[c] = origin[c] + run.offset[i];
           wx[0] = table[run.phase_x[i]].data(), wy[0] = table[run.phase_y[i]].data();
           for (int c = 1; c < channels; ++c) wx[c] = wx[0], wy[c] = wy[0];
           Kernel(bases, &step, true, wx, wy, channels, pixel_out);
