@@ -73,7 +73,9 @@ void BM_Synthesis1024Rgb22(benchmark::State& state) { synthesize_between(state, 
 void BM_Synthesis2048Gray4(benchmark::State& state) { synthesize_between(state, 2048, 4, true); }
 
 // The post-warp's two halves on the 1024 RGB and 2048 single-channel models, at the same points: 0 = the
-// warp map (TPS), 1 = the Lanczos-4 resampling of the model's planes through it.
+// warp map (TPS), whole and into a reused buffer, 1 = the Lanczos-4 resampling of the model's planes through
+// it. (Synthesis makes the same map rows band by band just before resampling them, so its post-warp costs
+// less than the two halves' sum.)
 void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model>& model) {
   const Points points = 0.4 * model->prototypes[1].points + 0.6 * model->prototypes[3].points;
   AlignmentWarp warp = alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment);
@@ -82,7 +84,7 @@ void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model
   cv::Mat out(model->image_size, CV_32FC(model->channels));
   for (auto _ : state) {
     if (state.range(0) == 0) {
-      alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment, warp);  // in place, as synthesis
+      alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment, warp);  // in place
       benchmark::DoNotOptimize(warp.map.data);
     } else {
       remap_planes(planes, warp.map, out);

@@ -459,7 +459,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
       cv::compare(cell_labels, r, indicator, cv::CMP_EQ);
       indicator.setTo(0, outside);
     } else {
-      indicator = outside.clone();
+      indicator = outside;  // convertTo below makes a float copy
     }
     indicator.convertTo(indicator, CV_32F, 1.0 / 255);
     cv::GaussianBlur(indicator, indicator, cv::Size(0, 0), feather_cells, 0, cv::BORDER_REPLICATE);

@@ -821,7 +821,10 @@ void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, 
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
   const RemapRow row = remap_row_kernel(channels);
   cv::parallel_for_(cv::Range(0, (height + band - 1) / band), [&](const cv::Range& range) {
-    cv::Mat rows;  // one band of the map: W by band_rows() by 8 bytes, in L2
+    // One band of the map (W by band_rows() by 8 bytes, in L2), kept per worker thread: a fresh one per call
+    // of this body (OpenCV's default striping makes each band a call) would allocate 128 KB — glibc's mmap
+    // threshold — for every band of every frame.
+    thread_local cv::Mat rows;
     for (int b = range.start; b < range.end; ++b) {
       const int y0 = b * band, y1 = std::min(y0 + band, height);
       map.rows(y0, y1, rows);
