@@ -226,13 +226,12 @@ TEST(Synthesis, KeepsTheFloatRangeOfDisplacementMaps) {
   EXPECT_LT(cv::mean(cv::abs(out - maps[0]), model->face_mask)[0], 0.05);
   // No rim for float maps (no silhouette in UV space): the default is the rimless synthesis, to the bit,
   // while a photo's rim would change this frame.
-  cv::Mat rimless, with_rim;
-  displacement.synthesize(model->prototypes[2].points, no_warp, out);
+  cv::Mat by_default, rimless, with_rim;
+  displacement.synthesize(model->prototypes[2].points, no_warp, by_default);
   Synthesizer(model, 1.5, 0.0).synthesize(model->prototypes[2].points, no_warp, rimless);
   Synthesizer(model, 1.5, kPhotoRimFraction).synthesize(model->prototypes[2].points, no_warp, with_rim);
-  EXPECT_EQ(cv::norm(out, rimless, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(by_default, rimless, cv::NORM_INF), 0.0);
   EXPECT_GT(cv::norm(with_rim, rimless, cv::NORM_INF), 0.1);
-  displacement.synthesize(model->prototypes[0].points, no_warp, out);
   testing::TemporaryFolder written;
   write_image(written.path() / "out.exr", out, CV_32F);
   EXPECT_EQ(cv::norm(read_image(written.path() / "out.exr").pixels, out, cv::NORM_INF), 0.0);
