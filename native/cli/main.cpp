@@ -46,17 +46,19 @@ commands:
   analyze PROTOTYPE_DIR -o MODEL [--neutral STEM] [--regions auto|N] [--grid G] [--levels L]
           [--orientations K] [--json]
       the offline stage: alignment, segmentation, pyramid layers and statistics, saved as MODEL.
-  synthesize MODEL --points TARGET.pts -o OUT [--method multilayer|blendshape] [--threshold 0.65]
-          [--candidate-weight 0] [--blended-levels 3] [--restored-levels 2] [--bits 8|16|32]
-          [--no-post-warp] [--json]
+  synthesize MODEL --points TARGET.pts -o OUT [--method multilayer|blendshape] [DETAIL OPTIONS]
+          [--bits 8|16|32] [--no-post-warp] [--json]
       the expression at TARGET's points (image coordinates), in the neutral's size; OUT's format from its
       extension: .png (8-bit; 16-bit for 16-bit or float prototypes), .tif (16-bit; float for float
-      prototypes), .exr (float); --bits overrides. --blended-levels 0 --restored-levels 0: the paper's
-      tile choice at every level (default: mid levels blended and energy-restored, synthesis.h).
-  evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [--threshold 0.65] [--candidate-weight 0]
-           [--blended-levels 3] [--restored-levels 2] [--json]
+      prototypes), .exr (float); --bits overrides.
+  evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [DETAIL OPTIONS] [--json]
       leave-one-out: each non-neutral prototype synthesised from the others by both methods; writes
       report.json, report.md, <stem>.png montages and figures.png.
+    DETAIL OPTIONS (synthesis.h; defaults shown): [--threshold 0.65] [--candidate-weight 0]
+          [--selection-smoothing 2] [--blended-levels 3] [--restored-levels 2] [--restore-limit 2]
+          [--rim-fraction 0.07 (photos; float maps 0)]
+      --blended-levels 0 --restored-levels 0: the paper's tile choice at every level (default: mid levels
+      blended and energy-restored); --rim-fraction 0: no face rim taken from the neutral.
   info MODEL [--regions-image OUT.png] [--json]
       sizes, prototypes, regions and memory of a model; optionally its region map over the neutral.
   pyramid IMAGE -o DIR [--levels L] [--orientations K]
@@ -352,6 +354,13 @@ void read_detail_options(const Arguments& args, SynthesisOptions& options) {
   options.selection_smoothing = args.get_int("--selection-smoothing", options.selection_smoothing);
   options.blended_levels = args.get_int("--blended-levels", options.blended_levels);
   options.restored_levels = args.get_int("--restored-levels", options.restored_levels);
+  options.restore_limit = args.get_double("--restore-limit", options.restore_limit);
+}
+
+// --rim-fraction: the synthesizer's face rim (synthesis.h, step 3); unset: its default for the model.
+std::optional<double> read_rim_fraction(const Arguments& args) {
+  if (!args.get("--rim-fraction")) return std::nullopt;
+  return args.get_double("--rim-fraction", kPhotoRimFraction);
 }
 
 int run_synthesize(const Arguments& args) {
@@ -371,7 +380,7 @@ int run_synthesize(const Arguments& args) {
   if (points.rows() != model->neutral_points.rows())
     throw InvalidArgument(*points_path + ": has " + std::to_string(points.rows()) + " points, the model has " +
                           std::to_string(model->neutral_points.rows()));
-  const Synthesizer synthesizer(model);
+  const Synthesizer synthesizer(model, kDefaultFeatherCells, read_rim_fraction(args));
   cv::Mat image;
   synthesizer.synthesize(points, options, image);
   const fs::path target(*out);
@@ -399,6 +408,7 @@ int run_evaluate(const Arguments& args) {
   const PrototypeSet set = load_prototype_set(args.positional[0], set_options);
   EvaluationOptions options;
   read_detail_options(args, options.synthesis);
+  options.rim_fraction = read_rim_fraction(args);
   const auto results = evaluate_leave_one_out(set, options, progress_printer());
   write_evaluation_report(results, *out);
   if (args.has("--json")) std::cout << read_file(fs::path(*out) / "report.json", 1 << 24);
@@ -432,11 +442,12 @@ int main(int argc, char** argv) {
                                    {"--json"}));
     if (command == "synthesize")
       return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight", "--bits",
-                                                      "--selection-smoothing", "--blended-levels", "--restored-levels"},
+                                                      "--selection-smoothing", "--blended-levels", "--restored-levels", "--restore-limit",
+                                                      "--rim-fraction"},
                                       {"--no-post-warp", "--json"}));
     if (command == "evaluate")
       return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight", "--blended-levels",
-                                                    "--selection-smoothing", "--restored-levels"},
+                                                    "--selection-smoothing", "--restored-levels", "--restore-limit", "--rim-fraction"},
                                       {"--json"}));
     if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
     if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));

@@ -84,7 +84,7 @@ std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const
     rest.prototypes.erase(rest.prototypes.begin() + long(t));
     if (rest.neutral_index > t) --rest.neutral_index;
     const auto model = std::make_shared<const Model>(analyze(rest, options.analysis));
-    const Synthesizer synthesizer(model);
+    const Synthesizer synthesizer(model, kDefaultFeatherCells, options.rim_fraction);
     HeldOutResult result;
     result.name = held.name;
     // The output has the neutral's size; a held-out photo of another size is compared in that frame.

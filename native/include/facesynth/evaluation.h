@@ -20,6 +20,7 @@
 #include <facesynth/synthesis.h>
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,7 @@ struct HeldOutResult {
 struct EvaluationOptions {
   AnalysisOptions analysis;
   SynthesisOptions synthesis;
+  std::optional<double> rim_fraction;  // the Synthesizer's (synthesis.h); unset: its default
 };
 
 // Leave-one-out over a loaded set. Needs at least 3 prototypes (2 remain for each model).

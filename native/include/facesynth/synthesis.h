@@ -93,6 +93,7 @@ struct SynthesisOptions {
 };
 
 constexpr double kPhotoRimFraction = 0.07;
+constexpr double kDefaultFeatherCells = 1.5;
 
 class Synthesizer {
  public:
@@ -101,7 +102,7 @@ class Synthesizer {
   // 0.35 s in all, this included).
   // rim_fraction: step 3's rim, in [0, 0.5] of the face's size; unset: kPhotoRimFraction for photos (8 and
   // 16-bit prototypes), 0 for float maps (displacement in UV space has no silhouette against a background).
-  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = 1.5,
+  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = kDefaultFeatherCells,
                        std::optional<double> rim_fraction = std::nullopt);
 
   const Model& model() const { return *model_; }

@@ -128,6 +128,17 @@ def test_synthesize_both_methods_and_formats(sample_faces, tmp_path):
     assert result.returncode == 0 and (tmp_path / "deep.png").read_bytes()[24] == 16
     assert run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "x.png",
                "--bits", "12").returncode == 2
+    # The face rim: --rim-fraction 0 takes the prototypes' blend up to the silhouette, so the frame differs.
+    result = run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "rimless.exr",
+                 "--rim-fraction", "0")
+    assert result.returncode == 0, result.stderr
+    rimless, rimmed = facesynth.read_image(tmp_path / "rimless.exr"), facesynth.read_image(tmp_path / "ml.exr")
+    assert np.abs(rimless - rimmed).max() > 0.01
+    for option, value, message in [("--rim-fraction", "0.9", "rim_fraction must be in [0, 0.5]"),
+                                   ("--restore-limit", "0.5", "restore_limit must be a finite gain >= 1")]:
+        result = run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "x.png", option, value)
+        assert result.returncode == 1 and message in result.stderr, result.stderr
+        assert not (tmp_path / "x.png").exists()
     wrong = tmp_path / "wrong.pts"
     wrong.write_text("version: 1\nn_points: 3\n{\n1 2\n3 4\n5 7\n}\n")
     result = run("synthesize", tmp_path / "face.fsm", "--points", wrong, "-o", tmp_path / "x.png")
