@@ -3,6 +3,7 @@
 
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
 #include <vector>
@@ -46,19 +47,38 @@ void BM_Remap(benchmark::State& state) {
 
 // Planes resampled through a head-pose-like map (3 degrees, 2 % zoom: every tap phase differs from its
 // neighbour's, as in a real post-warp), at 1024 by 1024: arg = plane count.
-void BM_RemapPlanes(benchmark::State& state) {
-  const cv::Size size(1024, 1024);
-  std::vector<cv::Mat> planes(size_t(state.range(0)));
-  for (cv::Mat& plane : planes) plane.create(size, CV_32FC1), cv::randu(plane, 0.0, 1.0);
-  cv::Mat map(size, CV_32FC2), out;
+const cv::Size kPlaneSize(1024, 1024);
+
+cv::Mat head_pose_map() {
+  cv::Mat map(kPlaneSize, CV_32FC2);
   const double angle = 3 * CV_PI / 180, zoom = 1.02, c = zoom * std::cos(angle), s = zoom * std::sin(angle);
-  for (int y = 0; y < size.height; ++y)
-    for (int x = 0; x < size.width; ++x) {
+  for (int y = 0; y < kPlaneSize.height; ++y)
+    for (int x = 0; x < kPlaneSize.width; ++x) {
       const double dx = x - 512.0, dy = y - 512.0;
       map.at<cv::Vec2f>(y, x) = cv::Vec2f(float(512 + c * dx - s * dy), float(512 + s * dx + c * dy));
     }
+  return map;
+}
+
+void BM_RemapPlanes(benchmark::State& state) {
+  std::vector<cv::Mat> planes(size_t(state.range(0)));
+  for (cv::Mat& plane : planes) plane.create(kPlaneSize, CV_32FC1), cv::randu(plane, 0.0, 1.0);
+  const cv::Mat map = head_pose_map();
+  cv::Mat out;
   for (auto _ : state) {
     facesynth::remap_planes(planes, map, out);
+    benchmark::DoNotOptimize(out.data);
+  }
+}
+
+// The reference: OpenCV's own Lanczos-4 remap of the same interleaved image through the same map (arg =
+// channels), on as many threads as OpenCV's pool has (one under taskset -c 1).
+void BM_OpenCvRemapLanczos4(benchmark::State& state) {
+  cv::Mat image(kPlaneSize, CV_32FC(int(state.range(0)))), out;
+  cv::randu(image, 0.0, 1.0);
+  const cv::Mat map = head_pose_map();
+  for (auto _ : state) {
+    cv::remap(image, out, map, cv::noArray(), cv::INTER_LANCZOS4, cv::BORDER_REFLECT_101);
     benchmark::DoNotOptimize(out.data);
   }
 }
@@ -68,3 +88,4 @@ void BM_RemapPlanes(benchmark::State& state) {
 BENCHMARK(BM_RemapPlanes)->Arg(1)->Arg(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WarpMap)->Arg(1)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Remap)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OpenCvRemapLanczos4)->Arg(1)->Arg(3)->Unit(benchmark::kMillisecond);
