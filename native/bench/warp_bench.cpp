@@ -71,6 +71,30 @@ void BM_RemapPlanes(benchmark::State& state) {
   }
 }
 
+// The resampling floor of the cheapest colour design the post-warp could have (luminance at full size, two
+// chroma planes at half size: 4:2:0), at 1024 by 1024 through the head-pose map: what a 1024² RGB frame would
+// cost to resample with Lanczos-4 if detail lived on luminance only. arg: 1 luminance, 2 chroma, 3 both.
+void BM_RemapLumaAndHalfChroma(benchmark::State& state) {
+  const cv::Size half(kPlaneSize.width / 2, kPlaneSize.height / 2);
+  // Each plane on its own: one plane takes the remap's fastest path (four pixels per kernel call).
+  std::vector<cv::Mat> luma(1), chroma_u(1), chroma_v(1);
+  luma[0].create(kPlaneSize, CV_32FC1), cv::randu(luma[0], 0.0, 1.0);
+  for (cv::Mat* plane : {&chroma_u[0], &chroma_v[0]}) plane->create(half, CV_32FC1), cv::randu(*plane, 0.0, 1.0);
+  const cv::Mat map = head_pose_map();
+  cv::Mat half_map;
+  cv::resize(map, half_map, half, 0, 0, cv::INTER_NEAREST);
+  half_map *= 0.5;
+  cv::Mat luma_out, u_out, v_out;
+  for (auto _ : state) {
+    if (state.range(0) & 1) facesynth::remap_planes(luma, map, luma_out);
+    if (state.range(0) & 2) facesynth::remap_planes(chroma_u, half_map, u_out);
+    if (state.range(0) & 2) facesynth::remap_planes(chroma_v, half_map, v_out);
+    benchmark::DoNotOptimize(luma_out.data);
+    benchmark::DoNotOptimize(v_out.data);
+  }
+  state.SetLabel(state.range(0) == 1 ? "luminance 1024²" : state.range(0) == 2 ? "chroma 2 x 512²" : "both");
+}
+
 // The reference: OpenCV's own Lanczos-4 remap of the same interleaved image through the same map (arg =
 // channels), on as many threads as OpenCV's pool has (one under taskset -c 1).
 void BM_OpenCvRemapLanczos4(benchmark::State& state) {
@@ -88,4 +112,5 @@ void BM_OpenCvRemapLanczos4(benchmark::State& state) {
 BENCHMARK(BM_RemapPlanes)->Arg(1)->Arg(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_WarpMap)->Arg(1)->Arg(8)->Arg(16)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Remap)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RemapLumaAndHalfChroma)->Arg(1)->Arg(2)->Arg(3)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_OpenCvRemapLanczos4)->Arg(1)->Arg(3)->Unit(benchmark::kMillisecond);
