@@ -47,10 +47,36 @@ struct Pick {
   float weight;
 };
 
+// Per grid cell, the prototypes a layer takes there and their weights: for a picked layer its tiles, for a
+// blended one the feathered region weights W_i(k) (times the energy gain when restored). Flat — all cells'
+// picks in one array, cell k's at [first[k], first[k + 1]) — so a frame's weights cost a few allocations,
+// not one per cell and layer. Cells are appended in order: add() their picks, then close_cell().
+class CellWeights {
+ public:
+  template <typename P>
+  struct Range {
+    P* first;
+    P* last;
+    P* begin() const { return first; }
+    P* end() const { return last; }
+  };
+  CellWeights() = default;
+  explicit CellWeights(size_t cells) { first_.reserve(cells + 1); }
+  void add(int prototype, float weight) { picks_.push_back({prototype, weight}); }
+  void close_cell() { first_.push_back(picks_.size()); }
+  size_t size() const { return first_.size() - 1; }
+  Range<Pick> operator[](size_t k) { return {picks_.data() + first_[k], picks_.data() + first_[k + 1]}; }
+  Range<const Pick> operator[](size_t k) const { return {picks_.data() + first_[k], picks_.data() + first_[k + 1]}; }
+
+ private:
+  std::vector<size_t> first_{0};
+  std::vector<Pick> picks_;
+};
+
 // Per grid cell of a high layer g (0 .. L-2), the tiles to take (eq. 11-12, §4.5 and the stability rule of
 // synthesis.h): a softmin over the σ distance of the candidates, blended with the dominant prototype.
 // sigma: [cell][sub-band f][prototype] (Synthesizer::sigma_), contiguous per cell.
-std::vector<std::vector<Pick>> cell_picks(const Model& m, const std::vector<float>& sigma, const Eigen::MatrixXd& w,
+CellWeights cell_picks(const Model& m, const std::vector<float>& sigma, const Eigen::MatrixXd& w,
                                           int g, const SynthesisOptions& options) {
   const int G = m.grid, prototypes = int(m.prototypes.size()), per_layer = m.layout.orientations;
   const size_t P = static_cast<size_t>(prototypes);
@@ -75,13 +101,14 @@ std::vector<std::vector<Pick>> cell_picks(const Model& m, const std::vector<floa
   // Pass 2: the distances averaged over the face cells within `selection_smoothing` cells, so neighbours
   // tend to pick the same prototype (fewer tile borders where different details meet), then the softmin.
   const int radius = std::max(0, options.selection_smoothing);
-  std::vector<std::vector<Pick>> picks(size_t(G * G));
+  CellWeights picks(size_t(G * G));
   std::vector<double> mix(P), distance(P);
+  std::vector<Pick> chosen;
   for (int k = 0; k < G * G; ++k) {
     const int region = m.segmentation.cell_labels.at<int>(k);
-    std::vector<Pick>& chosen = picks[size_t(k)];
     if (region < 0) {
-      chosen.push_back({m.neutral_index, 1.0f});
+      picks.add(m.neutral_index, 1.0f);
+      picks.close_cell();
       continue;
     }
     std::fill(distance.begin(), distance.end(), 0.0);
@@ -114,11 +141,13 @@ std::vector<std::vector<Pick>> cell_picks(const Model& m, const std::vector<floa
                                    std::max(2 * options.threshold_softness, 1e-9));
     for (double& value : mix) value = value / sum * (1 - beta);
     mix[size_t(dominant)] += beta;
+    chosen.clear();
     for (int i = 0; i < prototypes; ++i)
       if (mix[size_t(i)] > 1e-3) chosen.push_back({i, float(mix[size_t(i)])});
     float kept = 0;
     for (const Pick& p : chosen) kept += p.weight;
-    for (Pick& p : chosen) p.weight /= kept;
+    for (const Pick& p : chosen) picks.add(p.prototype, p.weight / kept);
+    picks.close_cell();
   }
   return picks;
 }
@@ -193,9 +222,6 @@ const Loops& loops() {
 
 const cv::float16_t* half_row(const cv::Mat& layer, int y) { return layer.ptr<cv::float16_t>(y); }
 
-// Per grid cell, the prototypes a layer takes there and their weights: for a picked layer its tiles, for a
-// blended one the feathered region weights W_i(k) (times the energy gain when restored).
-using CellWeights = std::vector<std::vector<Pick>>;
 
 // One grid row's weights along a layer's rows: per prototype, the per-cell weights of that grid row
 // interpolated across the columns (C1 cross-fade for tiles, linear for blends), over the span of columns
@@ -334,7 +360,8 @@ CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feath
     // regions, and a weight of a percent costs a pass and adds nothing visible.
     soft_threshold(Eigen::Map<Eigen::RowVectorXd>(mix.data(), Eigen::Index(P)), kCellWeightFloor);
     for (size_t i = 0; i < P; ++i)
-      if (mix[i] > 0) cells[size_t(k)].push_back({int(i), float(mix[i])});
+      if (mix[i] > 0) cells.add(int(i), float(mix[i]));
+    cells.close_cell();
   }
   return cells;
 }
