@@ -133,10 +133,16 @@ class PyModel {
   }
 
   py::array synthesize(const DoubleArray& points, const std::string& method, double threshold, py::object out,
-                       bool post_warp) const {
+                       bool post_warp, double candidate_weight, int selection_smoothing, int blended_levels,
+                       int restored_levels, double restore_limit) const {
     const Points p = points_from(points, "points");
     SynthesisOptions options = options_for(method, threshold);
     options.post_warp = post_warp;
+    options.candidate_weight = candidate_weight;
+    options.selection_smoothing = selection_smoothing;
+    options.blended_levels = blended_levels;
+    options.restored_levels = restored_levels;
+    options.restore_limit = restore_limit;
     const Model& m = *model_;
     const py::ssize_t h = m.image_size.height, w = m.image_size.width, c = m.channels;
     py::array_t<float> result;
@@ -277,10 +283,18 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       .def("save", &PyModel::save, py::arg("path"), "Saves the model atomically.")
       .def("synthesize", &PyModel::synthesize, py::arg("points"), py::arg("method") = "multilayer",
            py::arg("threshold") = 0.65, py::arg("out") = py::none(), py::kw_only(), py::arg("post_warp") = true,
+           py::arg("candidate_weight") = SynthesisOptions{}.candidate_weight,
+           py::arg("selection_smoothing") = SynthesisOptions{}.selection_smoothing,
+           py::arg("blended_levels") = SynthesisOptions{}.blended_levels,
+           py::arg("restored_levels") = SynthesisOptions{}.restored_levels,
+           py::arg("restore_limit") = SynthesisOptions{}.restore_limit,
            "The expression at `points` ((N, 2), image coordinates): float32 (H, W, C).\n"
            "method: 'multilayer' or 'blendshape'; threshold: maximum-effect enhancement (0.65).\n"
            "out: optional preallocated C-contiguous float32 (H, W, C) array, written in place and returned.\n"
            "post_warp: False gives the expression's texture in the neutral's geometry (no warp to the points).\n"
+           "candidate_weight, selection_smoothing, blended_levels, restored_levels, restore_limit: the detail\n"
+           "options of native/include/facesynth/synthesis.h (the CLI's DETAIL OPTIONS); blended_levels=0,\n"
+           "restored_levels=0 is the paper's tile choice at every level.\n"
            "Releases the GIL; safe to call from several threads on one model.")
       .def("weights", &PyModel::weights, py::arg("points"),
            "Region blend weights for `points`: float64 (regions, prototypes), each row on the simplex.")

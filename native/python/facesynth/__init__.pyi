@@ -33,6 +33,11 @@ class Model:
         out: Optional[npt.NDArray[np.float32]] = None,
         *,
         post_warp: bool = True,
+        candidate_weight: float = 0.0,
+        selection_smoothing: int = 2,
+        blended_levels: int = 3,
+        restored_levels: int = 2,
+        restore_limit: float = 2.0,
     ) -> npt.NDArray[np.float32]: ...
     def weights(self, points: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def regions(self) -> npt.NDArray[np.int32]: ...

@@ -92,6 +92,12 @@ def test_synthesize_into_a_preallocated_buffer(model):
     assert texture.shape == image.shape and not np.array_equal(texture, image)
     at_neutral = model.synthesize(model.neutral_points, post_warp=False)
     assert np.abs(at_neutral - model.synthesize(model.neutral_points)).max() < 0.02  # the identity warp
+    # The detail options: the defaults spelled out give the same frame; the paper's setting another one.
+    spelled = model.synthesize(points, candidate_weight=0.0, selection_smoothing=2, blended_levels=3,
+                               restored_levels=2, restore_limit=2.0)
+    assert np.array_equal(spelled, image)
+    paper = model.synthesize(points, blended_levels=0, restored_levels=0, selection_smoothing=0)
+    assert np.abs(paper - image).max() > 0.01
     weights = model.weights(points)
     assert weights.shape == (len(model.region_points), 4)
     assert np.allclose(weights.sum(axis=1), 1) and weights.min() >= 0
@@ -109,6 +115,10 @@ def test_synthesize_rejects_bad_arguments(model):
         model.synthesize(points, out=np.zeros(model.shape, np.float64))
     with pytest.raises(ValueError, match="C-contiguous"):
         model.synthesize(points, out=np.zeros(model.shape[::-1], np.float32).transpose(2, 1, 0))
+    with pytest.raises(ValueError, match="restore_limit must be a finite gain >= 1"):
+        model.synthesize(points, restore_limit=0.5)
+    with pytest.raises(ValueError, match="blended_levels and restored_levels must be >= 0"):
+        model.synthesize(points, blended_levels=-1)
     nan_points = points.copy()
     nan_points[0, 0] = np.nan
     with pytest.raises(ValueError, match="non-finite"):
