@@ -26,6 +26,12 @@ cv::Mat cell_deviation(const cv::Mat& band, int grid) {
   return sigma;
 }
 
+cv::Mat as_half(const cv::Mat& plane) {
+  cv::Mat half;
+  plane.convertTo(half, CV_16F);
+  return half;
+}
+
 void report(const ProgressCallback& progress, double fraction, const std::string& stage) {
   if (progress) progress(fraction, stage);
 }
@@ -37,6 +43,7 @@ long long Model::resident_bytes() const {
                                            segmentation.cell_labels.total() * 4);
   for (const ModelPrototype& p : prototypes) {
     for (const cv::Mat& layer : p.layers) bytes += static_cast<long long>(layer.total() * layer.elemSize());
+    for (const cv::Mat& plane : p.chroma) bytes += static_cast<long long>(plane.total() * plane.elemSize());
     for (const cv::Mat& s : p.sigma) bytes += static_cast<long long>(s.total() * s.elemSize());
   }
   return bytes;
@@ -45,13 +52,20 @@ long long Model::resident_bytes() const {
 cv::Mat Model::reassemble(int prototype, int channel) const {
   if (prototype < 0 || prototype >= static_cast<int>(prototypes.size()) || channel < 0 || channel >= channels)
     throw InvalidArgument("reassemble: prototype or channel out of range");
+  const ModelPrototype& p = prototypes[size_t(prototype)];
   cv::Mat sum = cv::Mat::zeros(image_size, CV_32FC1), layer, full;
   for (int g = 0; g < layout.layer_count(); ++g) {
-    prototypes[size_t(prototype)].layers[size_t(channel * layout.layer_count() + g)].convertTo(layer, CV_32F);
+    p.layers[size_t(g)].convertTo(layer, CV_32F);
     if (layer.size() == image_size) sum += layer;
     else upsample_layer(layer, layout, g, full), sum += full;
   }
-  return sum;
+  if (channels == 1) return sum;
+  std::vector<cv::Mat> chroma(2), rgb_planes;
+  for (int k = 0; k < 2; ++k) p.chroma[size_t(k)].convertTo(chroma[size_t(k)], CV_32F);
+  cv::Mat rgb;
+  merge_luma_chroma(sum, chroma, rgb);
+  cv::extractChannel(rgb, full, channel);
+  return full;
 }
 
 Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const ProgressCallback& progress) {
@@ -119,17 +133,15 @@ Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const Pro
       }
     }
     report(progress, 0.9 * (double(i) + 0.5) / double(m), "decompose " + which);
-    std::vector<cv::Mat> planes, layers;
-    cv::split(aligned_image, planes);
-    for (const cv::Mat& plane : planes) {
-      level_contributions(plane, model.layout, layers);
-      for (const cv::Mat& layer : layers) {
-        cv::Mat half;
-        layer.convertTo(half, CV_16F);
-        prototype.layers.push_back(half);
-      }
-    }
-    const SteerablePyramid pyramid(luminance(aligned_image), model.layout.levels, model.layout.orientations);
+    // Colour photos: the layers decompose the luminance, the chroma is kept at half size (colour.h).
+    cv::Mat luma;
+    std::vector<cv::Mat> chroma, layers;
+    if (model.channels == 3) split_luma_chroma(aligned_image, luma, chroma);
+    else luma = aligned_image;
+    level_contributions(luma, model.layout, layers);
+    for (const cv::Mat& layer : layers) prototype.layers.push_back(as_half(layer));
+    for (const cv::Mat& plane : chroma) prototype.chroma.push_back(as_half(plane));
+    const SteerablePyramid pyramid(luma, model.layout.levels, model.layout.orientations);
     for (int f = 0; f + 1 < F; ++f) prototype.sigma.push_back(cell_deviation(pyramid.subband(f), model.grid));
     model.prototypes.push_back(std::move(prototype));
   }

@@ -149,6 +149,7 @@ std::vector<Section> encode(const Model& model) {
     for (int r = 0; r < 2; ++r)
       for (int c = 0; c < 3; ++c) w.put<double>(p.head_pose(r, c));
     for (const cv::Mat& layer : p.layers) w.put_mat(layer);
+    for (const cv::Mat& plane : p.chroma) w.put_mat(plane);
     for (const cv::Mat& sigma : p.sigma) w.put_mat(sigma);
     sections.push_back({kPrototype, static_cast<uint32_t>(i), std::move(w.bytes())});
   }
@@ -299,6 +300,10 @@ Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& pat
     throw FileError(path, "model format version " + std::to_string(version) + " is newer than this facesynth (" +
                               std::to_string(kModelFormatVersion) + "); upgrade facesynth");
   if (version == 0) head.fail("format version 0");
+  if (version < kModelFormatVersion)
+    throw FileError(path, "model format version " + std::to_string(version) + " predates this facesynth's (" +
+                              std::to_string(kModelFormatVersion) + ": colour kept as luminance and half-size " +
+                              "chroma); analyse the prototypes again");
   if (head.get<uint32_t>() != kHeaderBytes) head.fail("unexpected header size");
   const uint64_t section_count = head.get<uint64_t>();
   const uint64_t file_size = head.get<uint64_t>();
@@ -434,8 +439,9 @@ Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& pat
     p.aligned_points = r.get_points(model.point_count(), "aligned points");
     for (int row = 0; row < 2; ++row)
       for (int col = 0; col < 3; ++col) p.head_pose(row, col) = r.get_finite("head pose");
-    for (int c = 0; c < model.channels; ++c)
-      for (int g = 0; g < layers; ++g) p.layers.push_back(r.get_mat(model.layout.layer_size(g), CV_16FC1, "layer"));
+    for (int g = 0; g < layers; ++g) p.layers.push_back(r.get_mat(model.layout.layer_size(g), CV_16FC1, "layer"));
+    if (model.channels == 3)
+      for (int k = 0; k < 2; ++k) p.chroma.push_back(r.get_mat(chroma_size(model.image_size), CV_16FC1, "chroma"));
     for (int f = 0; f + 1 < subbands; ++f) p.sigma.push_back(r.get_mat({model.grid, model.grid}, CV_32FC1, "statistics"));
     r.finish();
   }

@@ -241,7 +241,16 @@ struct LayerScratch {
   std::vector<char> seen;
 };
 
-// planes[c] += Σ_i W_i(x) layer_{i,c}(x) for layer g, one row at a time (so the rows of all layers of one
+// What a WeightedLayer reads of prototype p: planes (p.*member)[first + c], c < count, all of one size.
+struct LayerSource {
+  std::vector<cv::Mat> ModelPrototype::*member;
+  int first, count;
+  cv::Size size;
+};
+LayerSource pyramid_layer(const Model& m, int g) { return {&ModelPrototype::layers, g, 1, m.layout.layer_size(g)}; }
+LayerSource chroma_planes(const Model& m) { return {&ModelPrototype::chroma, 0, 2, chroma_size(m.image_size)}; }
+
+// planes[c] += Σ_i W_i(x) source_{i,c}(x) (a pyramid layer g, or the chroma), one row at a time (so the rows of all layers of one
 // size are added while the row is in cache), with W_i the interpolation of the per-cell weights between
 // cell centres (C1 cross-fade for tiles, linear for blends). The interpolation is separable: a pixel row
 // between grid rows r and r + 1 takes (1 - t) times grid row r's weights plus t times row r + 1's, so each
@@ -250,8 +259,8 @@ struct LayerScratch {
 // per channel.
 class WeightedLayer {
  public:
-  WeightedLayer(const Model& m, int g, const CellWeights& cells, bool tiles, LayerScratch& scratch)
-      : m_(m), g_(g), cells_(cells), size_(m.layout.layer_size(g)), rows_(axis_plan(size_.height, m.grid, tiles)),
+  WeightedLayer(const Model& m, const LayerSource& source, const CellWeights& cells, bool tiles, LayerScratch& scratch)
+      : m_(m), source_(source), cells_(cells), size_(source.size), rows_(axis_plan(size_.height, m.grid, tiles)),
         columns_(axis_plan(size_.width, m.grid, tiles)), s_(scratch) {
     const size_t P = m.prototypes.size();
     for (CellRowWeights& slot : s_.slots) {
@@ -268,7 +277,7 @@ class WeightedLayer {
   }
 
   void add_row(int y, std::vector<cv::Mat>& planes) const {
-    const int G = m_.grid, L = m_.layout.layer_count();
+    const int G = m_.grid;
     const int r0 = rows_.cell[size_t(y)], r1 = std::min(r0 + 1, G - 1);
     const float t = rows_.ramp[size_t(y)];
     const CellRowWeights& above = grid_row(r0, r1);
@@ -284,8 +293,8 @@ class WeightedLayer {
                                  below.end[p] > below.begin[p] ? below.begin[p] : size_.width);
       const int end = std::max(above.end[p], below.end[p]);
       if (end <= begin) continue;
-      for (int c = 0; c < m_.channels; ++c) {
-        const cv::Mat& layer = m_.prototypes[p].layers[size_t(c * L + g_)];
+      for (int c = 0; c < source_.count; ++c) {
+        const cv::Mat& layer = (m_.prototypes[p].*source_.member)[size_t(source_.first + c)];
         loops().add_weighted(planes[size_t(c)].ptr<float>(y) + begin, half_row(layer, y) + begin,
                              above.values[p].data() + begin, below.values[p].data() + begin, t, end - begin,
                              y + 1 < size_.height ? half_row(layer, y + 1) + begin : nullptr);
@@ -334,7 +343,7 @@ class WeightedLayer {
   }
 
   const Model& m_;
-  const int g_;
+  const LayerSource source_;
   const CellWeights& cells_;
   const cv::Size size_;
   const AxisPlan rows_, columns_;
@@ -398,26 +407,25 @@ struct Workspace {
   std::vector<TwiceUpsampler> upsamplers;  // [channel]
   std::vector<cv::Mat> direct;             // [channel]: partial sums FFT-upsampled straight to full size
   cv::Mat upsampled;
+  std::vector<cv::Mat> chroma, warped_chroma;  // colour: the blended {U, V} at half size, before and after the warp
+  cv::Mat warped_luma;
 };
 
 // The smoothed cell covariances of the prototypes' luminance in layer g: [cell][packed pair i <= j],
 // E_k[l_i l_j] averaged over each cell's pixels, then smoothed over the cell grid by a Gaussian of
 // kEnvelopeCells (the layers are band-pass: their means are near zero, so these are covariances).
 std::vector<float> cell_covariances(const Model& m, int g) {
-  const int G = m.grid, L = m.layout.layer_count(), P = int(m.prototypes.size());
+  const int G = m.grid, P = int(m.prototypes.size());
   const cv::Size size = m.layout.layer_size(g);
   const size_t pairs = size_t(P) * size_t(P + 1) / 2;
   std::vector<Eigen::MatrixXf> sums(size_t(G * G), Eigen::MatrixXf::Zero(P, P));
   std::vector<int> counts(size_t(G * G), 0);
   Eigen::MatrixXf row(P, size.width);  // luminance of every prototype along one row
   for (int y = 0; y < size.height; ++y) {
-    row.setZero();
-    for (int i = 0; i < P; ++i)
-      for (int c = 0; c < m.channels; ++c) {
-        const cv::float16_t* v = m.prototypes[size_t(i)].layers[size_t(c * L + g)].ptr<cv::float16_t>(y);
-        const float weight = m.channels == 1 ? 1.0f : kLuminanceWeights[c];
-        for (int x = 0; x < size.width; ++x) row(i, x) += weight * float(v[x]);
-      }
+    for (int i = 0; i < P; ++i) {
+      const cv::float16_t* v = m.prototypes[size_t(i)].layers[size_t(g)].ptr<cv::float16_t>(y);
+      for (int x = 0; x < size.width; ++x) row(i, x) = float(v[x]);
+    }
     const int cy = std::min(G - 1, int((y + 0.5) * G / size.height));
     for (int x0 = 0; x0 < size.width;) {
       const int cx = std::min(G - 1, int((x0 + 0.5) * G / size.width));
@@ -523,7 +531,9 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   const int restored_levels = std::min(options.restored_levels, blended_levels);
   const Eigen::MatrixXd w = weights(points, options);
   const int prototypes = int(m.prototypes.size());
-  const int L = m.layout.layer_count(), C = m.channels;
+  // C: the planes the pyramid's layers hold (colour: the luminance alone; its chroma is blended beside).
+  const int L = m.layout.layer_count(), C = 1;
+  const bool colour = m.channels == 3;
   thread_local Workspace work;
   work.planes.resize(sizes_.size());
   for (size_t s = 0; s < sizes_.size(); ++s) {
@@ -580,7 +590,7 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
       std::vector<WeightedLayer> layers;
       for (int g = 0; g < L; ++g)
         if (size_index_[size_t(g)] == int(index))
-          layers.emplace_back(m, g, *cell_weights[size_t(g)], tiles[size_t(g)], scratch[size_t(g)]);
+          layers.emplace_back(m, pyramid_layer(m, g), *cell_weights[size_t(g)], tiles[size_t(g)], scratch[size_t(g)]);
       for (int y = rows.start; y < rows.end; ++y) {
         if (from_below)
           for (int c = 0; c < C; ++c) upsamplers[size_t(c)].row(y, planes[size_t(c)].ptr<float>(y), false);
@@ -604,13 +614,33 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   if (any_direct)
     for (int c = 0; c < C; ++c) full[size_t(c)] += work.direct[size_t(c)];
 
+  // Colour: the chroma, blended with the lowpass's weights (both methods: colour carries no detail).
+  if (colour) {
+    const LayerSource source = chroma_planes(m);
+    std::vector<cv::Mat>& chroma = work.chroma;  // the caller's (work is thread_local: see add_rows)
+    chroma.resize(2);
+    for (cv::Mat& plane : chroma) plane.create(source.size, CV_32FC1), plane.setTo(0);
+    cv::parallel_for_(cv::Range(0, source.size.height), [&](const cv::Range& rows) {
+      thread_local LayerScratch scratch;
+      const WeightedLayer layer(m, source, blended, false, scratch);
+      for (int y = rows.start; y < rows.end; ++y) layer.add_row(y, chroma);
+    }, double(std::max(1, cv::getNumThreads())));
+  }
+
   if (!options.post_warp) {
-    cv::merge(full, out);
+    if (colour) merge_luma_chroma(full[0], work.chroma, out);
+    else full[0].copyTo(out);
     return;
   }
-  // Resampled once, straight from the planes into `out` (in place when preallocated), each band of the
-  // warp map made just before it is used.
-  remap_planes(full, alignment_warp_bands(m.neutral_points, points, m.image_size, m.options.alignment), out);
+  // Resampled once, straight from the planes (in place when `out` is preallocated), each band of the warp
+  // map made just before it is used; colour's chroma at half size through the same map's 2 by 2 means.
+  const BandedWarpMap map = alignment_warp_bands(m.neutral_points, points, m.image_size, m.options.alignment);
+  if (!colour) {
+    remap_planes(full, map, out);
+    return;
+  }
+  remap_planes(full, work.chroma, map, work.warped_luma, work.warped_chroma);
+  merge_luma_chroma(work.warped_luma, work.warped_chroma, out);
 }
 
 }  // namespace facesynth

@@ -1,3 +1,4 @@
+#include <facesynth/colour.h>
 #include <facesynth/errors.h>
 #include <facesynth/warp.h>
 
@@ -829,6 +830,55 @@ void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, 
       const int y0 = b * band, y1 = std::min(y0 + band, height);
       map.rows(y0, y1, rows);
       for (int y = y0; y < y1; ++y) row(planes, rows.ptr<cv::Vec2f>(y - y0), rows.cols, target.ptr<float>(y));
+    }
+  });
+}
+
+void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>& half_planes, const BandedWarpMap& map,
+                  cv::Mat& target, std::vector<cv::Mat>& half_targets) {
+  check_planes(planes, target);
+  const cv::Size half_source = chroma_size(planes.front().size()), half = chroma_size(map.size());
+  for (const cv::Mat& plane : half_planes) {
+    if (plane.type() != CV_32FC1 || plane.size() != half_source)
+      throw InvalidArgument("remap: half-size planes must be CV_32FC1 of ⌈W/2⌉ by ⌈H/2⌉ of the full planes");
+  }
+  for (const cv::Mat& out : half_targets)
+    for (const cv::Mat& plane : half_planes)
+      if (!out.empty() && out.data == plane.data) throw InvalidArgument("remap: a half target must not alias a source");
+  const int channels = int(planes.size()), band = map.band_rows(), width = map.size().width, height = map.size().height;
+  target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
+  half_targets.resize(half_planes.size());
+  for (cv::Mat& out : half_targets) out.create(half, CV_32FC1);
+  std::vector<std::vector<cv::Mat>> singles;  // each half plane alone takes the one-plane kernel, the fastest
+  for (const cv::Mat& plane : half_planes) singles.push_back({plane});
+  const RemapRow row = remap_row_kernel(channels), half_row = remap_row_kernel(1);
+  cv::parallel_for_(cv::Range(0, (height + band - 1) / band), [&](const cv::Range& range) {
+    thread_local cv::Mat rows, straddling;  // as in the banded remap_planes above
+    thread_local std::vector<cv::Vec2f> positions;
+    positions.resize(size_t(half.width));
+    for (int b = range.start; b < range.end; ++b) {
+      const int y0 = b * band, y1 = std::min(y0 + band, height);
+      map.rows(y0, y1, rows);
+      for (int y = y0; y < y1; ++y) row(planes, rows.ptr<cv::Vec2f>(y - y0), width, target.ptr<float>(y));
+      // The half rows whose first full row is in this band (with an odd band, the second may be the next
+      // band's: made apart).
+      for (int j = (y0 + 1) / 2; 2 * j < y1; ++j) {
+        const int second = std::min(2 * j + 1, height - 1);
+        const cv::Vec2f *a = rows.ptr<cv::Vec2f>(2 * j - y0), *c = nullptr;
+        if (second < y1) {
+          c = rows.ptr<cv::Vec2f>(second - y0);
+        } else {
+          map.rows(2 * j, second + 1, straddling);
+          a = straddling.ptr<cv::Vec2f>(0), c = straddling.ptr<cv::Vec2f>(1);
+        }
+        for (int i = 0; i < half.width; ++i) {
+          const int x0 = 2 * i, x1 = std::min(2 * i + 1, width - 1);
+          const cv::Vec2f mean = 0.25f * ((a[x0] + a[x1]) + (c[x0] + c[x1]));
+          positions[size_t(i)] = cv::Vec2f(0.5f * mean[0] - 0.25f, 0.5f * mean[1] - 0.25f);
+        }
+        for (size_t k = 0; k < singles.size(); ++k)
+          half_row(singles[k], positions.data(), half.width, half_targets[k].ptr<float>(j));
+      }
     }
   });
 }

@@ -38,14 +38,14 @@ Model tiny_model() {
     p.points = model.neutral_points.array() + i;
     p.aligned_points = model.neutral_points;
     p.head_pose << 1, 0, i, 0, 1, 0;
-    for (int c = 0; c < 3; ++c)
-      for (int g = 0; g < model.layout.layer_count(); ++g) {
-        cv::Mat layer(model.layout.layer_size(g), CV_32FC1);
-        cv::randn(layer, 0, 0.1);
-        cv::Mat half;
-        layer.convertTo(half, CV_16F);
-        p.layers.push_back(half);
-      }
+    const auto random_half = [](cv::Size size) {
+      cv::Mat plane(size, CV_32FC1), half;
+      cv::randn(plane, 0, 0.1);
+      plane.convertTo(half, CV_16F);
+      return half;
+    };
+    for (int g = 0; g < model.layout.layer_count(); ++g) p.layers.push_back(random_half(model.layout.layer_size(g)));
+    for (int k = 0; k < 2; ++k) p.chroma.push_back(random_half(chroma_size(model.image_size)));
     for (int f = 0; f + 1 < model.layout.subband_count(); ++f) p.sigma.emplace_back(8, 8, CV_32FC1, cv::Scalar(0.01 * f));
     model.prototypes.push_back(p);
   }
@@ -89,6 +89,10 @@ TEST(ModelFile, RoundTripsEveryField) {
   for (size_t g = 0; g < model.prototypes[1].layers.size(); ++g)
     EXPECT_EQ(std::memcmp(back.prototypes[1].layers[g].data, model.prototypes[1].layers[g].data,
                           model.prototypes[1].layers[g].total() * 2), 0);
+  ASSERT_EQ(back.prototypes[1].chroma.size(), 2u);
+  for (size_t k = 0; k < 2; ++k)
+    EXPECT_EQ(std::memcmp(back.prototypes[1].chroma[k].data, model.prototypes[1].chroma[k].data,
+                          model.prototypes[1].chroma[k].total() * 2), 0);
   EXPECT_EQ(cv::norm(back.prototypes[1].sigma[7], model.prototypes[1].sigma[7], cv::NORM_INF), 0.0);
   EXPECT_EQ(back.resident_bytes(), model.resident_bytes());
   EXPECT_EQ(back.options.segmentation.k1, 0.0125);
@@ -144,6 +148,11 @@ TEST(ModelFile, NamesForeignAndFutureFiles) {
   std::memcpy(bytes.data() + 16, &future, 4);
   write_file_atomically(folder.path() / "future.fsm", bytes);
   expect_load_error(folder.path() / "future.fsm", "newer than this facesynth");
+  // Version 1 kept colour per channel: such a file names what to do rather than being misread.
+  const uint32_t first = 1;
+  std::memcpy(bytes.data() + 16, &first, 4);
+  write_file_atomically(folder.path() / "old.fsm", bytes);
+  expect_load_error(folder.path() / "old.fsm", "analyse the prototypes again");
   expect_load_error(folder.path() / "missing.fsm", "no such file");
 }
 

@@ -40,12 +40,20 @@ TEST(Analysis, KeepsEveryPrototypeExactlyAsItsLayers) {
   ASSERT_EQ(model.prototypes.size(), 4u);
   EXPECT_EQ(model.channels, 3);
   EXPECT_EQ(model.prototypes[size_t(model.neutral_index)].name, "franck_01829");
-  // The neutral is stored unresampled, so its layers give back the photo (to float16 precision).
+  // The neutral is stored unresampled, so its layers give back the photo's luminance (to float16 precision)
+  // and, with the half-size chroma, its colours up to that chroma's resolution.
   const cv::Mat neutral = testing::small_set().neutral().image;
-  std::vector<cv::Mat> planes;
+  std::vector<cv::Mat> planes, reassembled;
   cv::split(neutral, planes);
-  for (int c = 0; c < 3; ++c)
-    EXPECT_LT(testing::max_abs_difference(model.reassemble(model.neutral_index, c), planes[size_t(c)]), 2e-3) << c;
+  for (int c = 0; c < 3; ++c) {
+    reassembled.push_back(model.reassemble(model.neutral_index, c));
+    const cv::Mat difference = cv::abs(reassembled.back() - planes[size_t(c)]);
+    EXPECT_LT(cv::mean(difference)[0], 0.005) << c;
+    EXPECT_LT(testing::max_abs_difference(reassembled.back(), planes[size_t(c)]), 0.08) << c;  // at colour edges
+  }
+  cv::Mat rgb;
+  cv::merge(reassembled, rgb);
+  EXPECT_LT(testing::max_abs_difference(luminance(rgb), luminance(neutral)), 2e-3);
 }
 
 TEST(Analysis, StaysWithinTheMemoryBudget) {
@@ -66,7 +74,9 @@ TEST(Analysis, SegmentsTheFaceIntoRegionsWithControllingPoints) {
   EXPECT_EQ(neutral.aligned_points, neutral.points);
   for (const ModelPrototype& p : model.prototypes) {
     EXPECT_EQ(p.sigma.size(), 16u);
-    EXPECT_EQ(p.layers.size(), 15u);
+    EXPECT_EQ(p.layers.size(), 5u);  // of the luminance: high-pass, 3 levels, lowpass
+    ASSERT_EQ(p.chroma.size(), 2u);
+    for (const cv::Mat& plane : p.chroma) EXPECT_EQ(plane.size(), cv::Size(180, 144));
   }
 }
 

@@ -317,6 +317,47 @@ TEST(BandedWarpMap, GivesWarpMapsRowsAndRemapToTheBit) {
   EXPECT_THROW(bands.rows(0, size.height + 1, rows), InvalidArgument);
 }
 
+TEST(BandedWarpMap, ResamplesHalfSizePlanesAtTheMeansOfTheMapsBlocks) {
+  // Odd sizes, so the last half row and column take one full row or column; a grid step of 5 makes bands
+  // of 5 rows, whose half rows straddle two bands.
+  const cv::Mat image = read_image(testing::sample_faces()[5]).pixels;
+  for (const int step : {8, 5}) {
+    const cv::Size size(301, 203), half((size.width + 1) / 2, (size.height + 1) / 2);
+    const Points target = scattered_points(30, size, 31), source = jittered(target, 6, 32);
+    WarpOptions options;
+    options.grid_step = step;
+    cv::Mat whole, source_image;
+    warp_map(target, source, size, options, whole);
+    cv::resize(image, source_image, size);
+    std::vector<cv::Mat> planes, half_planes(2);
+    cv::split(source_image, planes);
+    for (int k = 0; k < 2; ++k) cv::resize(planes[size_t(k)], half_planes[size_t(k)], half, 0, 0, cv::INTER_AREA);
+    // The expected half map, written out: the 2 by 2 means of the whole map, in half-size coordinates.
+    cv::Mat half_map(half, CV_32FC2);
+    for (int j = 0; j < half.height; ++j)
+      for (int i = 0; i < half.width; ++i) {
+        const int x0 = 2 * i, x1 = std::min(2 * i + 1, size.width - 1), y0 = 2 * j, y1 = std::min(2 * j + 1, size.height - 1);
+        const cv::Vec2f mean = 0.25f * ((whole.at<cv::Vec2f>(y0, x0) + whole.at<cv::Vec2f>(y0, x1)) +
+                                        (whole.at<cv::Vec2f>(y1, x0) + whole.at<cv::Vec2f>(y1, x1)));
+        half_map.at<cv::Vec2f>(j, i) = cv::Vec2f(0.5f * mean[0] - 0.25f, 0.5f * mean[1] - 0.25f);
+      }
+    const BandedWarpMap bands(target, source, size, options);
+    cv::Mat full_out, expected_full;
+    std::vector<cv::Mat> half_out;
+    remap_planes(planes, half_planes, bands, full_out, half_out);
+    remap_planes(planes, whole, expected_full);
+    EXPECT_EQ(cv::norm(full_out, expected_full, cv::NORM_INF), 0.0) << step;
+    ASSERT_EQ(half_out.size(), 2u);
+    for (int k = 0; k < 2; ++k) {
+      cv::Mat expected;
+      remap_planes({half_planes[size_t(k)]}, half_map, expected);
+      ASSERT_EQ(half_out[size_t(k)].size(), half);
+      EXPECT_EQ(cv::norm(half_out[size_t(k)], expected, cv::NORM_INF), 0.0) << step << " plane " << k;
+    }
+    EXPECT_THROW(remap_planes(planes, {planes[0]}, bands, full_out, half_out), InvalidArgument);  // not half size
+  }
+}
+
 TEST(RemapImage, OnePlaneGivesEachChannelOfThreeToTheBit) {
   // One plane is resampled four pixels per kernel call, several planes one pixel per call: the same
   // operations per output value, inside the frame and where the taps mirror at its edges.

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <opencv2/core.hpp>
+#include <vector>
 
 namespace facesynth {
 
@@ -13,5 +14,22 @@ cv::Mat luminance(const cv::Mat& image);
 
 // An H by W by C float image as RGB: C = 3 unchanged, C = 1 repeated into three channels.
 cv::Mat as_rgb(const cv::Mat& image);
+
+// Luminance and chroma at half resolution (4:2:0), how facesynth keeps colour photos: detail lives on the
+// luminance, and colour, which the eye resolves far more coarsely, is kept and resampled at a quarter of
+// the pixels. Chroma planes are U = B - Y and V = R - Y (Y: Rec. 709, exact inverse below); chroma pixel
+// (i, j) covers image pixels 2i, 2i + 1 by 2j, 2j + 1 (its centre at image coordinates (2i + 0.5, 2j + 0.5)),
+// an odd last row or column covering one.
+cv::Size chroma_size(cv::Size image_size);  // ⌈W / 2⌉ by ⌈H / 2⌉
+
+// rgb: H by W by 3 CV_32F in; luma: H by W CV_32FC1; chroma: {U, V}, each chroma_size CV_32FC1 (the 2 by 2
+// means).
+void split_luma_chroma(const cv::Mat& rgb, cv::Mat& luma, std::vector<cv::Mat>& chroma);
+
+// The inverse: rgb H by W by 3 CV_32F from luma (H by W CV_32FC1) and chroma ({U, V}, chroma_size),
+// the chroma upsampled by linear interpolation between chroma pixel centres (JPEG's "fancy" upsampling: 3/4
+// and 1/4 of the two nearest along each axis; the edge pixels taken as they are). A preallocated rgb of
+// that size and type is written in place. Rows in parallel.
+void merge_luma_chroma(const cv::Mat& luma, const std::vector<cv::Mat>& chroma, cv::Mat& rgb);
 
 }  // namespace facesynth

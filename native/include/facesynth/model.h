@@ -4,10 +4,13 @@
 // what the high-pass residual, each level and the lowpass contribute to the image when the pyramid
 // collapses (steerable_pyramid.h, level_contributions). Collapse is linear, so synthesis can choose a tile of
 // a level from a prototype by taking that prototype's layer there — no FFT at synthesis time — and a
-// prototype is exactly the sum of its layers. Layers are float16 on the coarsest grid that keeps them 2x
-// oversampled: for 3 levels 3.3 planes per channel, 6.6 bytes per pixel-channel, within the budget of 8
-// times the 8-bit prototype bytes. The sub-bands themselves are kept only as their statistics: the standard
-// deviation of every high sub-band in every grid cell, σ(P_i^f, k), on the luminance.
+// prototype is exactly the sum of its layers. Colour photos are decomposed on their luminance and keep
+// their chroma beside the layers at half size (4:2:0, colour.h): detail is synthesised on luminance and
+// the chroma blended, so detail never shifts hue, and a colour model holds and reads 1.5 planes where a
+// per-channel one would hold 3. Layers and chroma are float16, layers on the coarsest grid that keeps
+// them 2x oversampled: for 3 levels 3.3 planes, 6.6 bytes per pixel (plus 1 for the chroma), within the
+// budget of 8 times the 8-bit prototype bytes. The sub-bands themselves are kept only as their statistics:
+// the standard deviation of every high sub-band in every grid cell, σ(P_i^f, k), on the luminance.
 #pragma once
 
 #include <facesynth/alignment.h>
@@ -37,7 +40,8 @@ struct ModelPrototype {
   Points points;             // N by 2, as given, in the prototype's own image
   Points aligned_points;     // N by 2, in the neutral frame with head motion removed
   Similarity head_pose;      // prototype image -> neutral frame
-  std::vector<cv::Mat> layers;  // channels * layer_count, index c * layer_count + g: layout.layer_size(g), CV_16F
+  std::vector<cv::Mat> layers;  // layer_count, of the luminance (colour) or the one channel: layout.layer_size(g), CV_16F
+  std::vector<cv::Mat> chroma;  // colour: {U, V} (colour.h), each chroma_size(image_size) CV_16F; grey: none
   std::vector<cv::Mat> sigma;   // high sub-bands f in [0, subband_count - 1): G by G CV_32F, σ(P_i^f, k)
 };
 
@@ -61,7 +65,8 @@ struct Model {
   int point_count() const { return static_cast<int>(neutral_points.rows()); }
   // Bytes of pixel data held (layers, statistics, neutral, masks): what a loaded model keeps resident.
   long long resident_bytes() const;
-  // A prototype's channel c reassembled from its layers (exact up to float16): H by W CV_32FC1.
+  // A prototype's channel c reassembled from its layers and chroma (grey and luminance exact up to float16;
+  // colour channels with their chroma at half size): H by W CV_32FC1.
   cv::Mat reassemble(int prototype, int channel) const;
 };
 

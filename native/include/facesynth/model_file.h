@@ -21,7 +21,7 @@
 
 namespace facesynth {
 
-constexpr unsigned kModelFormatVersion = 1;
+constexpr unsigned kModelFormatVersion = 2;  // 2: colour as luminance layers and half-size chroma
 constexpr int kMaxPrototypes = 4096;
 
 // Writes `model` atomically (temporary file beside `path`, then rename). FileError on failure.

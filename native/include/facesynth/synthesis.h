@@ -60,8 +60,11 @@
 //      with Lanczos-4.
 //
 // Method "blendshape" (Zhang et al.): the same per-pixel weights W_i(x) blend every layer — i.e. the whole
-// aligned images — then the same post-warp. Colour: the choice of tiles is made on luminance statistics and
-// applied to every channel, so detail never shifts hue.
+// aligned images — then the same post-warp.
+// Colour (model.h, colour.h): the layers hold the luminance; the chroma, at half size, is blended with the
+// lowpass's weights W_i(x) by both methods and post-warped at half size through the 2 by 2 means of the
+// same map, then upsampled and recombined. So detail (a luminance signal) never shifts hue, and a colour
+// frame reads and resamples 1.5 planes, not 3 (1024² from 22 prototypes, one core: 36 -> 26 ms).
 #pragma once
 
 #include <facesynth/model.h>

@@ -113,6 +113,13 @@ void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Ma
 // The same through a banded map (target: map.size() by C), each band's map rows made just before they are
 // used, in cache: the same pixels as through the whole map.
 void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, cv::Mat& target);
+// The same, and in the same pass over the map half-size planes beside the full ones (4:2:0 chroma,
+// colour.h): `half_planes` (each chroma_size of the planes' size, CV_32FC1) are resampled at the mean of
+// each 2 by 2 block of the map's positions (one row or column at an odd edge), in their own coordinates
+// (position / 2 - 0.25), into `half_targets` (each chroma_size(map.size()) CV_32FC1, written in place
+// when they have that shape).
+void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>& half_planes, const BandedWarpMap& map,
+                  cv::Mat& target, std::vector<cv::Mat>& half_targets);
 
 // Point pairs that nearly coincide on one side but not the other (a closed mouth's inner lips, 1 px apart,
 // that open to 20 px in another expression; a blink) ask a smooth warp for a near-infinite stretch: the TPS
