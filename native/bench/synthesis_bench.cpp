@@ -73,21 +73,33 @@ void BM_Synthesis1024Rgb22(benchmark::State& state) { synthesize_between(state, 
 void BM_Synthesis2048Gray4(benchmark::State& state) { synthesize_between(state, 2048, 4, true); }
 
 // The post-warp's two halves on the 1024 RGB and 2048 single-channel models, at the same points: 0 = the
-// warp map (TPS), whole and into a reused buffer, 1 = the Lanczos-4 resampling of the model's planes through
-// it. (Synthesis makes the same map rows band by band just before resampling them, so its post-warp costs
-// less than the two halves' sum.)
+// warp map (TPS), whole and into a reused buffer, 1 = the Lanczos-4 resampling through it of what synthesis
+// resamples: the one plane, or colour's luminance and its two half-size chroma planes (through the map's
+// 2 by 2 means). (Synthesis makes the same map rows band by band just before resampling them, so its
+// post-warp costs less than the two halves' sum; colour adds the recombination into RGB.)
 void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model>& model) {
   const Points points = 0.4 * model->prototypes[1].points + 0.6 * model->prototypes[3].points;
   AlignmentWarp warp = alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment);
-  std::vector<cv::Mat> planes(size_t(model->channels));
-  for (cv::Mat& plane : planes) plane.create(model->image_size, CV_32FC1), cv::randu(plane, 0.0, 1.0);
-  cv::Mat out(model->image_size, CV_32FC(model->channels));
+  const auto random_plane = [](cv::Size size) {
+    cv::Mat plane(size, CV_32FC1);
+    cv::randu(plane, 0.0, 1.0);
+    return plane;
+  };
+  const std::vector<cv::Mat> luma{random_plane(model->image_size)};
+  std::vector<std::vector<cv::Mat>> chroma;
+  cv::Mat half_map, out, chroma_out;
+  if (model->channels == 3) {
+    for (int k = 0; k < 2; ++k) chroma.push_back({random_plane(chroma_size(model->image_size))});
+    cv::resize(warp.map, half_map, chroma_size(model->image_size), 0, 0, cv::INTER_AREA);  // 2 by 2 means
+    half_map = 0.5 * half_map - cv::Scalar(0.25, 0.25);
+  }
   for (auto _ : state) {
     if (state.range(0) == 0) {
       alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment, warp);  // in place
       benchmark::DoNotOptimize(warp.map.data);
     } else {
-      remap_planes(planes, warp.map, out);
+      remap_planes(luma, warp.map, out);
+      for (const std::vector<cv::Mat>& plane : chroma) remap_planes(plane, half_map, chroma_out);
       benchmark::DoNotOptimize(out.data);
     }
   }
