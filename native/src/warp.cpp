@@ -555,12 +555,9 @@ const std::vector<LanczosWeights>& lanczos_table() {
 }
 
 // Where the taps of a run of output pixels start: for each position (interleaved x, y), the source index of
-// tap 0 and the sub-pixel phase along each axis. Coordinates are clamped to kFarOutside pixels beyond the
-// source (NaN to the low end) so the integers stay exact in float and far from int overflow; every position
-// nearer than that mirrors as it should (a clamp at a few pixels would repeat one mirrored column as a
-// streak wherever a post-warp uncovers more of the frame's edge than that). Portable and AVX2 builds
-// compute the same integers.
-constexpr float kFarOutside = 4194304.0f;  // 2^22: coordinates up to 2^22 + any image side are exact floats
+// tap 0 and the sub-pixel phase along each axis. Positions are first clamped into the source's pixel range
+// [0, size - 1] (NaN to 0): a position outside the source reads its nearest edge point, whose taps then
+// mirror (remap_image's boundary policy). Portable and AVX2 builds compute the same integers.
 constexpr int kTapRun = 256;  // pixels per call
 struct TapRun {
   int first_x[kTapRun], phase_x[kTapRun], first_y[kTapRun], phase_y[kTapRun];
@@ -570,22 +567,22 @@ struct TapRun {
 // Positions [begin, count) of the run (the AVX2 build hands its tail to this one).
 inline void tap_run_portable(const float* xy, int begin, int count, int width, int height, TapRun& run) {
   const auto one = [](float coordinate, float high, int& first, int& phase) {
-    const float c = !(coordinate >= -kFarOutside) ? -kFarOutside : coordinate > high ? high : coordinate;
+    const float c = !(coordinate >= 0.0f) ? 0.0f : coordinate > high ? high : coordinate;
     const float whole = std::floor(c);
     phase = int((c - whole) * float(kLanczosPhases) + 0.5f);
     first = int(whole) - 3;
   };
   for (int i = begin; i < count; ++i) {
-    one(xy[2 * i], float(width) + kFarOutside, run.first_x[i], run.phase_x[i]);
-    one(xy[2 * i + 1], float(height) + kFarOutside, run.first_y[i], run.phase_y[i]);
+    one(xy[2 * i], float(width - 1), run.first_x[i], run.phase_x[i]);
+    one(xy[2 * i + 1], float(height - 1), run.first_y[i], run.phase_y[i]);
   }
 }
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 __attribute__((target("avx2"))) inline void tap_run_avx2(const float* xy, int begin, int count, int width, int height,
                                                          TapRun& run) {
-  const __m256 low = _mm256_set1_ps(-kFarOutside), high_x = _mm256_set1_ps(float(width) + kFarOutside),
-               high_y = _mm256_set1_ps(float(height) + kFarOutside), phases = _mm256_set1_ps(float(kLanczosPhases)),
+  const __m256 low = _mm256_setzero_ps(), high_x = _mm256_set1_ps(float(width - 1)),
+               high_y = _mm256_set1_ps(float(height - 1)), phases = _mm256_set1_ps(float(kLanczosPhases)),
                half = _mm256_set1_ps(0.5f);
   const __m256i three = _mm256_set1_epi32(3);
   const auto one = [&](__m256 coordinate, __m256 high, int* first, int* phase) __attribute__((target("avx2"))) {

@@ -6,6 +6,9 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
+#include <limits>
+
 #include "test_support.h"
 
 namespace facesynth {
@@ -282,14 +285,28 @@ TEST(RemapImage, MatchesADirectLanczosSumInsideAndAtMirroredEdges) {
       for (int x = 0; x < size.width; ++x) {
         const cv::Vec2f p = map.at<cv::Vec2f>(y, x);
         mirrored += p[0] < 3 || p[1] < 3 || p[0] > size.width - 5 || p[1] > size.height - 5;
+        // Outside the source a position reads its nearest edge point (remap_image's boundary policy).
+        const double px = std::clamp(double(p[0]), 0.0, size.width - 1.0), py = std::clamp(double(p[1]), 0.0, size.height - 1.0);
         for (int ch = 0; ch < planes; ++ch) {
-          const double expected = reference_lanczos(channels[size_t(planes == 1 ? 1 : ch)], p[0], p[1]);
+          const double expected = reference_lanczos(channels[size_t(planes == 1 ? 1 : ch)], px, py);
           worst = std::max(worst, std::abs(resampled.ptr<float>(y)[x * planes + ch] - expected));
         }
       }
     EXPECT_GT(mirrored, size.area() / 10) << planes;
     EXPECT_LT(worst, 2e-5) << planes << " plane(s)";  // float sums of 64 products of values in [0, 1]
   }
+  // Far outside (a head moved 60 px down uncovers the frame's top): the edge pixels, not a mirror image of
+  // what lies 60 px inside (hair, in a portrait) — and never a crash for NaN or huge coordinates.
+  cv::Mat far(1, 4, CV_32FC2), edge;
+  far.at<cv::Vec2f>(0, 0) = cv::Vec2f(40.0f, -60.0f);
+  far.at<cv::Vec2f>(0, 1) = cv::Vec2f(size.width + 1e9f, 30.0f);
+  far.at<cv::Vec2f>(0, 2) = cv::Vec2f(std::numeric_limits<float>::quiet_NaN(), -1e30f);
+  far.at<cv::Vec2f>(0, 3) = cv::Vec2f(-5.0f, size.height + 12.0f);
+  remap_image(channels[0], far, edge);
+  EXPECT_NEAR(edge.at<float>(0, 0), channels[0].at<float>(0, 40), 1e-6);
+  EXPECT_NEAR(edge.at<float>(0, 1), channels[0].at<float>(30, size.width - 1), 1e-6);
+  EXPECT_NEAR(edge.at<float>(0, 2), channels[0].at<float>(0, 0), 1e-6);
+  EXPECT_NEAR(edge.at<float>(0, 3), channels[0].at<float>(size.height - 1, 0), 1e-6);
 }
 
 TEST(BandedWarpMap, GivesWarpMapsRowsAndRemapToTheBit) {

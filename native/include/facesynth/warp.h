@@ -102,9 +102,11 @@ class BandedWarpMap {
 // Lanczos-4 (8 by 8 taps): bilinear keeps only about half of a face's high-frequency energy over a warp and
 // back, and detail is what facesynth exists to keep. facesynth's own implementation: the kernel tabulated at
 // 1024 sub-pixel phases (OpenCV's INTER_LANCZOS4 uses 32), an AVX2 build bit-identical to the portable
-// one, rows in parallel. Positions outside the source mirror it (BORDER_REFLECT_101): where a post-warp
-// moves the head and uncovers the frame's edge, the clothes and background continue instead of smearing
-// the edge row into streaks.
+// one, rows in parallel. Boundary: taps beyond the source's edge mirror it (BORDER_REFLECT_101, so edge
+// pixels keep their values), and a position outside the source reads its nearest edge point (the position
+// is clamped into [0, W' - 1] by [0, H' - 1]). Where a post-warp moves the head and uncovers the frame's
+// edge, the edge's colours (background, clothes) extend outwards; mirroring the positions too would copy
+// what lies inside back out — a head moved 60 px down grew a second tuft of hair at the frame's top.
 // `target` must not alias `source`; a preallocated target of the right size and type is written in place.
 void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
 
