@@ -340,6 +340,14 @@ def model_from_a_future_version(w):
     return expect(w.model_file(w.tmp / "future.fsm"), OSError, "version 99")
 
 
+@case
+def model_from_format_version_1(w):
+    data = bytearray(w.good_model.read_bytes())
+    data[16] = 1  # version 1 kept colour per channel
+    (w.tmp / "old.fsm").write_bytes(bytes(data))
+    return expect(w.model_file(w.tmp / "old.fsm"), OSError, "analyse the prototypes again")
+
+
 # --- outputs -----------------------------------------------------------------------------------------------
 @case
 def output_in_a_missing_folder(w):
