@@ -79,8 +79,13 @@ void merge_luma_chroma(const cv::Mat& luma, const std::vector<cv::Mat>& chroma, 
   const int width = luma.cols;
   const float wr = kLuminanceWeights[0], wb = kLuminanceWeights[2], inverse_g = 1.0f / kLuminanceWeights[1];
   cv::parallel_for_(cv::Range(0, luma.rows), [&](const cv::Range& rows) {
-    std::vector<float> between(static_cast<size_t>(2 * half.width)), full(static_cast<size_t>(2 * width));
+    std::vector<float> between(static_cast<size_t>(2 * half.width)), full(static_cast<size_t>(5 * width));
     float *u_half = between.data(), *v_half = u_half + half.width, *u = full.data(), *v = u + width;
+    float *red = v + width, *green = red + width, *blue = green + width;
+    // The channel rows, then interleaved by OpenCV's SIMD merge (a loop storing every third float does not
+    // vectorise).
+    const std::vector<cv::Mat> channel_rows{cv::Mat(1, width, CV_32FC1, red), cv::Mat(1, width, CV_32FC1, green),
+                                            cv::Mat(1, width, CV_32FC1, blue)};
     for (int y = rows.start; y < rows.end; ++y) {
       // This row's chroma: between the two chroma rows around it, then doubled along the row.
       const ChromaTap r = chroma_tap(y, half.height);
@@ -93,13 +98,12 @@ void merge_luma_chroma(const cv::Mat& luma, const std::vector<cv::Mat>& chroma, 
       upsample_row(u_half, half.width, width, u);
       upsample_row(v_half, half.width, width, v);
       const float* yrow = luma.ptr<float>(y);
-      float* out = rgb.ptr<float>(y);
       for (int x = 0; x < width; ++x) {
-        const float red = yrow[x] + v[x], blue = yrow[x] + u[x];
-        out[3 * x] = red;
-        out[3 * x + 1] = (yrow[x] - wr * red - wb * blue) * inverse_g;
-        out[3 * x + 2] = blue;
+        red[x] = yrow[x] + v[x], blue[x] = yrow[x] + u[x];
+        green[x] = (yrow[x] - wr * red[x] - wb * blue[x]) * inverse_g;
       }
+      cv::Mat out_row(1, width, CV_32FC3, rgb.ptr<float>(y));
+      cv::merge(channel_rows, out_row);
     }
   });
 }
