@@ -4,10 +4,12 @@
 // what the high-pass residual, each level and the lowpass contribute to the image when the pyramid
 // collapses (steerable_pyramid.h, level_contributions). Collapse is linear, so synthesis can choose a tile of
 // a level from a prototype by taking that prototype's layer there — no FFT at synthesis time — and a
-// prototype is exactly the sum of its layers. Colour photos are decomposed on their luminance and keep
+// prototype (its luminance, for colour) is exactly the sum of its layers. Colour photos are decomposed on their luminance and keep
 // their chroma beside the layers at half size (4:2:0, colour.h): detail is synthesised on luminance and
 // the chroma blended, so detail never shifts hue, and a colour model holds and reads 1.5 planes where a
-// per-channel one would hold 3. Layers and chroma are float16, layers on the coarsest grid that keeps
+// per-channel one would hold 3. Three channels always mean colour, float files too (linear HDR photos):
+// a 3-component vector map (XYZ displacement) goes through as three single-channel sets, so no component
+// is kept at half size. Layers and chroma are float16, layers on the coarsest grid that keeps
 // them 2x oversampled: for 3 levels 3.3 planes, 6.6 bytes per pixel (plus 1 for the chroma), within the
 // budget of 8 times the 8-bit prototype bytes. The sub-bands themselves are kept only as their statistics:
 // the standard deviation of every high sub-band in every grid cell, σ(P_i^f, k), on the luminance.
