@@ -72,7 +72,7 @@ void BM_Synthesis512Rgb22(benchmark::State& state) { synthesize_between(state, 5
 void BM_Synthesis1024Rgb22(benchmark::State& state) { synthesize_between(state, 1024, 22, false); }
 void BM_Synthesis2048Gray4(benchmark::State& state) { synthesize_between(state, 2048, 4, true); }
 
-// The post-warp's two halves on the 1024 RGB and 2048 single-channel models, at the same points: 0 = the
+// The post-warp's two halves on the 512 and 1024 RGB and 2048 single-channel models, at the same points: 0 = the
 // warp map (TPS), whole and into a reused buffer, 1 = the Lanczos-4 resampling through it of what synthesis
 // resamples: the one plane, or colour's luminance and its two half-size chroma planes (through the map's
 // 2 by 2 means). (Synthesis makes the same map rows band by band just before resampling them, so its
@@ -106,11 +106,13 @@ void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model
   state.SetLabel(state.range(0) == 0 ? "warp map" : "remap");
 }
 
+void BM_PostWarp512(benchmark::State& state) { post_warp_halves(state, model_at(512, 22, false)); }
 void BM_PostWarp1024(benchmark::State& state) { post_warp_halves(state, model_at(1024, 22, false)); }
 void BM_PostWarp2048Gray(benchmark::State& state) { post_warp_halves(state, model_at(2048, 4, true)); }
 
 }  // namespace
 
+BENCHMARK(BM_PostWarp512)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PostWarp1024)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PostWarp2048Gray)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 // Arguments: {method (0 multilayer, 1 blendshape), post-warp (1 on, 0 off)}.
