@@ -783,6 +783,85 @@ __attribute__((target("avx2,fma"))) void remap_row_avx2(const std::vector<cv::Ma
 
 using RemapRow = void (*)(const std::vector<cv::Mat>&, const cv::Vec2f*, int, float*);
 
+// What a position outside the source reads (remap_image's boundary policy): the source's nearest edge
+// line averaged over a window as wide on each side as the position is far outside, so the edge's colours
+// extend outwards ever smoother instead of repeating each edge pixel as a streak. Within kFillRamp px of
+// the edge the average is faded in from the Lanczos value at the nearest edge point, so the frame's edge
+// shows no seam; off a corner the row's and the column's averages are mixed by the two distances.
+constexpr double kFillRamp = 4.0;
+class EdgeFill {
+ public:
+  explicit EdgeFill(const std::vector<cv::Mat>& planes)
+      : width_(planes.front().cols), height_(planes.front().rows), channels_(int(planes.size())) {
+    for (const cv::Mat& plane : planes) {
+      const int lines[4][2] = {{0, -1}, {height_ - 1, -1}, {-1, 0}, {-1, width_ - 1}};  // top, bottom, left, right
+      for (const auto& line : lines) {
+        const bool row = line[0] >= 0;
+        const int n = row ? width_ : height_;
+        std::vector<double> sums(size_t(n) + 1, 0.0), values(static_cast<size_t>(n));
+        for (int i = 0; i < n; ++i) {
+          values[size_t(i)] = row ? plane.at<float>(line[0], i) : plane.at<float>(i, line[1]);
+          sums[size_t(i) + 1] = sums[size_t(i)] + values[size_t(i)];
+        }
+        sums_.push_back(std::move(sums));
+        values_.push_back(std::move(values));
+      }
+    }
+  }
+
+  // Row `out` (count pixels by the planes' channels) at `position`: the values of positions outside replaced.
+  void apply(const cv::Vec2f* position, int count, float* out) const {
+    const float high_x = float(width_ - 1), high_y = float(height_ - 1);
+    // Which positions lie outside, in a loop the compiler vectorises; then only those are visited (nearly
+    // every position of a frame is inside).
+    thread_local std::vector<unsigned char> outside;
+    outside.resize(size_t(count));
+    unsigned char* const flags = outside.data();  // hoisted: a store through the vector would reload it
+    const float* const xy = position[0].val;
+    for (int i = 0; i < count; ++i) {
+      const float x = xy[2 * i], y = xy[2 * i + 1];
+      flags[i] = (unsigned char)((x < 0) | (y < 0) | (x > high_x) | (y > high_y));  // NaN: inside, reads (0, 0)
+    }
+    for (const void* next = std::memchr(flags, 1, size_t(count)); next;
+         next = std::memchr(static_cast<const unsigned char*>(next) + 1, 1,
+                            size_t(count) - size_t(static_cast<const unsigned char*>(next) + 1 - flags))) {
+      const int i = int(static_cast<const unsigned char*>(next) - flags);
+      const float x = position[i][0], y = position[i][1];
+      if (!(std::isfinite(x) && std::isfinite(y))) continue;
+      const double ex = x < 0 ? -x : x > high_x ? x - high_x : 0.0, ey = y < 0 ? -y : y > high_y ? y - high_y : 0.0;
+      const double d = std::max(ex, ey), fade = std::min(1.0, d / kFillRamp), half_width = std::max(d, 1.0);
+      const double cx = std::clamp(double(x), 0.0, double(high_x)), cy = std::clamp(double(y), 0.0, double(high_y));
+      const double row_share = ey / (ex + ey);
+      for (int c = 0; c < channels_; ++c) {
+        double edge = 0;
+        if (row_share > 0) edge += row_share * mean(size_t(4 * c + (y < 0 ? 0 : 1)), cx, half_width);
+        if (row_share < 1) edge += (1 - row_share) * mean(size_t(4 * c + (x < 0 ? 2 : 3)), cy, half_width);
+        float& value = out[size_t(i) * size_t(channels_) + size_t(c)];
+        value = float((1 - fade) * value + fade * edge);
+      }
+    }
+  }
+
+ private:
+  // Mean of edge line `k` over [centre - half_width, centre + half_width] within the line (pixel j covering
+  // [j - 0.5, j + 0.5]): the integral of the piecewise-constant line, from its prefix sums.
+  double mean(size_t k, double centre, double half_width) const {
+    const std::vector<double>& sums = sums_[k];
+    const std::vector<double>& values = values_[k];
+    const int n = int(values.size());
+    const auto integral = [&](double t) {  // of the line over [-0.5, t]
+      const double u = std::clamp(t + 0.5, 0.0, double(n));
+      const int j = std::min(int(u), n - 1);
+      return sums[size_t(j)] + (u - j) * values[size_t(j)];
+    };
+    const double a = std::max(-0.5, centre - half_width), b = std::min(n - 0.5, centre + half_width);
+    return (integral(b) - integral(a)) / (b - a);
+  }
+
+  int width_, height_, channels_;
+  std::vector<std::vector<double>> sums_, values_;  // [plane * 4 + line]
+};
+
 RemapRow remap_row_kernel(int channels) {
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
   if (detail::has_avx2_fma_f16c()) return channels == 1 ? remap_row_avx2<1> : channels == 3 ? remap_row_avx2<3> : remap_row_avx2<0>;
@@ -808,8 +887,12 @@ void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Ma
   const int channels = int(planes.size());
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
   const RemapRow row = remap_row_kernel(channels);
+  const EdgeFill fill(planes);
   cv::parallel_for_(cv::Range(0, map.rows), [&](const cv::Range& range) {
-    for (int y = range.start; y < range.end; ++y) row(planes, map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
+    for (int y = range.start; y < range.end; ++y) {
+      row(planes, map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
+      fill.apply(map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
+    }
   });
 }
 
@@ -818,6 +901,7 @@ void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, 
   const int channels = int(planes.size()), band = map.band_rows(), height = map.size().height;
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
   const RemapRow row = remap_row_kernel(channels);
+  const EdgeFill fill(planes);
   cv::parallel_for_(cv::Range(0, (height + band - 1) / band), [&](const cv::Range& range) {
     // One band of the map (W by band_rows() by 8 bytes, in L2), kept per worker thread: a fresh one per call
     // of this body (OpenCV's default striping makes each band a call) would allocate 128 KB — glibc's mmap
@@ -826,7 +910,10 @@ void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, 
     for (int b = range.start; b < range.end; ++b) {
       const int y0 = b * band, y1 = std::min(y0 + band, height);
       map.rows(y0, y1, rows);
-      for (int y = y0; y < y1; ++y) row(planes, rows.ptr<cv::Vec2f>(y - y0), rows.cols, target.ptr<float>(y));
+      for (int y = y0; y < y1; ++y) {
+        row(planes, rows.ptr<cv::Vec2f>(y - y0), rows.cols, target.ptr<float>(y));
+        fill.apply(rows.ptr<cv::Vec2f>(y - y0), rows.cols, target.ptr<float>(y));
+      }
     }
   });
 }
@@ -849,6 +936,9 @@ void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>
   std::vector<std::vector<cv::Mat>> singles;  // each half plane alone takes the one-plane kernel, the fastest
   for (const cv::Mat& plane : half_planes) singles.push_back({plane});
   const RemapRow row = remap_row_kernel(channels), half_row = remap_row_kernel(1);
+  const EdgeFill fill(planes);
+  std::vector<EdgeFill> half_fills;
+  for (const cv::Mat& plane : half_planes) half_fills.emplace_back(std::vector<cv::Mat>{plane});
   cv::parallel_for_(cv::Range(0, (height + band - 1) / band), [&](const cv::Range& range) {
     thread_local cv::Mat rows, straddling;  // as in the banded remap_planes above
     thread_local std::vector<cv::Vec2f> positions;
@@ -856,7 +946,10 @@ void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>
     for (int b = range.start; b < range.end; ++b) {
       const int y0 = b * band, y1 = std::min(y0 + band, height);
       map.rows(y0, y1, rows);
-      for (int y = y0; y < y1; ++y) row(planes, rows.ptr<cv::Vec2f>(y - y0), width, target.ptr<float>(y));
+      for (int y = y0; y < y1; ++y) {
+        row(planes, rows.ptr<cv::Vec2f>(y - y0), width, target.ptr<float>(y));
+        fill.apply(rows.ptr<cv::Vec2f>(y - y0), width, target.ptr<float>(y));
+      }
       // The half rows whose first full row is in this band (with an odd band, the second may be the next
       // band's: made apart).
       for (int j = (y0 + 1) / 2; 2 * j < y1; ++j) {
@@ -873,8 +966,10 @@ void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>
           const cv::Vec2f mean = 0.25f * ((a[x0] + a[x1]) + (c[x0] + c[x1]));
           positions[size_t(i)] = cv::Vec2f(0.5f * mean[0] - 0.25f, 0.5f * mean[1] - 0.25f);
         }
-        for (size_t k = 0; k < singles.size(); ++k)
+        for (size_t k = 0; k < singles.size(); ++k) {
           half_row(singles[k], positions.data(), half.width, half_targets[k].ptr<float>(j));
+          half_fills[k].apply(positions.data(), half.width, half_targets[k].ptr<float>(j));
+        }
       }
     }
   });

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <functional>
 #include <limits>
 
 #include "test_support.h"
@@ -285,28 +286,48 @@ TEST(RemapImage, MatchesADirectLanczosSumInsideAndAtMirroredEdges) {
       for (int x = 0; x < size.width; ++x) {
         const cv::Vec2f p = map.at<cv::Vec2f>(y, x);
         mirrored += p[0] < 3 || p[1] < 3 || p[0] > size.width - 5 || p[1] > size.height - 5;
-        // Outside the source a position reads its nearest edge point (remap_image's boundary policy).
-        const double px = std::clamp(double(p[0]), 0.0, size.width - 1.0), py = std::clamp(double(p[1]), 0.0, size.height - 1.0);
+        // Positions outside the source read the edge fill (checked below).
+        if (p[0] < 0 || p[1] < 0 || p[0] > size.width - 1 || p[1] > size.height - 1) continue;
         for (int ch = 0; ch < planes; ++ch) {
-          const double expected = reference_lanczos(channels[size_t(planes == 1 ? 1 : ch)], px, py);
+          const double expected = reference_lanczos(channels[size_t(planes == 1 ? 1 : ch)], p[0], p[1]);
           worst = std::max(worst, std::abs(resampled.ptr<float>(y)[x * planes + ch] - expected));
         }
       }
     EXPECT_GT(mirrored, size.area() / 10) << planes;
     EXPECT_LT(worst, 2e-5) << planes << " plane(s)";  // float sums of 64 products of values in [0, 1]
   }
-  // Far outside (a head moved 60 px down uncovers the frame's top): the edge pixels, not a mirror image of
-  // what lies 60 px inside (hair, in a portrait) — and never a crash for NaN or huge coordinates.
-  cv::Mat far(1, 4, CV_32FC2), edge;
+  // Outside (a head moved 60 px down uncovers the frame's top): the nearest edge line averaged over a window
+  // as wide on each side as the position is far out — not a mirror image of what lies 60 px inside (hair,
+  // in a portrait), nor each edge pixel repeated as a streak — faded in over the first 4 px; never a crash
+  // for NaN or huge coordinates.
+  const cv::Mat& plane = channels[0];
+  // Mean of the line `value(j)`, j < n, over [a, b] clipped to [-0.5, n - 0.5], pixel j covering [j - 0.5, j + 0.5].
+  const auto line_mean = [](const std::function<double(int)>& value, int n, double a, double b) {
+    a = std::max(a, -0.5), b = std::min(b, n - 0.5);
+    double sum = 0;
+    for (int j = 0; j < n; ++j) sum += value(j) * std::max(0.0, std::min(b, j + 0.5) - std::max(a, j - 0.5));
+    return sum / (b - a);
+  };
+  const auto top = [&](int j) { return double(plane.at<float>(0, j)); };
+  const auto right = [&](int j) { return double(plane.at<float>(j, size.width - 1)); };
+  const auto bottom = [&](int j) { return double(plane.at<float>(size.height - 1, j)); };
+  const auto left = [&](int j) { return double(plane.at<float>(j, 0)); };
+  cv::Mat far(1, 5, CV_32FC2), edge;
   far.at<cv::Vec2f>(0, 0) = cv::Vec2f(40.0f, -60.0f);
   far.at<cv::Vec2f>(0, 1) = cv::Vec2f(size.width + 1e9f, 30.0f);
   far.at<cv::Vec2f>(0, 2) = cv::Vec2f(std::numeric_limits<float>::quiet_NaN(), -1e30f);
   far.at<cv::Vec2f>(0, 3) = cv::Vec2f(-5.0f, size.height + 12.0f);
-  remap_image(channels[0], far, edge);
-  EXPECT_NEAR(edge.at<float>(0, 0), channels[0].at<float>(0, 40), 1e-6);
-  EXPECT_NEAR(edge.at<float>(0, 1), channels[0].at<float>(30, size.width - 1), 1e-6);
-  EXPECT_NEAR(edge.at<float>(0, 2), channels[0].at<float>(0, 0), 1e-6);
-  EXPECT_NEAR(edge.at<float>(0, 3), channels[0].at<float>(size.height - 1, 0), 1e-6);
+  far.at<cv::Vec2f>(0, 4) = cv::Vec2f(70.0f, -2.0f);  // within the fade
+  remap_image(plane, far, edge);
+  EXPECT_NEAR(edge.at<float>(0, 0), line_mean(top, size.width, 40 - 60, 40 + 60), 1e-5);
+  EXPECT_NEAR(edge.at<float>(0, 1), line_mean(right, size.height, 30 - 1e9, 30 + 1e9), 1e-5);
+  EXPECT_NEAR(edge.at<float>(0, 2), plane.at<float>(0, 0), 1e-6);
+  const double row_share = 13.0 / 18.0;  // 13 px below the last row, 5 px left of the first column
+  EXPECT_NEAR(edge.at<float>(0, 3),
+              row_share * line_mean(bottom, size.width, -13, 13) +
+                  (1 - row_share) * line_mean(left, size.height, size.height - 14, size.height + 12), 1e-5);
+  EXPECT_NEAR(edge.at<float>(0, 4),
+              0.5 * reference_lanczos(plane, 70, 0) + 0.5 * line_mean(top, size.width, 70 - 2, 70 + 2), 1e-5);
 }
 
 TEST(BandedWarpMap, GivesWarpMapsRowsAndRemapToTheBit) {

@@ -103,10 +103,13 @@ class BandedWarpMap {
 // back, and detail is what facesynth exists to keep. facesynth's own implementation: the kernel tabulated at
 // 1024 sub-pixel phases (OpenCV's INTER_LANCZOS4 uses 32), an AVX2 build bit-identical to the portable
 // one, rows in parallel. Boundary: taps beyond the source's edge mirror it (BORDER_REFLECT_101, so edge
-// pixels keep their values), and a position outside the source reads its nearest edge point (the position
-// is clamped into [0, W' - 1] by [0, H' - 1]). Where a post-warp moves the head and uncovers the frame's
-// edge, the edge's colours (background, clothes) extend outwards; mirroring the positions too would copy
-// what lies inside back out — a head moved 60 px down grew a second tuft of hair at the frame's top.
+// pixels keep their values). A position outside the source, d px beyond its nearest edge, reads that edge
+// line averaged over [c - d, c + d] around its nearest edge point c (off a corner, the row's and the
+// column's averages mixed by the two distances), faded in from the Lanczos value at c over the first 4 px.
+// Where a post-warp moves the head and uncovers the frame's edge, the edge's colours (background, clothes)
+// extend outwards ever smoother. Mirroring the positions copied what lies inside back out (a head moved
+// 56 px down grew a second tuft of hair at the frame's top); the nearest edge point alone repeated each
+// edge pixel as a streak.
 // `target` must not alias `source`; a preallocated target of the right size and type is written in place.
 void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
 
