@@ -60,7 +60,7 @@ cv::Mat Model::reassemble(int prototype, int channel) const {
     else upsample_layer(layer, layout, g, full), sum += full;
   }
   if (channels == 1) return sum;
-  std::vector<cv::Mat> chroma(2), rgb_planes;
+  std::vector<cv::Mat> chroma(2);
   for (int k = 0; k < 2; ++k) p.chroma[size_t(k)].convertTo(chroma[size_t(k)], CV_32F);
   cv::Mat rgb;
   merge_luma_chroma(sum, chroma, rgb);

@@ -869,6 +869,22 @@ RemapRow remap_row_kernel(int channels) {
   return channels == 1 ? remap_row_portable<1> : channels == 3 ? remap_row_portable<3> : remap_row_portable<0>;
 }
 
+// One plane set's rows resampled: the Lanczos kernel, then the fill of positions outside the source.
+class RowResampler {
+ public:
+  explicit RowResampler(std::vector<cv::Mat> planes)
+      : planes_(std::move(planes)), kernel_(remap_row_kernel(int(planes_.size()))), fill_(planes_) {}
+  void operator()(const cv::Vec2f* position, int count, float* out) const {
+    kernel_(planes_, position, count, out);
+    fill_.apply(position, count, out);
+  }
+
+ private:
+  std::vector<cv::Mat> planes_;  // headers: the pixels stay the caller's
+  RemapRow kernel_;
+  EdgeFill fill_;
+};
+
 void check_planes(const std::vector<cv::Mat>& planes, const cv::Mat& target) {
   if (planes.empty() || planes.size() > 4) throw InvalidArgument("remap: 1 to 4 source planes");
   for (const cv::Mat& plane : planes) {
@@ -886,36 +902,15 @@ void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Ma
   if (map.type() != CV_32FC2) throw InvalidArgument("remap: map must be CV_32FC2");
   const int channels = int(planes.size());
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
-  const RemapRow row = remap_row_kernel(channels);
-  const EdgeFill fill(planes);
+  const RowResampler row(planes);
   cv::parallel_for_(cv::Range(0, map.rows), [&](const cv::Range& range) {
-    for (int y = range.start; y < range.end; ++y) {
-      row(planes, map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
-      fill.apply(map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
-    }
+    for (int y = range.start; y < range.end; ++y) row(map.ptr<cv::Vec2f>(y), map.cols, target.ptr<float>(y));
   });
 }
 
 void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, cv::Mat& target) {
-  check_planes(planes, target);
-  const int channels = int(planes.size()), band = map.band_rows(), height = map.size().height;
-  target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
-  const RemapRow row = remap_row_kernel(channels);
-  const EdgeFill fill(planes);
-  cv::parallel_for_(cv::Range(0, (height + band - 1) / band), [&](const cv::Range& range) {
-    // One band of the map (W by band_rows() by 8 bytes, in L2), kept per worker thread: a fresh one per call
-    // of this body (OpenCV's default striping makes each band a call) would allocate 128 KB — glibc's mmap
-    // threshold — for every band of every frame.
-    thread_local cv::Mat rows;
-    for (int b = range.start; b < range.end; ++b) {
-      const int y0 = b * band, y1 = std::min(y0 + band, height);
-      map.rows(y0, y1, rows);
-      for (int y = y0; y < y1; ++y) {
-        row(planes, rows.ptr<cv::Vec2f>(y - y0), rows.cols, target.ptr<float>(y));
-        fill.apply(rows.ptr<cv::Vec2f>(y - y0), rows.cols, target.ptr<float>(y));
-      }
-    }
-  });
+  std::vector<cv::Mat> no_half_targets;
+  remap_planes(planes, {}, map, target, no_half_targets);
 }
 
 void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>& half_planes, const BandedWarpMap& map,
@@ -933,26 +928,23 @@ void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
   half_targets.resize(half_planes.size());
   for (cv::Mat& out : half_targets) out.create(half, CV_32FC1);
-  std::vector<std::vector<cv::Mat>> singles;  // each half plane alone takes the one-plane kernel, the fastest
-  for (const cv::Mat& plane : half_planes) singles.push_back({plane});
-  const RemapRow row = remap_row_kernel(channels), half_row = remap_row_kernel(1);
-  const EdgeFill fill(planes);
-  std::vector<EdgeFill> half_fills;
-  for (const cv::Mat& plane : half_planes) half_fills.emplace_back(std::vector<cv::Mat>{plane});
+  const RowResampler row(planes);
+  std::vector<RowResampler> half_rows;  // each half plane alone takes the one-plane kernel, the fastest
+  for (const cv::Mat& plane : half_planes) half_rows.emplace_back(std::vector<cv::Mat>{plane});
   cv::parallel_for_(cv::Range(0, (height + band - 1) / band), [&](const cv::Range& range) {
-    thread_local cv::Mat rows, straddling;  // as in the banded remap_planes above
+    // One band of the map (W by band_rows() by 8 bytes, in L2), kept per worker thread: a fresh one per call
+    // of this body (OpenCV's default striping makes each band a call) would allocate 128 KB — glibc's mmap
+    // threshold — for every band of every frame.
+    thread_local cv::Mat rows, straddling;
     thread_local std::vector<cv::Vec2f> positions;
     positions.resize(size_t(half.width));
     for (int b = range.start; b < range.end; ++b) {
       const int y0 = b * band, y1 = std::min(y0 + band, height);
       map.rows(y0, y1, rows);
-      for (int y = y0; y < y1; ++y) {
-        row(planes, rows.ptr<cv::Vec2f>(y - y0), width, target.ptr<float>(y));
-        fill.apply(rows.ptr<cv::Vec2f>(y - y0), width, target.ptr<float>(y));
-      }
+      for (int y = y0; y < y1; ++y) row(rows.ptr<cv::Vec2f>(y - y0), width, target.ptr<float>(y));
       // The half rows whose first full row is in this band (with an odd band, the second may be the next
       // band's: made apart).
-      for (int j = (y0 + 1) / 2; 2 * j < y1; ++j) {
+      for (int j = (y0 + 1) / 2; !half_rows.empty() && 2 * j < y1; ++j) {
         const int second = std::min(2 * j + 1, height - 1);
         const cv::Vec2f *a = rows.ptr<cv::Vec2f>(2 * j - y0), *c = nullptr;
         if (second < y1) {
@@ -966,10 +958,7 @@ void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>
           const cv::Vec2f mean = 0.25f * ((a[x0] + a[x1]) + (c[x0] + c[x1]));
           positions[size_t(i)] = cv::Vec2f(0.5f * mean[0] - 0.25f, 0.5f * mean[1] - 0.25f);
         }
-        for (size_t k = 0; k < singles.size(); ++k) {
-          half_row(singles[k], positions.data(), half.width, half_targets[k].ptr<float>(j));
-          half_fills[k].apply(positions.data(), half.width, half_targets[k].ptr<float>(j));
-        }
+        for (size_t k = 0; k < half_rows.size(); ++k) half_rows[k](positions.data(), half.width, half_targets[k].ptr<float>(j));
       }
     }
   });
