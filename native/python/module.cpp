@@ -1,7 +1,9 @@
 // Python bindings only: numpy <-> cv::Mat, GIL release around long work, C++ exceptions to Python ones.
 // No algorithm lives here.
 #include <facesynth/alignment.h>
+#include <facesynth/colour.h>
 #include <facesynth/errors.h>
+#include <facesynth/face_layout.h>
 #include <facesynth/image_io.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/model.h>
@@ -134,7 +136,7 @@ class PyModel {
 
   py::array synthesize(const DoubleArray& points, const std::string& method, double threshold, py::object out,
                        bool post_warp, double candidate_weight, int selection_smoothing, int blended_levels,
-                       int restored_levels, double restore_limit) const {
+                       int restored_levels, double restore_limit, const std::string& layout) const {
     const Points p = points_from(points, "points");
     SynthesisOptions options = options_for(method, threshold);
     options.post_warp = post_warp;
@@ -143,8 +145,11 @@ class PyModel {
     options.blended_levels = blended_levels;
     options.restored_levels = restored_levels;
     options.restore_limit = restore_limit;
+    if (layout != "hwc" && layout != "blender")
+      throw InvalidArgument("layout must be 'hwc' or 'blender', got '" + layout + "'");
+    const bool blender = layout == "blender";
     const Model& m = *model_;
-    const py::ssize_t h = m.image_size.height, w = m.image_size.width, c = m.channels;
+    const py::ssize_t h = m.image_size.height, w = m.image_size.width, c = blender ? 4 : m.channels;
     py::array_t<float> result;
     if (out.is_none()) {
       result = py::array_t<float>({h, w, c});
@@ -155,14 +160,23 @@ class PyModel {
       const auto info = result.request();
       if (info.ndim != 3 || info.shape[0] != h || info.shape[1] != w || info.shape[2] != c)
         throw InvalidArgument("out must have shape (" + std::to_string(h) + ", " + std::to_string(w) + ", " +
-                              std::to_string(c) + ")");
+                              std::to_string(c) + ")" + (blender ? " for layout='blender'" : ""));
       if (!(result.flags() & py::array::c_style) || !result.writeable())
         throw InvalidArgument("out must be a writeable C-contiguous array");
     }
-    cv::Mat target(int(h), int(w), CV_32FC(int(c)), result.mutable_data());
+    float* data = result.mutable_data();
     {
       py::gil_scoped_release release;
-      synthesizer_->synthesize(p, options, target);
+      if (blender) {
+        // One frame buffer per thread, reused: a live rig asks for a frame per mouse move.
+        thread_local cv::Mat frame;
+        frame.create(int(h), int(w), CV_32FC(m.channels));
+        synthesizer_->synthesize(p, options, frame);
+        to_bottom_up_rgba(frame, m.source_depth != CV_32F, data);
+      } else {
+        cv::Mat target(int(h), int(w), CV_32FC(int(c)), data);
+        synthesizer_->synthesize(p, options, target);
+      }
     }
     return result;
   }
@@ -287,7 +301,7 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
            py::arg("selection_smoothing") = SynthesisOptions{}.selection_smoothing,
            py::arg("blended_levels") = SynthesisOptions{}.blended_levels,
            py::arg("restored_levels") = SynthesisOptions{}.restored_levels,
-           py::arg("restore_limit") = SynthesisOptions{}.restore_limit,
+           py::arg("restore_limit") = SynthesisOptions{}.restore_limit, py::arg("layout") = "hwc",
            "The expression at `points` ((N, 2), image coordinates): float32 (H, W, C).\n"
            "method: 'multilayer' or 'blendshape'; threshold: maximum-effect enhancement (0.65).\n"
            "out: optional preallocated C-contiguous float32 (H, W, C) array, written in place and returned.\n"
@@ -295,6 +309,9 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
            "candidate_weight, selection_smoothing, blended_levels, restored_levels, restore_limit: the detail\n"
            "options of native/include/facesynth/synthesis.h (the CLI's DETAIL OPTIONS); blended_levels=0,\n"
            "restored_levels=0 is the paper's tile choice at every level.\n"
+           "layout: 'hwc' (default) gives (H, W, C) top row first, values as the prototypes hold them; 'blender'\n"
+           "gives (H, W, 4) as a Blender image's pixels: rows bottom to top, RGB (grey repeated), alpha 1, and\n"
+           "scene-linear (8/16-bit photos sRGB-decoded; float prototypes unchanged), ready for foreach_set.\n"
            "Releases the GIL; safe to call from several threads on one model.")
       .def("weights", &PyModel::weights, py::arg("points"),
            "Region blend weights for `points`: float64 (regions, prototypes), each row on the simplex.")
@@ -302,6 +319,17 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       .def_property_readonly("shape", &PyModel::shape, "(H, W, C) of the neutral image and of every output.")
       .def_property_readonly("n_points", [](const PyModel& m) { return m.get().point_count(); })
       .def_property_readonly("neutral_points", [](const PyModel& m) { return to_array(m.get().neutral_points); })
+      .def_property_readonly("point_names", [](const PyModel& m) {
+        const Model& model = m.get();
+        if (!model.point_names.empty()) return model.point_names;
+        if (model.point_count() == kDlibPointCount) return dlib68_point_names();
+        std::vector<std::string> names;
+        for (int i = 0; i < model.point_count(); ++i) names.push_back("point_" + std::to_string(i));
+        return names;
+      }, "A name per feature point: prototypes.json's point_names, else the 68 layout's (face_layout.h), else point_<i>.")
+      .def_property_readonly("encoding", [](const PyModel& m) {
+        return m.get().source_depth == CV_32F ? "linear" : "srgb";
+      }, "'srgb' for 8/16-bit prototypes (photos: sRGB-encoded values), 'linear' for float ones (EXR maps).")
       .def_property_readonly("prototype_names", [](const PyModel& m) {
         std::vector<std::string> names;
         for (const auto& p : m.get().prototypes) names.push_back(p.name);

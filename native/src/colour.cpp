@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace facesynth {
 
@@ -104,6 +105,57 @@ void merge_luma_chroma(const cv::Mat& luma, const std::vector<cv::Mat>& chroma, 
       }
       cv::Mat out_row(1, width, CV_32FC3, rgb.ptr<float>(y));
       cv::merge(channel_rows, out_row);
+    }
+  });
+}
+
+float srgb_to_linear(float encoded) {
+  if (encoded <= 0.04045f) return encoded / 12.92f;
+  return static_cast<float>(std::pow((double(encoded) + 0.055) / 1.055, 2.4));
+}
+
+namespace {
+
+// srgb_to_linear sampled at i / (kSrgbSamples - 1), interpolated linearly between samples.
+constexpr int kSrgbSamples = 4097;
+
+const std::vector<float>& srgb_table() {
+  static const std::vector<float> table = [] {
+    std::vector<float> t(kSrgbSamples + 1);
+    for (int i = 0; i < kSrgbSamples; ++i) t[size_t(i)] = srgb_to_linear(float(double(i) / (kSrgbSamples - 1)));
+    t[kSrgbSamples] = t[kSrgbSamples - 1];  // read at i + 1 when the value is exactly 1
+    return t;
+  }();
+  return table;
+}
+
+inline float decode(const std::vector<float>& table, float c) {
+  if (!(c >= 0.0f && c <= 1.0f)) return srgb_to_linear(c);  // outside the table (and NaN) by the formula
+  const float position = c * float(kSrgbSamples - 1);
+  const int i = static_cast<int>(position);
+  const float t = position - float(i);
+  return table[size_t(i)] + t * (table[size_t(i) + 1] - table[size_t(i)]);
+}
+
+}  // namespace
+
+void to_bottom_up_rgba(const cv::Mat& image, bool decode_srgb, float* rgba) {
+  const int channels = image.channels();
+  if (image.depth() != CV_32F || (channels != 1 && channels != 3) || image.empty())
+    throw InvalidArgument("to_bottom_up_rgba: image must be float32 with 1 or 3 channels");
+  const std::vector<float>& table = srgb_table();
+  const int width = image.cols, height = image.rows;
+  cv::parallel_for_(cv::Range(0, height), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* in = image.ptr<float>(y);
+      float* out = rgba + size_t(height - 1 - y) * size_t(width) * 4;
+      for (int x = 0; x < width; ++x, out += 4, in += channels) {
+        for (int c = 0; c < 3; ++c) {
+          const float value = in[channels == 3 ? c : 0];
+          out[c] = decode_srgb ? decode(table, value) : value;
+        }
+        out[3] = 1.0f;
+      }
     }
   });
 }

@@ -47,6 +47,24 @@ std::vector<std::pair<int, int>> dlib68_symmetric_pairs() {
   return pairs;
 }
 
+std::vector<std::string> dlib68_point_names() {
+  std::vector<std::string> names;
+  for (int i = 0; i <= 16; ++i) names.push_back(i == 8 ? "chin" : "jaw_" + std::string(i < 10 ? "0" : "") + std::to_string(i));
+  names.insert(names.end(), {"brow_l_outer", "brow_l_outer_mid", "brow_l_mid", "brow_l_inner_mid", "brow_l_inner",
+                             "brow_r_inner", "brow_r_inner_mid", "brow_r_mid", "brow_r_outer_mid", "brow_r_outer"});
+  names.insert(names.end(), {"nose_bridge_top", "nose_bridge_upper", "nose_bridge_lower", "nose_tip"});
+  names.insert(names.end(), {"nostril_l", "nose_base_l", "nose_base", "nose_base_r", "nostril_r"});
+  names.insert(names.end(), {"eye_l_outer", "eye_l_upper_outer", "eye_l_upper_inner", "eye_l_inner",
+                             "eye_l_lower_inner", "eye_l_lower_outer", "eye_r_inner", "eye_r_upper_inner",
+                             "eye_r_upper_outer", "eye_r_outer", "eye_r_lower_outer", "eye_r_lower_inner"});
+  names.insert(names.end(), {"mouth_corner_l", "lip_upper_l_outer", "lip_upper_l", "lip_upper_mid", "lip_upper_r",
+                             "lip_upper_r_outer", "mouth_corner_r", "lip_lower_r_outer", "lip_lower_r",
+                             "lip_lower_mid", "lip_lower_l", "lip_lower_l_outer"});
+  names.insert(names.end(), {"inner_lip_corner_l", "inner_lip_upper_l", "inner_lip_upper_mid", "inner_lip_upper_r",
+                             "inner_lip_corner_r", "inner_lip_lower_r", "inner_lip_lower_mid", "inner_lip_lower_l"});
+  return names;
+}
+
 std::vector<std::vector<int>> dlib68_feature_lines() {
   return {range(0, 16), range(17, 21), range(22, 26), range(27, 30), range(31, 35),
           range(36, 41), range(42, 47), range(48, 59), range(60, 67)};

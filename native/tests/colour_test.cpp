@@ -65,5 +65,39 @@ TEST(Colour, LumaChromaKeepsLuminanceExactlyAndColourAtHalfSize) {
   EXPECT_THROW(merge_luma_chroma(luma(cv::Rect(0, 0, 8, 7)).clone(), chroma, back), InvalidArgument);
 }
 
+TEST(Colour, SrgbDecodingMatchesTheStandardsPiecesAndItsKnownValues) {
+  EXPECT_FLOAT_EQ(srgb_to_linear(0.0f), 0.0f);
+  EXPECT_FLOAT_EQ(srgb_to_linear(1.0f), 1.0f);
+  EXPECT_NEAR(srgb_to_linear(0.5f), 0.214041f, 1e-6);        // the usual mid-grey figure
+  EXPECT_NEAR(srgb_to_linear(0.04045f), 0.04045f / 12.92f, 1e-9);
+  EXPECT_LT(srgb_to_linear(-0.1f), 0.0f);
+  EXPECT_GT(srgb_to_linear(1.1f), 1.0f);
+}
+
+TEST(Colour, BottomUpRgbaFlipsRowsAddsAlphaAndDecodesThroughTheTable) {
+  cv::Mat rgb(5, 7, CV_32FC3);
+  cv::randu(rgb, -0.05f, 1.05f);  // a little outside [0, 1] too, as synthesis can give
+  std::vector<float> rgba(5 * 7 * 4, -1.0f);
+  to_bottom_up_rgba(rgb, true, rgba.data());
+  double worst = 0;
+  for (int y = 0; y < 5; ++y)
+    for (int x = 0; x < 7; ++x) {
+      const float* out = &rgba[size_t(((4 - y) * 7 + x) * 4)];
+      for (int c = 0; c < 3; ++c) worst = std::max(worst, double(std::abs(out[c] - srgb_to_linear(rgb.at<cv::Vec3f>(y, x)[c]))));
+      EXPECT_EQ(out[3], 1.0f);
+    }
+  EXPECT_LT(worst, 2e-7);
+  cv::Mat grey(3, 2, CV_32FC1, cv::Scalar(0.25f));
+  grey.at<float>(0, 1) = 0.75f;
+  std::vector<float> packed(3 * 2 * 4);
+  to_bottom_up_rgba(grey, false, packed.data());
+  const float* top_right = &packed[size_t((2 * 2 + 1) * 4)];  // row 0 lands last
+  EXPECT_EQ(top_right[0], 0.75f);
+  EXPECT_EQ(top_right[1], 0.75f);
+  EXPECT_EQ(top_right[2], 0.75f);
+  EXPECT_EQ(packed[0], 0.25f);
+  EXPECT_THROW(to_bottom_up_rgba(cv::Mat(2, 2, CV_32FC2), false, packed.data()), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace facesynth

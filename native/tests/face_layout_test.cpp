@@ -2,6 +2,7 @@
 #include <facesynth/face_layout.h>
 
 #include <set>
+#include <string>
 
 #include "test_support.h"
 
@@ -43,6 +44,26 @@ TEST(Dlib68Layout, SymmetricPairsAreADisjointInvolution) {
     EXPECT_NEAR(400 - face(i, 0), face(j, 0), 1e-6) << i << "," << j;
     EXPECT_NEAR(face(i, 1), face(j, 1), 1e-6) << i << "," << j;
   }
+}
+
+TEST(Dlib68Layout, PointNamesAreUniqueAndMirrorAcrossTheSymmetricPairs) {
+  const std::vector<std::string> names = dlib68_point_names();
+  ASSERT_EQ(names.size(), size_t(kDlibPointCount));
+  EXPECT_EQ(std::set<std::string>(names.begin(), names.end()).size(), names.size());
+  EXPECT_EQ(names[48], "mouth_corner_l");
+  EXPECT_EQ(names[8], "chin");
+  EXPECT_EQ(names[30], "nose_tip");
+  // A pair's names differ only in _l_ / _r_ (or a trailing _l / _r), except the jaw's numbered points.
+  auto mirrored = [](std::string name) {
+    for (size_t i = 0; i + 1 < name.size(); ++i)
+      if (name[i] == '_' && (name[i + 1] == 'l' || name[i + 1] == 'r') && (i + 2 == name.size() || name[i + 2] == '_')) {
+        name[i + 1] = name[i + 1] == 'l' ? 'r' : 'l';
+        return name;
+      }
+    return name;
+  };
+  for (const auto& [i, j] : dlib68_symmetric_pairs())
+    if (i > 16) EXPECT_EQ(mirrored(names[size_t(i)]), names[size_t(j)]) << i << " " << j;
 }
 
 TEST(ForeheadPoints, SitAboveTheBrowsAndFollowTheHeadButNotTheBrows) {

@@ -32,4 +32,16 @@ void split_luma_chroma(const cv::Mat& rgb, cv::Mat& luma, std::vector<cv::Mat>& 
 // that size and type is written in place. Rows in parallel.
 void merge_luma_chroma(const cv::Mat& luma, const std::vector<cv::Mat>& chroma, cv::Mat& rgb);
 
+// sRGB's decoding (IEC 61966-2-1): 8 and 16-bit photos hold sRGB-encoded values, renderers (Blender's float
+// images among them) take scene-linear light. c / 12.92 up to 0.04045, ((c + 0.055) / 1.055)^2.4 above; a
+// negative value decodes as the linear segment, so the curve stays odd-free and monotone outside [0, 1].
+float srgb_to_linear(float encoded);
+
+// An H by W by C float image (CV_32F, C = 1 or 3, top row first) into an RGBA float buffer as Blender's
+// image pixels hold it: rows bottom to top, alpha 1, grey repeated into R, G and B, and, with `decode_srgb`,
+// sRGB-decoded to linear (srgb_to_linear, through a table of 4097 samples interpolated linearly: within
+// 2e-7 of the formula over [0, 1]). rgba: 4 W H floats, written in full. Rows in parallel. Why here: the same
+// packing done with numpy (a flipped, strided copy) took 16 ms at 1024², a third of a live frame.
+void to_bottom_up_rgba(const cv::Mat& image, bool decode_srgb, float* rgba);
+
 }  // namespace facesynth

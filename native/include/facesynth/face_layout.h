@@ -8,6 +8,7 @@
 #include <facesynth/points.h>
 
 #include <opencv2/core.hpp>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -17,6 +18,11 @@ constexpr int kDlibPointCount = 68;
 
 // Point index pairs (i, j) that swap when the face is mirrored left-right (self-symmetric points omitted).
 std::vector<std::pair<int, int>> dlib68_symmetric_pairs();
+
+// A name for each of the 68 points, for tools that show them (the Blender add-on names its empties
+// `FP.48.mouth_corner_l`): the part, then `l` / `r` for the image's left and right (the viewer's, as the face
+// is seen in the photo), then where on the part. 68 strings, in point order.
+std::vector<std::string> dlib68_point_names();
 
 // The 68 layout's contours (jaw, brows, nose bridge, nostrils, eyes, lips) as index chains.
 std::vector<std::vector<int>> dlib68_feature_lines();

@@ -103,6 +103,27 @@ def test_synthesize_into_a_preallocated_buffer(model):
     assert np.allclose(weights.sum(axis=1), 1) and weights.min() >= 0
 
 
+def test_blender_layout_is_the_frame_flipped_linear_rgba(model):
+    points = 0.5 * (model.prototype_points[1] + model.prototype_points[2])
+    frame = model.synthesize(points)
+    height, width, _ = model.shape
+    rgba = np.full((height, width, 4), -1, np.float32)
+    assert model.synthesize(points, layout="blender", out=rgba) is not None
+    assert model.encoding == "srgb"  # JPEG stills
+    srgb = np.where(frame <= 0.04045, frame / 12.92, ((frame.astype(np.float64) + 0.055) / 1.055) ** 2.4)
+    assert np.abs(rgba[::-1, :, :3] - srgb).max() < 1e-6
+    assert (rgba[:, :, 3] == 1).all()
+    with pytest.raises(ValueError, match=r"\(288, 360, 4\) for layout='blender'"):
+        model.synthesize(points, layout="blender", out=np.zeros(model.shape, np.float32))
+    with pytest.raises(ValueError, match="layout must be 'hwc' or 'blender'"):
+        model.synthesize(points, layout="bgr")
+
+
+def test_point_names_follow_the_68_layout(model):
+    names = model.point_names
+    assert len(names) == 68 and names[48] == "mouth_corner_l" and names[8] == "chin"
+
+
 def test_synthesize_rejects_bad_arguments(model):
     points = model.neutral_points
     with pytest.raises(ValueError, match="points"):
