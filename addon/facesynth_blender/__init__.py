@@ -1,0 +1,39 @@
+"""FaceSynth for Blender: feature-point empties over an image plane drive a synthesized face that keeps its
+wrinkles. bpy glue only: every computation is the native module's (native/)."""
+
+bl_info = {
+    "name": "FaceSynth",
+    "author": "facesynth developers",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "3D Viewport > Sidebar > FaceSynth",
+    "description": "Facial expressions from a few example photos, wrinkles kept: empties drive a synthesized texture",
+    "doc_url": "",
+    "category": "Animation",
+}
+
+if "bpy" in locals():  # a reload (F3 > Reload Scripts) re-imports the modules in order
+    import importlib
+    for _module in (native, cache, rig, runtime, properties, operators, panels, handlers):  # noqa: F821
+        importlib.reload(_module)
+
+import bpy  # noqa: E402
+
+from . import cache, handlers, native, operators, panels, properties, rig, runtime  # noqa: E402,F401
+
+classes = properties.classes + operators.classes + panels.classes
+
+
+def register():
+    native.load()
+    for cls in classes:
+        bpy.utils.register_class(cls)
+    properties.register()
+    handlers.register()
+
+
+def unregister():
+    handlers.unregister()
+    properties.unregister()
+    for cls in reversed(classes):
+        bpy.utils.unregister_class(cls)

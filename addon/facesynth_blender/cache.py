@@ -1,0 +1,33 @@
+"""Where analysed models are kept: beside the .blend (`//facesynth_cache/`, a relative path, so the project
+folder moves as one), or in the system's temporary folder for an unsaved file. A model's file name carries a
+key of the folder's contents and the analysis options, so a changed photo, .pts or option analyses again and
+an unchanged set is reused."""
+import hashlib
+import pathlib
+import tempfile
+
+import bpy
+
+CACHE_FOLDER = "facesynth_cache"
+
+
+def folder_key(directory, options, version):
+    """SHA-256 (16 hex digits) of every file's name and bytes in `directory`, the options and the core's version."""
+    digest = hashlib.sha256(f"facesynth {version} {sorted(options.items())}".encode())
+    for path in sorted(pathlib.Path(directory).iterdir()):
+        if path.is_file():
+            digest.update(path.name.encode() + b"\0")
+            with open(path, "rb") as file:
+                for block in iter(lambda: file.read(1 << 20), b""):
+                    digest.update(block)
+    return digest.hexdigest()[:16]
+
+
+def model_path(directory, options, version):
+    """(absolute path of the cached model, the path to store in the scene: `//…` when the .blend is saved)."""
+    name = f"{pathlib.Path(directory).resolve().name or 'faces'}-{folder_key(directory, options, version)}.fsm"
+    if bpy.data.filepath:
+        relative = f"//{CACHE_FOLDER}/{name}"
+        return pathlib.Path(bpy.path.abspath(relative)), relative
+    absolute = pathlib.Path(tempfile.gettempdir()) / CACHE_FOLDER / name
+    return absolute, str(absolute)

@@ -1,0 +1,292 @@
+"""Operators (bpy.ops.facesynth.*). Each turns the native module's exceptions into an operator report naming
+the file and the problem, and is unavailable (poll() False) when the native module did not load."""
+import pathlib
+import threading
+
+import bpy
+from bpy.props import BoolProperty, IntProperty, StringProperty
+
+from . import cache, native, rig, runtime
+
+SAMPLE_FACES = pathlib.Path(__file__).parent / "sample_faces"
+
+
+class Cancelled(Exception):
+    pass
+
+
+class _Analysis:
+    """Setup's shared state with its worker thread (the module calls `progress` from there, GIL held)."""
+
+    def __init__(self):
+        self.fraction, self.stage = 0.0, "starting"
+        self.cancel = False
+        self.model = None
+        self.error = None
+
+    def progress(self, fraction, stage):
+        self.fraction, self.stage = fraction, stage
+        if self.cancel:
+            raise Cancelled("cancelled")
+
+
+progress_of_setup = None  # the running Set up's _Analysis, for the panel
+
+
+def _analysis_options(operator):
+    return {"grid": operator.grid, "regions": operator.regions or "auto"}
+
+
+def _native_ready(cls, context):
+    if native.core is None:
+        cls.poll_message_set(f"FaceSynth's native module did not load: {native.error}")
+        return False
+    return True
+
+
+def _rig_ready(cls, context):
+    if not _native_ready(cls, context):
+        return False
+    if not rig.has_rig(context.scene):
+        cls.poll_message_set("No FaceSynth rig in this scene: press Set up")
+        return False
+    problem = rig.problem(context.scene)
+    if problem:
+        cls.poll_message_set(problem)
+        return False
+    return True
+
+
+class FACESYNTH_OT_setup(bpy.types.Operator):
+    """Analyse a prototype folder (or reuse its cached model) and build the rig: image plane, feature point empties, camera"""
+    bl_idname = "facesynth.setup"
+    bl_label = "Set up"
+    bl_options = {"REGISTER", "UNDO"}
+
+    directory: StringProperty(name="Prototypes", subtype="DIR_PATH",
+                              description="Prototype folder (default: the panel's)")
+    use_sample: BoolProperty(name="Use sample face", default=False)
+    grid: IntProperty(name="Grid", default=64, min=4, max=256, description="Segmentation grid (cells per side)")
+    regions: IntProperty(name="Regions", default=0, min=0, description="Region count (0: automatic)")
+
+    @classmethod
+    def poll(cls, context):
+        return _native_ready(cls, context)
+
+    def _folder(self, context):
+        settings = context.scene.facesynth
+        if self.use_sample or (not self.directory and settings.use_sample):
+            if not SAMPLE_FACES.is_dir():
+                raise RuntimeError(f"{SAMPLE_FACES}: the sample face set is not installed with the add-on")
+            return SAMPLE_FACES
+        folder = bpy.path.abspath(self.directory or settings.directory)
+        if not folder:
+            raise RuntimeError("choose a prototype folder, or Use sample face")
+        folder = pathlib.Path(folder)
+        if not folder.is_dir():
+            raise RuntimeError(f"{folder}: no such folder")
+        return folder
+
+    def _start(self, context):
+        folder = self._folder(context)
+        path, stored = cache.model_path(folder, _analysis_options(self), native.core.__version__)
+        return folder, path, stored
+
+    def _finish(self, context, folder, path, stored, model):
+        rig.build(context, model, stored, folder)
+        runtime.forget(context.scene)
+        runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
+        if not bpy.app.background:
+            rig.frame_in_viewports(context)
+        self.report({"INFO"}, f"FaceSynth: {len(model.prototype_names)} prototypes, "
+                              f"{model.shape[1]}x{model.shape[0]}, {len(model.region_points)} regions")
+
+    def _analyse(self, folder, path, progress):
+        """The cached model when the folder and options are unchanged, else a new analysis (saved atomically)."""
+        if path.is_file():
+            try:
+                return native.core.Model.load(path)
+            except OSError as error:  # a damaged cache file: analyse again
+                print(f"FaceSynth: {error}; analysing again")
+        model = native.core.Model.analyze(folder, progress=progress, **_analysis_options(self))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        model.save(path)
+        return model
+
+    def execute(self, context):
+        """In place (scripts, background mode), printing progress."""
+        try:
+            folder, path, stored = self._start(context)
+            last = [None]
+
+            def progress(fraction, stage):
+                if stage != last[0]:
+                    last[0] = stage
+                    print(f"FaceSynth: analysing {folder.name}: {100 * fraction:3.0f}% {stage}", flush=True)
+
+            model = self._analyse(folder, path, progress)
+            self._finish(context, folder, path, stored, model)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        """In the UI: analysis in a worker thread (the module releases the GIL), progress in the panel and the
+        status bar, Esc cancels."""
+        if bpy.app.background:
+            return self.execute(context)
+        global progress_of_setup
+        try:
+            self._job = self._start(context)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        self._state = progress_of_setup = _Analysis()
+        folder, path, _ = self._job
+
+        def work():
+            try:
+                self._state.model = self._analyse(folder, path, self._state.progress)
+            except Exception as exception:
+                self._state.error = exception
+
+        self._thread = threading.Thread(target=work, name="facesynth-setup", daemon=True)
+        self._thread.start()
+        window_manager = context.window_manager
+        self._timer = window_manager.event_timer_add(0.1, window=context.window)
+        window_manager.progress_begin(0, 100)
+        window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _end(self, context):
+        global progress_of_setup
+        progress_of_setup = None
+        window_manager = context.window_manager
+        window_manager.event_timer_remove(self._timer)
+        window_manager.progress_end()
+        context.workspace.status_text_set(None)
+        for area in context.screen.areas:
+            area.tag_redraw()
+
+    def modal(self, context, event):
+        state = self._state
+        if event.type == "ESC" and event.value == "PRESS":
+            state.cancel = True
+        if event.type != "TIMER":
+            return {"RUNNING_MODAL"}
+        if self._thread.is_alive():
+            context.window_manager.progress_update(int(100 * state.fraction))
+            context.workspace.status_text_set(
+                f"FaceSynth: analysing {self._job[0].name}: {100 * state.fraction:.0f}% {state.stage} (Esc cancels)")
+            for area in context.screen.areas:
+                if area.type == "VIEW_3D":
+                    area.tag_redraw()
+            return {"RUNNING_MODAL"}
+        self._end(context)
+        if isinstance(state.error, Cancelled):
+            self.report({"WARNING"}, "FaceSynth: set up cancelled")
+            return {"CANCELLED"}
+        if state.error is not None:
+            self.report({"ERROR"}, str(state.error))
+            return {"CANCELLED"}
+        try:
+            self._finish(context, *self._job, state.model)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class FACESYNTH_OT_update(bpy.types.Operator):
+    """Synthesize the texture for the empties' current positions now"""
+    bl_idname = "facesynth.update"
+    bl_label = "Update"
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_ready(cls, context)
+
+    def execute(self, context):
+        try:
+            runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+def _pose(operator, context, points):
+    settings = context.scene.facesynth
+    frame = context.scene.frame_current if operator.keyframe else None
+    rig.set_points(settings, points, keyframe_frame=frame)
+    context.view_layer.update()  # live update synthesizes here
+    if not settings.live_update:
+        runtime.update(context.scene, context.evaluated_depsgraph_get())
+
+
+class FACESYNTH_OT_apply_pose(bpy.types.Operator):
+    """Move the feature points to a prototype's pose (and keyframe them)"""
+    bl_idname = "facesynth.apply_pose"
+    bl_label = "Apply Pose"
+    bl_options = {"REGISTER", "UNDO"}
+
+    prototype: StringProperty(name="Prototype", description="A prototype's name (its file stem)")
+    keyframe: BoolProperty(name="Keyframe", default=False, description="Insert location keys at the current frame")
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_ready(cls, context)
+
+    def execute(self, context):
+        try:
+            model = runtime.load_model(context.scene.facesynth)
+            names = model.prototype_names
+            if self.prototype not in names:
+                raise RuntimeError(f"no prototype '{self.prototype}' in the model (it has: {', '.join(names)})")
+            _pose(self, context, model.prototype_points[names.index(self.prototype)])
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class FACESYNTH_OT_reset(bpy.types.Operator):
+    """Move the feature points back to the neutral face (and keyframe them)"""
+    bl_idname = "facesynth.reset"
+    bl_label = "Reset to Neutral"
+    bl_options = {"REGISTER", "UNDO"}
+
+    keyframe: BoolProperty(name="Keyframe", default=False, description="Insert location keys at the current frame")
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_ready(cls, context)
+
+    def execute(self, context):
+        try:
+            _pose(self, context, runtime.load_model(context.scene.facesynth).neutral_points)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class FACESYNTH_OT_keyframe_points(bpy.types.Operator):
+    """Insert location keys for every feature point at the current frame"""
+    bl_idname = "facesynth.keyframe_points"
+    bl_label = "Keyframe Points"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_ready(cls, context)
+
+    def execute(self, context):
+        for obj in rig.point_empties(context.scene.facesynth):
+            obj.keyframe_insert("location", frame=context.scene.frame_current)
+        return {"FINISHED"}
+
+
+classes = (FACESYNTH_OT_setup, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
+           FACESYNTH_OT_keyframe_points)

@@ -1,0 +1,114 @@
+"""The FaceSynth tab of the 3D viewport's sidebar, and the add-on's preferences. When the native module did
+not load, both say why with an ERROR icon."""
+import bpy
+
+from . import native, operators, rig, runtime
+
+
+def _draw_native_error(layout):
+    box = layout.box()
+    box.alert = True
+    box.label(text="Native module not loaded", icon="ERROR")
+    column = box.column(align=True)
+    words, line = native.error.split(), ""
+    for word in words:  # wrap: a label is one line
+        if len(line) + len(word) > 48:
+            column.label(text=line)
+            line = ""
+        line = f"{line} {word}".strip()
+    if line:
+        column.label(text=line)
+
+
+class _FaceSynthPanel:
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "FaceSynth"
+
+
+class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
+    bl_label = "FaceSynth"
+
+    def draw(self, context):
+        layout = self.layout
+        if native.core is None:
+            _draw_native_error(layout)
+            return
+        settings = context.scene.facesynth
+        column = layout.column()
+        column.prop(settings, "use_sample")
+        row = column.row()
+        row.enabled = not settings.use_sample
+        row.prop(settings, "directory", text="")
+        state = operators.progress_of_setup
+        if state is not None:
+            column.progress(factor=state.fraction, type="BAR", text=f"{state.stage} (Esc cancels)") \
+                if hasattr(column, "progress") else column.label(text=f"{100 * state.fraction:.0f}% {state.stage}")
+        else:
+            column.operator("facesynth.setup", icon="IMPORT")
+        if not rig.has_rig(context.scene):
+            return
+        problem = rig.problem(context.scene) or runtime.message(context.scene)
+        if problem:
+            box = layout.box()
+            box.alert = True
+            box.label(text=problem, icon="ERROR")
+        column = layout.column()
+        column.prop(settings, "method")
+        column.prop(settings, "threshold")
+        row = column.row(align=True)
+        row.prop(settings, "live_update")
+        row.operator("facesynth.update", icon="FILE_REFRESH")
+        column.prop(settings, "show_regions")
+        row = column.row(align=True)
+        row.operator("facesynth.reset", icon="LOOP_BACK")
+        row.operator("facesynth.keyframe_points", text="", icon="KEY_HLT")
+
+
+class VIEW3D_PT_facesynth_poses(_FaceSynthPanel, bpy.types.Panel):
+    bl_label = "Poses"
+    bl_parent_id = "VIEW3D_PT_facesynth"
+
+    @classmethod
+    def poll(cls, context):
+        return native.core is not None and rig.has_rig(context.scene)
+
+    def draw(self, context):
+        settings = context.scene.facesynth
+        column = self.layout.column(align=True)
+        for pose in settings.poses:
+            row = column.row(align=True)
+            label = f"{pose.name} (neutral)" if pose.name == settings.neutral else pose.name
+            row.operator("facesynth.apply_pose", text=label).prototype = pose.name
+            keyed = row.operator("facesynth.apply_pose", text="", icon="KEY_HLT")
+            keyed.prototype, keyed.keyframe = pose.name, True
+
+
+class VIEW3D_PT_facesynth_advanced(_FaceSynthPanel, bpy.types.Panel):
+    bl_label = "Advanced"
+    bl_parent_id = "VIEW3D_PT_facesynth"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return native.core is not None and rig.has_rig(context.scene)
+
+    def draw(self, context):
+        settings = context.scene.facesynth
+        column = self.layout.column()
+        for name in ("candidate_weight", "selection_smoothing", "blended_levels", "restored_levels", "restore_limit"):
+            column.prop(settings, name)
+        column.prop(settings, "model_path", text="Model")
+
+
+class FaceSynthPreferences(bpy.types.AddonPreferences):
+    bl_idname = __package__
+
+    def draw(self, context):
+        if native.core is None:
+            _draw_native_error(self.layout)
+        else:
+            self.layout.label(text=f"Native module {native.core.__version__} loaded", icon="CHECKMARK")
+
+
+classes = (VIEW3D_PT_facesynth, VIEW3D_PT_facesynth_poses, VIEW3D_PT_facesynth_advanced, FaceSynthPreferences)

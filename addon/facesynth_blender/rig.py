@@ -1,0 +1,280 @@
+"""The rig in Blender's data: an image plane showing the synthesized image, one empty per feature point on
+its surface, and a camera framing it. Image coordinates (x right, y down, pixel centres at integers, as the
+native module takes them) map to the plane's local XY (y up); the plane is PLANE_HEIGHT tall."""
+import math
+
+import bpy
+import numpy as np
+from mathutils import Matrix, Vector
+
+PLANE_HEIGHT = 2.0
+COLLECTION = "FaceSynth"
+POINT_PROPERTY = "facesynth_point"  # an empty's point index
+EMPTY_SIZE = 0.012                   # of the plane's height: a dot over an eye corner, easy to pick
+
+
+def plane_size(width, height):
+    return PLANE_HEIGHT * width / height, PLANE_HEIGHT
+
+
+def image_to_local(points, width, height):
+    """(N, 2) image coordinates -> (N, 2) plane-local XY."""
+    plane_w, plane_h = plane_size(width, height)
+    local = np.empty((len(points), 2))
+    local[:, 0] = ((points[:, 0] + 0.5) / width - 0.5) * plane_w
+    local[:, 1] = (0.5 - (points[:, 1] + 0.5) / height) * plane_h
+    return local
+
+
+def local_to_image(local, width, height):
+    plane_w, plane_h = plane_size(width, height)
+    points = np.empty((len(local), 2))
+    points[:, 0] = (local[:, 0] / plane_w + 0.5) * width - 0.5
+    points[:, 1] = (0.5 - local[:, 1] / plane_h) * height - 0.5
+    return points
+
+
+def point_empties(settings):
+    """The rig's empties in point order (None where one is missing)."""
+    found = [None] * settings.point_count
+    if settings.points is not None:
+        for obj in settings.points.objects:
+            index = obj.get(POINT_PROPERTY)
+            if isinstance(index, int) and 0 <= index < settings.point_count:
+                found[index] = obj
+    return found
+
+
+def has_rig(scene):
+    return scene.facesynth.point_count > 0
+
+
+def problem(scene):
+    """Why the scene's rig cannot synthesize (a message for the panel), or None."""
+    settings = scene.facesynth
+    if not has_rig(scene):
+        return None
+    if settings.plane is None or scene.objects.get(settings.plane.name) != settings.plane:
+        return "The image plane was deleted: undo, or press Set up again"
+    if settings.image is None:
+        return "The synthesized image was deleted: press Set up again"
+    missing = [i for i, obj in enumerate(point_empties(settings))
+               if obj is None or scene.objects.get(obj.name) != obj]
+    if missing:
+        shown = ", ".join(str(i) for i in missing[:6]) + (" ..." if len(missing) > 6 else "")
+        return f"{len(missing)} feature point empties are missing (points {shown}): undo, or press Set up again"
+    return None
+
+
+def read_points(scene, depsgraph=None):
+    """The empties' positions as (N, 2) image coordinates. With a depsgraph, its evaluated objects (during a
+    render the animated positions live there, not on the original objects)."""
+    settings = scene.facesynth
+
+    def evaluated(obj):
+        return obj.evaluated_get(depsgraph) if depsgraph is not None else obj
+
+    to_plane = evaluated(settings.plane).matrix_world.inverted()
+    local = np.array([(to_plane @ evaluated(obj).matrix_world.translation)[:2]
+                      for obj in point_empties(settings)], dtype=np.float64)
+    return local_to_image(local, settings.width, settings.height)
+
+
+def set_points(settings, points, keyframe_frame=None):
+    """Moves the empties to (N, 2) image coordinates (in the plane's space); keyframes them when asked."""
+    local = image_to_local(np.asarray(points, dtype=np.float64), settings.width, settings.height)
+    for obj, (x, y) in zip(point_empties(settings), local):
+        obj.matrix_parent_inverse = Matrix.Identity(4)
+        obj.location = (x, y, 0.0)
+        if keyframe_frame is not None:
+            obj.keyframe_insert("location", frame=keyframe_frame)
+
+
+def _material(name, image):
+    """Image texture -> Emission: the plane shows the pixels as they are, unlit, in every engine."""
+    material = bpy.data.materials.new(name)
+    material.use_nodes = True
+    nodes, links = material.node_tree.nodes, material.node_tree.links
+    nodes.clear()
+    texture = nodes.new("ShaderNodeTexImage")
+    texture.name = "FaceSynth Image"
+    texture.image = image
+    texture.interpolation = "Linear"
+    texture.extension = "EXTEND"
+    texture.location = (-600, 0)
+    regions = nodes.new("ShaderNodeTexImage")
+    regions.name = "FaceSynth Regions"
+    regions.interpolation = "Closest"
+    regions.extension = "EXTEND"
+    regions.location = (-600, -300)
+    overlay = nodes.new("ShaderNodeMath")
+    overlay.name = "FaceSynth Overlay"
+    overlay.operation = "MULTIPLY"
+    overlay.inputs[1].default_value = 0.0
+    overlay.location = (-350, -250)
+    mix = nodes.new("ShaderNodeMixRGB")
+    mix.location = (-150, 0)
+    emission = nodes.new("ShaderNodeEmission")
+    emission.location = (50, 0)
+    output = nodes.new("ShaderNodeOutputMaterial")
+    output.location = (250, 0)
+    links.new(texture.outputs["Color"], mix.inputs[1])
+    links.new(regions.outputs["Color"], mix.inputs[2])
+    links.new(regions.outputs["Alpha"], overlay.inputs[0])
+    links.new(overlay.outputs[0], mix.inputs["Fac"])
+    links.new(mix.outputs[0], emission.inputs["Color"])
+    links.new(emission.outputs[0], output.inputs["Surface"])
+    nodes.active = texture  # Solid mode's Texture colour shows the active image node
+    return material
+
+
+def region_pixels(labels):
+    """(H, W) region labels -> RGBA in Blender's layout: one colour per region, alpha 0.5 on the face, 0 off it."""
+    count = int(labels.max()) + 1
+    golden = (np.arange(max(count, 1)) * 0.618034) % 1.0  # well-spread hues
+    hue = golden[:, None] * 6.0
+    palette = np.clip(np.abs(((hue + np.array([0.0, 4.0, 2.0])) % 6.0) - 3.0) - 1.0, 0, 1) ** 2.2
+    flipped = labels[::-1]
+    rgba = np.zeros(flipped.shape + (4,), np.float32)
+    inside = flipped >= 0
+    rgba[inside, :3] = palette[flipped[inside]]
+    rgba[inside, 3] = 0.5
+    return rgba
+
+
+def set_regions_overlay(settings, visible):
+    material = settings.plane.active_material if settings.plane is not None else None
+    node = material.node_tree.nodes.get("FaceSynth Overlay") if material and material.node_tree else None
+    if node is not None:
+        node.inputs[1].default_value = 1.0 if visible else 0.0
+
+
+def remove(scene):
+    """Deletes the scene's rig (before a new Set up replaces it)."""
+    settings = scene.facesynth
+    for obj in [settings.camera, settings.plane] + list(settings.points.objects if settings.points else []):
+        if obj is not None:
+            bpy.data.objects.remove(obj)
+    for collection in (settings.points, settings.collection):
+        if collection is not None:
+            bpy.data.collections.remove(collection)
+    settings.point_count = 0
+
+
+def build(context, model, stored_model_path, directory):
+    """Creates the rig for `model` in the context's scene, at the 3D cursor, standing upright facing the front
+    view (-Y), and points the scene's settings at it."""
+    scene = context.scene
+    settings = scene.facesynth
+    if has_rig(scene):
+        remove(scene)
+    height, width, _ = model.shape
+    plane_w, plane_h = plane_size(width, height)
+
+    collection = bpy.data.collections.new(COLLECTION)
+    scene.collection.children.link(collection)
+    points_collection = bpy.data.collections.new("FaceSynth Points")
+    collection.children.link(points_collection)
+
+    image = bpy.data.images.new("FaceSynth Image", width, height, alpha=True, float_buffer=True)
+    regions_image = bpy.data.images.new("FaceSynth Regions", width, height, alpha=True, float_buffer=True)
+    regions_image.pixels.foreach_set(region_pixels(model.regions()).ravel())
+    regions_image.pack()  # a picture of the model, kept in the .blend
+
+    mesh = bpy.data.meshes.new("FaceSynth Plane")
+    half_w, half_h = plane_w / 2, plane_h / 2
+    mesh.from_pydata([(-half_w, -half_h, 0), (half_w, -half_h, 0), (half_w, half_h, 0), (-half_w, half_h, 0)],
+                     [], [(0, 1, 2, 3)])
+    uv = mesh.uv_layers.new(name="UVMap")
+    for loop, corner in zip(uv.data, [(0, 0), (1, 0), (1, 1), (0, 1)]):
+        loop.uv = corner
+    material = _material("FaceSynth", image)
+    material.node_tree.nodes["FaceSynth Regions"].image = regions_image
+    mesh.materials.append(material)
+    plane = bpy.data.objects.new("FaceSynth Plane", mesh)
+    plane.matrix_world = Matrix.Translation(scene.cursor.location) @ Matrix.Rotation(math.pi / 2, 4, "X")
+    collection.objects.link(plane)
+
+    names = model.point_names
+    empty_size = EMPTY_SIZE * plane_h
+    empties = []
+    for index, name in enumerate(names):
+        empty = bpy.data.objects.new(f"FP.{index:02d}.{name}", None)
+        empty.empty_display_type = "SPHERE"
+        empty.empty_display_size = empty_size
+        empty.show_in_front = True
+        empty[POINT_PROPERTY] = index
+        empty.parent = plane
+        empty.lock_location = (False, False, True)  # stays on the plane's surface
+        points_collection.objects.link(empty)
+        empties.append(empty)
+
+    camera_data = bpy.data.cameras.new("FaceSynth Camera")
+    camera_data.type = "ORTHO"
+    camera_data.ortho_scale = max(plane_w, plane_h)
+    camera_data.sensor_fit = "AUTO"
+    camera_data.clip_start, camera_data.clip_end = 0.01, 100.0
+    camera = bpy.data.objects.new("FaceSynth Camera", camera_data)
+    camera.parent = plane
+    camera.location = (0.0, 0.0, 4.0 * plane_h)  # looks down the plane's -Z, at its front face
+    collection.objects.link(camera)
+    if scene.camera is None:
+        scene.camera = camera
+        scene.render.resolution_x, scene.render.resolution_y = width, height
+        scene.render.resolution_percentage = 100
+    # Photos render true through the Standard view transform (Filmic would tone-map them).
+    scene.view_settings.view_transform = "Standard"
+    scene.view_settings.look = "None"
+    scene.view_settings.exposure = 0.0
+    scene.view_settings.gamma = 1.0
+
+    settings.collection = collection
+    settings.points = points_collection
+    settings.plane = plane
+    settings.image = image
+    settings.regions_image = regions_image
+    settings.camera = camera
+    settings.model_path = stored_model_path
+    settings.directory = str(directory)
+    settings.width, settings.height = width, height
+    settings.poses.clear()
+    for name in model.prototype_names:
+        settings.poses.add().name = name
+    settings.neutral = model.neutral
+    settings.point_count = len(names)
+    set_points(settings, model.neutral_points)
+    set_regions_overlay(settings, settings.show_regions)
+    return plane, empties
+
+
+def frame_in_viewports(context):
+    """In the UI: each 3D viewport shows the new rig from the front, framed as View Selected does, with the
+    texture visible (Solid, flat light, texture colour), no parent lines, and the sidebar on the FaceSynth tab."""
+    settings = context.scene.facesynth
+    for obj in context.view_layer.objects:
+        obj.select_set(False)
+    for obj in [settings.plane] + [e for e in point_empties(settings) if e is not None]:
+        obj.select_set(True)
+    context.view_layer.objects.active = settings.plane
+    for window in context.window_manager.windows:
+        for area in window.screen.areas:
+            if area.type != "VIEW_3D":
+                continue
+            space = area.spaces.active
+            space.shading.type = "SOLID"
+            space.shading.light = "FLAT"
+            space.shading.color_type = "TEXTURE"
+            space.overlay.show_relationship_lines = False
+            space.show_region_ui = True
+            region = next((r for r in area.regions if r.type == "WINDOW"), None)
+            sidebar = next((r for r in area.regions if r.type == "UI"), None)
+            if sidebar is not None and hasattr(sidebar, "active_panel_category"):
+                try:
+                    sidebar.active_panel_category = "FaceSynth"
+                except (TypeError, AttributeError):
+                    pass
+            if region is None:
+                continue
+            with context.temp_override(window=window, area=area, region=region):
+                bpy.ops.view3d.view_axis(type="FRONT")
+                bpy.ops.view3d.view_selected()

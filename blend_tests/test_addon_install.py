@@ -1,0 +1,36 @@
+"""The add-on zip installs into a clean profile, enables, disables and enables again without an error; its
+operators, panels, settings and handlers come and go with it."""
+import pathlib
+import sys
+
+import addon_utils
+import bpy
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from blend_support import ADDON, check, enable_addon, install_addon  # noqa: E402
+
+module = install_addon()
+check(module.native.core is not None, f"native module did not load: {module.native.error}")
+check(module.native.error == "", "a loaded module reports an error")
+installed = pathlib.Path(module.__file__).parent
+check((installed / "sample_faces" / "LICENSE.txt").is_file(), "sample face licence not in the zip")
+check(len(list((installed / "sample_faces").glob("franck_*.pts"))) == 11, "sample faces' .pts not in the zip")
+check((installed / "blender_manifest.toml").is_file(), "blender_manifest.toml not in the zip (Blender 4.2+)")
+
+
+def registered():
+    return (hasattr(bpy.types.Scene, "facesynth"), hasattr(bpy.ops.facesynth, "setup") and
+            "FACESYNTH_OT_setup" in dir(bpy.types), hasattr(bpy.types, "VIEW3D_PT_facesynth"),
+            sum(f.__name__ == "on_depsgraph_update" for f in bpy.app.handlers.depsgraph_update_post))
+
+
+check(registered() == (True, True, True, 1), f"after enable: {registered()}")
+check(bpy.ops.facesynth.setup.poll(), "Set up unavailable with the native module loaded")
+check(not bpy.ops.facesynth.update.poll(), "Update available without a rig")
+
+addon_utils.disable(ADDON, default_set=True)
+check(registered() == (False, False, False, 0), f"after disable: {registered()}")
+module = enable_addon()
+check(registered() == (True, True, True, 1), f"after enabling again: {registered()}")
+check(module.native.core is not None, "native module lost after enabling again")
+print("add-on installs, enables, disables and enables again")
