@@ -8,7 +8,7 @@ from bpy.props import BoolProperty, IntProperty, StringProperty
 
 from . import cache, native, rig, runtime
 
-SAMPLE_FACES = pathlib.Path(__file__).parent / "sample_faces"
+SAMPLE_FACES = rig.SAMPLE_FACES
 
 
 class Cancelled(Exception):

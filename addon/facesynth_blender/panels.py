@@ -42,8 +42,8 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
         row.prop(settings, "directory", text="")
         state = operators.progress_of_setup
         if state is not None:
-            column.progress(factor=state.fraction, type="BAR", text=f"{state.stage} (Esc cancels)") \
-                if hasattr(column, "progress") else column.label(text=f"{100 * state.fraction:.0f}% {state.stage}")
+            column.label(text=f"Analysing: {100 * state.fraction:.0f}% {state.stage}", icon="TIME")
+            column.label(text="Esc cancels")
         else:
             column.operator("facesynth.setup", icon="IMPORT")
         if not rig.has_rig(context.scene):
@@ -54,7 +54,7 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
             box.alert = True
             box.label(text=problem, icon="ERROR")
         column = layout.column()
-        column.prop(settings, "method")
+        column.row().prop(settings, "method", expand=True)
         column.prop(settings, "threshold")
         row = column.row(align=True)
         row.prop(settings, "live_update")

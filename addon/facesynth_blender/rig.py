@@ -2,6 +2,7 @@
 its surface, and a camera framing it. Image coordinates (x right, y down, pixel centres at integers, as the
 native module takes them) map to the plane's local XY (y up); the plane is PLANE_HEIGHT tall."""
 import math
+import pathlib
 
 import bpy
 import numpy as np
@@ -10,6 +11,7 @@ from mathutils import Matrix, Vector
 PLANE_HEIGHT = 2.0
 COLLECTION = "FaceSynth"
 POINT_PROPERTY = "facesynth_point"  # an empty's point index
+SAMPLE_FACES = pathlib.Path(__file__).parent / "sample_faces"  # bundled by scripts/package-addon
 EMPTY_SIZE = 0.012                   # of the plane's height: a dot over an eye corner, easy to pick
 
 
@@ -218,6 +220,7 @@ def build(context, model, stored_model_path, directory):
     camera.parent = plane
     camera.location = (0.0, 0.0, 4.0 * plane_h)  # looks down the plane's -Z, at its front face
     collection.objects.link(camera)
+    camera.hide_set(True)  # seen head-on its frame lines would cross the face; it renders all the same
     if scene.camera is None:
         scene.camera = camera
         scene.render.resolution_x, scene.render.resolution_y = width, height
@@ -235,7 +238,10 @@ def build(context, model, stored_model_path, directory):
     settings.regions_image = regions_image
     settings.camera = camera
     settings.model_path = stored_model_path
-    settings.directory = str(directory)
+    sample = pathlib.Path(directory).resolve() == SAMPLE_FACES.resolve()
+    settings.use_sample = sample
+    if not sample:
+        settings.directory = str(directory)
     settings.width, settings.height = width, height
     settings.poses.clear()
     for name in model.prototype_names:
@@ -253,9 +259,18 @@ def frame_in_viewports(context):
     settings = context.scene.facesynth
     for obj in context.view_layer.objects:
         obj.select_set(False)
-    for obj in [settings.plane] + [e for e in point_empties(settings) if e is not None]:
-        obj.select_set(True)
+    settings.plane.select_set(True)
     context.view_layer.objects.active = settings.plane
+    smooth_view = context.preferences.view.smooth_view
+    context.preferences.view.smooth_view = 0  # framed at once, not animated over the next redraws
+    try:
+        _frame(context)
+    finally:
+        context.preferences.view.smooth_view = smooth_view
+    settings.plane.select_set(False)  # a selected plane draws an orange outline over the photo's edge
+
+
+def _frame(context):
     for window in context.window_manager.windows:
         for area in window.screen.areas:
             if area.type != "VIEW_3D":

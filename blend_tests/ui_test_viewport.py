@@ -1,0 +1,123 @@
+"""In Blender's real UI (under Xvfb): Set up the sample face through the panel's path (invoke: a worker thread
+with progress, the UI running meanwhile), then look at the window: the viewport shows the textured plane
+with its empties and the FaceSynth panel, and moving an empty changes what the viewport shows (3.4 needs
+image.update_tag() for that), not only the image's pixels. Screenshots go to FACESYNTH_SCREENSHOTS (or the
+test's folder)."""
+import os
+import pathlib
+import sys
+import traceback
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from blend_support import check, empty_scene, install_addon, read_png  # noqa: E402
+
+shots = pathlib.Path(os.environ.get("FACESYNTH_SCREENSHOTS") or os.environ["FACESYNTH_TEST_DIR"])
+shots.mkdir(parents=True, exist_ok=True)
+addon = install_addon()
+empty_scene()
+state = {"step": "setup", "waited": 0.0, "drawn": 0}
+
+# Count the panel's draws (and let any error in them fail the test): proof the panel is on screen.
+panel_draw = bpy.types.VIEW3D_PT_facesynth.draw
+
+
+def counted_draw(self, context):
+    state["drawn"] += 1
+    panel_draw(self, context)
+
+
+bpy.types.VIEW3D_PT_facesynth.draw = counted_draw
+
+
+def view3d():
+    window = bpy.context.window_manager.windows[0]
+    area = max((a for a in window.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
+    return window, area, next(r for r in area.regions if r.type == "WINDOW")
+
+
+def screenshot(name):
+    window, area, region = view3d()
+    path = shots / f"{name}.png"
+    with bpy.context.temp_override(window=window, area=area, region=region):
+        bpy.ops.screen.screenshot(filepath=str(path))
+    return read_png(path)
+
+
+def crop(shot, area):
+    """The 3D viewport area of a full-window screenshot (Blender's y runs bottom to top)."""
+    height = shot.shape[0]
+    return shot[height - area.y - area.height:height - area.y, area.x:area.x + area.width]
+
+
+def finish(code):
+    if code:
+        print("UI TEST FAILED")
+    os._exit(code)  # --python-exit-code does not see a failure raised inside a timer
+
+
+def step():
+    try:
+        return run_step()
+    except Exception:
+        traceback.print_exc()
+        finish(1)
+
+
+def run_step():
+    settings = bpy.context.scene.facesynth
+    window, area, region = view3d()
+    if state["step"] == "setup":
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            result = bpy.ops.facesynth.setup("INVOKE_DEFAULT", use_sample=True)
+        check(result == {"RUNNING_MODAL"}, f"Set up did not run as a modal operator: {result}")
+        state["step"] = "analysing"
+        return 0.2
+    if state["step"] == "analysing":
+        if addon.operators.progress_of_setup is not None:
+            state["saw_progress"] = True
+        if settings.point_count == 0 or addon.operators.progress_of_setup is not None:
+            state["waited"] += 0.2
+            check(state["waited"] < 300, "Set up did not finish in 5 minutes")
+            return 0.2
+        check(state.get("saw_progress"), "no progress was shown while analysing")
+        state["step"] = "tab"
+        return 1.5
+    if state["step"] == "tab":
+        # Blender 3.4 has no API for the sidebar's tab (4.x: Region.active_panel_category, which Set up uses):
+        # the test turns to the FaceSynth tab as a user would, with Ctrl+Wheel over the sidebar.
+        sidebar = next(r for r in area.regions if r.type == "UI")
+        state["drawn"] = 0
+        for _ in range(3):  # Item -> Tool -> View -> FaceSynth
+            window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=sidebar.x + sidebar.width // 2,
+                                  y=sidebar.y + sidebar.height // 2, ctrl=True)
+        state["step"] = "look"
+        return 1.5
+    if state["step"] == "look":
+        check(state["drawn"] > 0, "the FaceSynth panel was not drawn")
+        space = area.spaces.active
+        check(space.shading.type == "SOLID" and space.shading.color_type == "TEXTURE", "texture not shown")
+        check(space.show_region_ui and not space.overlay.show_relationship_lines, "sidebar closed / parent lines")
+        first = screenshot("viewport")
+        state["first"] = crop(first, area)
+        check(state["first"].std() > 0.05, "the viewport screenshot is blank")
+        empties = addon.rig.point_empties(settings)
+        step_size = settings.plane.dimensions.y / settings.height
+        empties[48].location.x -= 40 * step_size  # a wide smile
+        empties[54].location.x += 40 * step_size
+        bpy.context.view_layer.update()
+        state["step"] = "moved"
+        return 1.5
+    if state["step"] == "moved":
+        second = crop(screenshot("viewport_moved"), area)
+        change = np.abs(second - state["first"]).mean(axis=2)
+        changed = (change > 0.02).mean()
+        print(f"moving two empties changed {100 * changed:.2f} % of the viewport's pixels")
+        check(changed > 0.002, "the viewport did not change when empties moved")
+        finish(0)
+    return None
+
+
+bpy.app.timers.register(step, first_interval=2.0)
