@@ -313,6 +313,17 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
            "gives (H, W, 4) as a Blender image's pixels: rows bottom to top, RGB (grey repeated), alpha 1, and\n"
            "scene-linear (8/16-bit photos sRGB-decoded; float prototypes unchanged), ready for foreach_set.\n"
            "Releases the GIL; safe to call from several threads on one model.")
+      .def("warp_positions", [](const PyModel& m, const DoubleArray& points, const DoubleArray& positions) {
+            const Points p = points_from(points, "points"), x = points_from(positions, "positions");
+            Points moved;
+            {
+              py::gil_scoped_release release;
+              moved = post_warp_positions(m.get(), p, x);
+            }
+            return to_array(moved);
+          }, py::arg("points"), py::arg("positions"),
+           "Where the post-warp to `points` moves `positions` ((M, 2), the neutral's image coordinates): the\n"
+           "forward map, for a mesh deformed in place of the pixel post-warp (synthesize(post_warp=False)).")
       .def("weights", &PyModel::weights, py::arg("points"),
            "Region blend weights for `points`: float64 (regions, prototypes), each row on the simplex.")
       .def("regions", &PyModel::regions, "Region label of every pixel, int32 (H, W); -1 outside the face.")

@@ -85,6 +85,12 @@ BandedWarpMap alignment_warp_bands(const Points& points, const Points& neutral_p
   return BandedWarpMap(pairs.target, pairs.source, size, pairs.options);
 }
 
+Points alignment_forward_positions(const Points& points, const Points& neutral_points, cv::Size size,
+                                   const AlignmentOptions& options, const Points& positions) {
+  const WarpPairs pairs = warp_pairs(points, neutral_points, size, options);
+  return warp_positions(pairs.source, pairs.target, positions, pairs.options);
+}
+
 cv::Mat motion_field(const AlignmentWarp& warp) {
   cv::Mat motion(warp.map.size(), CV_32FC2);
   const Similarity& pose = warp.head_pose;

@@ -643,4 +643,11 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   merge_luma_chroma(work.warped_luma, work.warped_chroma, out);
 }
 
+Points post_warp_positions(const Model& model, const Points& points, const Points& positions) {
+  if (points.rows() != model.point_count() || points.cols() != 2)
+    throw InvalidArgument("post_warp_positions: points must be " + std::to_string(model.point_count()) + " by 2");
+  check_finite(points, "post-warp points");
+  return alignment_forward_positions(model.neutral_points, points, model.image_size, model.options.alignment, positions);
+}
+
 }  // namespace facesynth

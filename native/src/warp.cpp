@@ -323,6 +323,22 @@ Points ThinPlateSpline::operator()(const Points& x) const {
   return values;
 }
 
+Points warp_positions(const Points& source_points, const Points& target_points, const Points& positions,
+                      const WarpOptions& options) {
+  if (positions.cols() != 2) throw InvalidArgument("warp_positions: positions must be M by 2");
+  check_finite(positions, "warp positions");
+  Points source = source_points, target = target_points;
+  if (options.merge_distance > 0)
+    merge_close_points(source_points, target_points, options.merge_distance, options.merge_stretch, source, target);
+  const ThinPlateSpline spline(source, target, options.regularization);
+  Points moved(positions.rows(), 2);
+  cv::parallel_for_(cv::Range(0, int(positions.rows())), [&](const cv::Range& rows) {
+    for (int i = rows.start; i < rows.end; ++i)
+      moved.row(i) = spline(Eigen::Vector2d(positions(i, 0), positions(i, 1))).transpose();
+  });
+  return moved;
+}
+
 namespace {
 
 // Separable Keys cubic convolution (a = -1/2: exact for quadratics, C1) of the node grid, which has `ring`

@@ -130,6 +130,36 @@ TEST(WarpMap, CoarseGridMatchesDirectEvaluationOnRealFaceMotion) {
   EXPECT_LT(worst, 0.1);  // pixels, over the whole frame including its border
 }
 
+TEST(WarpPositions, HitsTheTargetPointsAndRoundTripsWarpMapBetweenThem) {
+  // A smooth random warp: forward positions land on the target points, and reading the backward map at a
+  // forward-moved position comes back near where it started (not exactly: a TPS's inverse is not a TPS).
+  const cv::Size size(320, 240);
+  const Points source = scattered_points(20, size, 3);
+  Points target = source;
+  for (Eigen::Index i = 0; i < target.rows(); ++i)
+    target.row(i) += Eigen::RowVector2d(4.0 * std::sin(0.05 * source(i, 1)), 3.0 * std::cos(0.04 * source(i, 0)));
+  const WarpOptions options;
+  EXPECT_LT((warp_positions(source, target, source, options) - target).cwiseAbs().maxCoeff(), 1e-6);
+  cv::Mat map;
+  warp_map(target, source, size, options, map);
+  Points grid(0, 2);
+  for (int y = 40; y < 200; y += 20)
+    for (int x = 40; x < 280; x += 20) {
+      grid.conservativeResize(grid.rows() + 1, 2);
+      grid.row(grid.rows() - 1) << x, y;
+    }
+  const Points moved = warp_positions(source, target, grid, options);
+  double worst = 0;
+  for (Eigen::Index i = 0; i < grid.rows(); ++i) {
+    const cv::Vec2f back = map.at<cv::Vec2f>(int(std::lround(moved(i, 1))), int(std::lround(moved(i, 0))));
+    worst = std::max(worst, std::hypot(back[0] - grid(i, 0), back[1] - grid(i, 1)));
+  }
+  EXPECT_LT(worst, 1.5);  // rounding to the map's pixel (0.7 px) plus the small warp's round trip
+  Points bad = grid;
+  bad(0, 0) = std::nan("");
+  EXPECT_THROW(warp_positions(source, target, bad, options), InvalidArgument);
+}
+
 TEST(WarpMap, CoarseGridMatchesDirectEvaluationOnSmoothRandomWarps) {
   const cv::Size size(640, 480);
   const Points target = scattered_points(30, size, 8);

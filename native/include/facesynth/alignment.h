@@ -57,6 +57,14 @@ void alignment_warp(const Points& points, const Points& neutral_points, cv::Size
 BandedWarpMap alignment_warp_bands(const Points& points, const Points& neutral_points, cv::Size neutral_size,
                                    const AlignmentOptions& options);
 
+// The forward map of alignment_warp (warp_positions): where positions of the prototype image (`points`'
+// frame) land in the neutral's frame. Synthesis's post-warp is alignment_warp_bands(neutral_points, target,
+// ...), so alignment_forward_positions(neutral_points, target, ...) moves neutral-frame positions to the
+// target's: a mesh deformed by it shows a texture in the neutral geometry where the post-warp would put it.
+// positions: M by 2 in, M by 2 out.
+Points alignment_forward_positions(const Points& points, const Points& neutral_points, cv::Size neutral_size,
+                                   const AlignmentOptions& options, const Points& positions);
+
 // The motion field of an alignment warp: H by W, CV_32FC2, head_pose(map(x)) - x.
 cv::Mat motion_field(const AlignmentWarp& warp);
 

@@ -130,4 +130,10 @@ class Synthesizer {
                                                   // of the prototypes' luminance (levels only)
 };
 
+// Where the post-warp to `points` (N by 2, as synthesize takes them) moves positions of the neutral's frame
+// (M by 2 in, M by 2 out): alignment_forward_positions with the post-warp's pairs. A renderer that shows
+// synthesize's post_warp = false texture on a mesh whose vertices it moves there puts the features where the
+// post-warp would, resampling the pixels once instead of twice.
+Points post_warp_positions(const Model& model, const Points& points, const Points& positions);
+
 }  // namespace facesynth

@@ -98,6 +98,15 @@ class BandedWarpMap {
   std::vector<std::array<double, 4>> offset_weights_;  // cubic weights by offset within a cell
 };
 
+// The forward counterpart of warp_map, for a renderer that moves a mesh's vertices instead of resampling
+// pixels: where `positions` of the source image land in the target, under the TPS from the source points to
+// the target points (pairs closer than options.merge_distance merged first, as warp_map does; no fold guard,
+// and no grid: each position is evaluated exactly). It is not the inverse of warp_map's spline (the inverse
+// of a TPS is not a TPS), so the two agree exactly at the points and differ between them by the spline's
+// round-trip error. source_points, target_points: N by 2; positions: M by 2 in, M by 2 out. Rows in parallel.
+Points warp_positions(const Points& source_points, const Points& target_points, const Points& positions,
+                      const WarpOptions& options);
+
 // Resamples `source` (H' by W' by C, CV_32F) through `map` (H by W, CV_32FC2) into `target` (H by W by C) with
 // Lanczos-4 (8 by 8 taps): bilinear keeps only about half of a face's high-frequency energy over a warp and
 // back, and detail is what facesynth exists to keep. facesynth's own implementation: the kernel tabulated at

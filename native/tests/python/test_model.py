@@ -119,6 +119,19 @@ def test_blender_layout_is_the_frame_flipped_linear_rgba(model):
         model.synthesize(points, layout="bgr")
 
 
+def test_warp_positions_move_the_neutral_points_onto_the_targets(model):
+    target = model.prototype_points[2]
+    moved = model.warp_positions(target, model.neutral_points)
+    assert moved.shape == (68, 2)
+    error = np.linalg.norm(moved - target, axis=1)
+    # Close pairs that open (inner lips) are merged, as the post-warp merges them: they land at their mean.
+    assert np.median(error) < 1e-6 and error.max() < 6
+    assert np.allclose(model.warp_positions(model.neutral_points, model.neutral_points), model.neutral_points,
+                       atol=1e-6)
+    with pytest.raises(ValueError, match="68 by 2"):
+        model.warp_positions(target[:5], model.neutral_points)
+
+
 def test_point_names_follow_the_68_layout(model):
     names = model.point_names
     assert len(names) == 68 and names[48] == "mouth_corner_l" and names[8] == "chin"
