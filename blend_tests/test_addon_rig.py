@@ -75,6 +75,30 @@ check(np.abs(blend - moved).max() > 0.01, "the method switch did not re-synthesi
 settings.method = "MULTILAYER"
 check(np.array_equal(image_pixels(settings.image), moved), "multi-layer frame not reproduced")
 
+# The mesh post-warp: the texture in the neutral's geometry on a plane bent by the warp's forward map; back
+# to the pixel post-warp, the plane is flat again and the frame the same as before.
+def plane_vertices():
+    mesh = settings.plane.data
+    co = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3)
+
+
+flat = plane_vertices()
+points = addon.rig.read_points(scene, bpy.context.evaluated_depsgraph_get())
+settings.warp = "MESH"
+texture = model.synthesize(points, post_warp=False, layout="blender")[::-1]
+check(np.abs(image_pixels(settings.image) - texture).max() < 1e-6, "MESH mode does not show the neutral-geometry texture")
+expected_vertices = addon.rig.image_to_local(model.warp_positions(points, addon.rig.rest_positions(settings)),
+                                              width, height)
+bent = plane_vertices()
+check(np.abs(bent[:, :2] - expected_vertices).max() < 1e-5 and np.abs(bent[:, 2]).max() == 0,
+      "the bent plane is not the forward map of its rest grid")
+check(np.abs(bent - flat).max() > 1e-3, "the plane did not bend")
+settings.warp = "PIXELS"
+check(np.array_equal(plane_vertices(), flat), "the plane is not flat again in PIXELS mode")
+check(np.array_equal(image_pixels(settings.image), moved), "PIXELS frame not reproduced after MESH mode")
+
 # Live update off: moving does nothing until Update.
 settings.live_update = False
 empties[48].location.x += 25 * (settings.plane.dimensions.y / height)

@@ -77,13 +77,18 @@ for size in sizes:
             times.append(time.perf_counter())
         return times
 
-    move_times = []
-    for i in range(moves):  # a drag: the mouth corner moves a few pixels each event
-        empties[48].location.x = base[48][0] - step * (3 + 2 * (i % 10))
-        empties[54].location.x = base[54][0] + step * (3 + 2 * (i % 7))
-        begin = time.perf_counter()
-        bpy.context.view_layer.update()
-        move_times.append(time.perf_counter() - begin)
+    move_medians = {}
+    for mode in ("PIXELS", "MESH"):
+        settings.warp = mode
+        move_times = []
+        for i in range(moves):  # a drag: the mouth corners move a few pixels each event
+            empties[48].location.x = base[48][0] - step * (3 + 2 * (i % 10))
+            empties[54].location.x = base[54][0] + step * (3 + 2 * (i % 7))
+            begin = time.perf_counter()
+            bpy.context.view_layer.update()
+            move_times.append(time.perf_counter() - begin)
+        move_medians[mode] = 1e3 * statistics.median(move_times)
+    settings.warp = "PIXELS"
     points = addon.rig.read_points(scene)
     out = np.empty((size, size, 4), np.float32)
     hwc = np.empty((size, size, 3), np.float32)
@@ -100,12 +105,17 @@ for size in sizes:
     synth_hwc = median_of(lambda: model.synthesize(points, out=hwc))
     no_warp = median_of(lambda: model.synthesize(points, out=out, layout="blender", post_warp=False))
     copy = median_of(lambda: (settings.image.pixels.foreach_set(out.ravel()), settings.image.update()))
-    results.append((size, 1e3 * statistics.median(move_times), synth, synth_hwc, no_warp, copy, setup_seconds))
-    print(f"{size}²: move -> image median {results[-1][1]:.1f} ms", flush=True)
+    rest = addon.rig.rest_positions(settings)
+    vertices = median_of(lambda: model.warp_positions(points, rest))
+    results.append((size, move_medians["PIXELS"], move_medians["MESH"], synth, synth_hwc, no_warp, vertices, copy,
+                    setup_seconds, len(rest)))
+    print(f"{size}²: move -> image median {move_medians['PIXELS']:.1f} ms (pixels), "
+          f"{move_medians['MESH']:.1f} ms (mesh)", flush=True)
 
-print("\n| size | move -> image (median) | synthesis into Blender's layout | synthesis (H, W, 3) | without post-warp "
-      "| foreach_set + update | Set up (analysis) |")
-print("| --- | --- | --- | --- | --- | --- | --- |")
-for size, move, synth, synth_hwc, no_warp, copy, setup in results:
-    print(f"| {size}² | {move:.1f} ms | {synth:.1f} ms | {synth_hwc:.1f} ms | {no_warp:.1f} ms | {copy:.1f} ms "
-          f"| {setup:.0f} s |")
+print("\n| size | move -> image, post-warp of pixels (median) | move -> image and mesh, mesh post-warp | "
+      "synthesis into Blender's layout | synthesis (H, W, 3) | without post-warp | forward map at the vertices | "
+      "foreach_set + update | Set up (analysis) |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+for size, move, move_mesh, synth, synth_hwc, no_warp, vertices, copy, setup, count in results:
+    print(f"| {size}² | {move:.1f} ms | {move_mesh:.1f} ms | {synth:.1f} ms | {synth_hwc:.1f} ms | {no_warp:.1f} ms "
+          f"| {vertices:.1f} ms ({count} vertices) | {copy:.1f} ms | {setup:.0f} s |")

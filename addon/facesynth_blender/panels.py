@@ -56,6 +56,7 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
         column = layout.column()
         column.row().prop(settings, "method", expand=True)
         column.prop(settings, "threshold")
+        column.row().prop(settings, "warp", expand=True)
         row = column.row(align=True)
         row.prop(settings, "live_update")
         row.operator("facesynth.update", icon="FILE_REFRESH")

@@ -29,6 +29,10 @@ class FaceSynthSettings(bpy.types.PropertyGroup):
         ("BLENDSHAPE", "Blend shape", "Every band blended: the baseline, smoother")])
     threshold: FloatProperty(name="Threshold τ", default=0.65, min=0.0, max=1.0, update=_refresh,
                              description="A region whose largest weight exceeds τ takes its detail from that prototype")
+    warp: EnumProperty(name="Post-warp", default="PIXELS", update=_refresh, items=[
+        ("PIXELS", "Pixels", "The native module warps the texture to the points (Lanczos-4); the plane stays flat"),
+        ("MESH", "Mesh", "The texture stays in the neutral's geometry and the plane's mesh bends to the points: "
+                         "one resampling (the renderer's) instead of two, and about half the time per frame")])
     live_update: BoolProperty(name="Live update", default=True, update=_refresh,
                               description="Synthesize while empties move and on every frame (off: Update by hand; "
                                           "renders always update)")
@@ -51,6 +55,8 @@ class FaceSynthSettings(bpy.types.PropertyGroup):
     width: IntProperty(min=0)
     height: IntProperty(min=0)
     point_count: IntProperty(min=0)
+    grid_columns: IntProperty(min=0)
+    grid_rows: IntProperty(min=0)
     neutral: StringProperty()
     poses: CollectionProperty(type=FaceSynthPose)
 

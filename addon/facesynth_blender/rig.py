@@ -12,6 +12,8 @@ PLANE_HEIGHT = 2.0
 COLLECTION = "FaceSynth"
 POINT_PROPERTY = "facesynth_point"  # an empty's point index
 SAMPLE_FACES = pathlib.Path(__file__).parent / "sample_faces"  # bundled by scripts/package-addon
+MESH_CELL = 8          # pixels per quad of the plane (the mesh post-warp bends it)
+MESH_MAX_CELLS = 256
 EMPTY_SIZE = 0.012                   # of the plane's height: a dot over an eye corner, easy to pick
 
 
@@ -90,6 +92,49 @@ def set_points(settings, points, keyframe_frame=None):
         obj.location = (x, y, 0.0)
         if keyframe_frame is not None:
             obj.keyframe_insert("location", frame=keyframe_frame)
+
+
+def _grid_mesh(name, columns, rows, plane_w, plane_h):
+    """A flat grid of columns by rows quads, plane_w by plane_h, centred, its UVs spanning [0, 1]²: fine
+    enough for the mesh post-warp to bend it as the warp bends the image."""
+    u, v = np.meshgrid(np.linspace(0, 1, columns + 1), np.linspace(0, 1, rows + 1))
+    co = np.zeros((u.size, 3), np.float32)
+    co[:, 0], co[:, 1] = ((u - 0.5) * plane_w).ravel(), ((v - 0.5) * plane_h).ravel()
+    i, j = np.meshgrid(np.arange(columns), np.arange(rows))
+    corner = (j * (columns + 1) + i).ravel()
+    loops = np.stack([corner, corner + 1, corner + columns + 2, corner + columns + 1], axis=1).ravel()
+    mesh = bpy.data.meshes.new(name)
+    mesh.vertices.add(len(co))
+    mesh.vertices.foreach_set("co", co.ravel())
+    mesh.loops.add(len(loops))
+    mesh.loops.foreach_set("vertex_index", loops.astype(np.int32))
+    mesh.polygons.add(len(corner))
+    mesh.polygons.foreach_set("loop_start", (4 * np.arange(len(corner))).astype(np.int32))
+    mesh.polygons.foreach_set("loop_total", np.full(len(corner), 4, np.int32))
+    uv = mesh.uv_layers.new(name="UVMap")
+    uv.data.foreach_set("uv", np.stack([u.ravel()[loops], v.ravel()[loops]], axis=1).astype(np.float32).ravel())
+    mesh.update(calc_edges=True)
+    mesh.validate()
+    return mesh
+
+
+def rest_positions(settings):
+    """The plane's vertices before any mesh post-warp, as (V, 2) image coordinates (the neutral's frame)."""
+    u, v = np.meshgrid(np.linspace(0, 1, settings.grid_columns + 1), np.linspace(0, 1, settings.grid_rows + 1))
+    return np.stack([u.ravel() * settings.width - 0.5, (1 - v.ravel()) * settings.height - 0.5], axis=1)
+
+
+def deform_plane(settings, positions):
+    """Moves the plane's vertices to (V, 2) image coordinates (rest_positions' order), on the plane (z = 0)."""
+    mesh = settings.plane.data
+    local = image_to_local(positions, settings.width, settings.height)
+    co = np.zeros((len(local), 3), np.float32)
+    co[:, :2] = local
+    if len(mesh.vertices) != len(co):
+        raise RuntimeError(f"the plane's mesh '{mesh.name}' has {len(mesh.vertices)} vertices, the rig "
+                           f"{len(co)}: it was edited; press Set up again")
+    mesh.vertices.foreach_set("co", co.ravel())
+    mesh.update()
 
 
 def _material(name, image):
@@ -183,13 +228,9 @@ def build(context, model, stored_model_path, directory):
     regions_image.pixels.foreach_set(region_pixels(model.regions()).ravel())
     regions_image.pack()  # a picture of the model, kept in the .blend
 
-    mesh = bpy.data.meshes.new("FaceSynth Plane")
-    half_w, half_h = plane_w / 2, plane_h / 2
-    mesh.from_pydata([(-half_w, -half_h, 0), (half_w, -half_h, 0), (half_w, half_h, 0), (-half_w, half_h, 0)],
-                     [], [(0, 1, 2, 3)])
-    uv = mesh.uv_layers.new(name="UVMap")
-    for loop, corner in zip(uv.data, [(0, 0), (1, 0), (1, 1), (0, 1)]):
-        loop.uv = corner
+    settings.grid_columns = max(1, min(MESH_MAX_CELLS, math.ceil(width / MESH_CELL)))
+    settings.grid_rows = max(1, min(MESH_MAX_CELLS, math.ceil(height / MESH_CELL)))
+    mesh = _grid_mesh("FaceSynth Plane", settings.grid_columns, settings.grid_rows, plane_w, plane_h)
     material = _material("FaceSynth", image)
     material.node_tree.nodes["FaceSynth Regions"].image = regions_image
     mesh.materials.append(material)

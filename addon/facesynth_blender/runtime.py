@@ -15,6 +15,7 @@ _last = {}        # scene name -> key of the frame its image holds
 _messages = {}    # scene name -> the problem the panel shows
 _logged = set()   # messages printed once already
 _seconds = {}     # scene name -> how long its last synthesis took
+_bent = {}        # scene name -> whether its plane is bent (unknown: flattened once)
 ASYNC_AFTER = 0.025  # s: slower frames are made off the main thread while the UI runs
 
 
@@ -33,12 +34,11 @@ def report_problem(scene, text):
 
 def forget(scene=None):
     """Drops what is remembered of frames (after undo, a file load, a new rig), so the next update synthesizes."""
-    if scene is None:
-        _last.clear()
-        _messages.clear()
-    else:
-        _last.pop(scene.name, None)
-        _messages.pop(scene.name, None)
+    for memory in (_last, _messages, _bent):
+        if scene is None:
+            memory.clear()
+        else:
+            memory.pop(scene.name, None)
 
 
 def load_model(settings):
@@ -58,10 +58,22 @@ def load_model(settings):
 
 
 def frame_options(settings):
-    return dict(method=settings.method.lower(), threshold=settings.threshold,
+    return dict(method=settings.method.lower(), threshold=settings.threshold, post_warp=settings.warp == "PIXELS",
                 candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
                 blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
                 restore_limit=settings.restore_limit)
+
+
+def _bend_plane(scene, vertices):
+    """The plane's mesh for a frame: `vertices` (the post-warp's forward map of the rest grid, MESH mode), or
+    flat (None: PIXELS mode; flattened once after a mode switch or a load, then left alone)."""
+    settings = scene.facesynth
+    if vertices is not None:
+        rig.deform_plane(settings, vertices)
+        _bent[scene.name] = True
+    elif _bent.get(scene.name, True):
+        rig.deform_plane(settings, rig.rest_positions(settings))
+        _bent[scene.name] = False
 
 
 def _write(image, rgba):
@@ -122,6 +134,7 @@ class _Worker:
             try:
                 start = time.perf_counter()
                 job["model"].synthesize(job["points"], out=buffer, layout="blender", **job["options"])
+                job["vertices"] = None if job["rest"] is None else job["model"].warp_positions(job["points"], job["rest"])
                 job["seconds"] = time.perf_counter() - start
                 result = (job, buffer, None)
             except Exception as exception:  # reported on the main thread
@@ -152,6 +165,7 @@ def _apply_done():
             elif exception is not None:
                 report_problem(scene, str(exception))
             else:
+                _bend_plane(scene, job["vertices"])
                 _write(scene.facesynth.image, buffer)
                 _last[scene.name] = job["key"]
                 _seconds[scene.name] = job["seconds"]
@@ -183,14 +197,17 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
         return False
     height, width, _ = model.shape
     if allow_async and not bpy.app.background and _seconds.get(scene.name, 0.0) > ASYNC_AFTER:
+        rest = rig.rest_positions(settings) if settings.warp == "MESH" else None
         _worker.submit(dict(scene=scene.name, model=model, points=points, options=options, key=key,
-                            shape=(height, width)))
+                            shape=(height, width), rest=rest))
         return True
     buffer = _buffers.take((height, width))
     try:
         start = time.perf_counter()
         model.synthesize(points, out=buffer, layout="blender", **options)
+        vertices = model.warp_positions(points, rig.rest_positions(settings)) if settings.warp == "MESH" else None
         _seconds[scene.name] = time.perf_counter() - start
+        _bend_plane(scene, vertices)
         _write(settings.image, buffer)
     finally:
         _buffers.give(buffer)
