@@ -99,6 +99,13 @@ settings.warp = "PIXELS"
 check(np.array_equal(plane_vertices(), flat), "the plane is not flat again in PIXELS mode")
 check(np.array_equal(image_pixels(settings.image), moved), "PIXELS frame not reproduced after MESH mode")
 
+# The regions overlay mixes the model's region map over the face, and goes away again.
+overlay = settings.plane.active_material.node_tree.nodes["FaceSynth Overlay"]
+settings.show_regions = True
+check(overlay.inputs[1].default_value == 1.0 and settings.regions_image.size[0] == width, "regions overlay not shown")
+settings.show_regions = False
+check(overlay.inputs[1].default_value == 0.0, "regions overlay not hidden")
+
 # Live update off: moving does nothing until Update.
 settings.live_update = False
 empties[48].location.x += 25 * (settings.plane.dimensions.y / height)
@@ -152,12 +159,16 @@ check(np.abs(image_pixels(settings.image) - other).max() < 1e-6, "texture after 
 scene.frame_set(1)
 
 # Save, reload: settings, animation and texture come back (recomputed from the points by load_post).
-path = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"]) / "rig.blend"
+path = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"]) / "project" / "rig.blend"
+path.parent.mkdir()
 bpy.ops.wm.save_as_mainfile(filepath=str(path))
 bpy.ops.wm.open_mainfile(filepath=str(path))
 scene = bpy.context.scene
 settings = scene.facesynth
 check(settings.method == "MULTILAYER" and settings.point_count == 68 and settings.plane is not None, "settings lost")
+# Set up in an unsaved file put the model in the temporary folder; saving copied it beside the .blend.
+check(settings.model_path.startswith("//facesynth_cache/") and (path.parent / "facesynth_cache").is_dir(),
+      f"the model was not moved beside the saved .blend: {settings.model_path}")
 check(np.abs(image_pixels(settings.image) - laugh).max() < 1e-6, "texture not recomputed after reload")
 scene.frame_set(20)
 check(np.abs(image_pixels(settings.image) - other).max() < 1e-6, "animation lost after reload")

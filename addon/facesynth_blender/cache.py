@@ -31,3 +31,29 @@ def model_path(directory, options, version):
         return pathlib.Path(bpy.path.abspath(relative)), relative
     absolute = pathlib.Path(tempfile.gettempdir()) / CACHE_FOLDER / name
     return absolute, str(absolute)
+
+
+def beside_blend(path):
+    """Where a model set up in an unsaved file lives once the file is saved: //facesynth_cache/<its name>
+    (None while the file is unsaved)."""
+    if not bpy.data.filepath:
+        return None
+    return pathlib.Path(bpy.path.abspath(f"//{CACHE_FOLDER}")) / pathlib.Path(path).name
+
+
+def adopt_into_project(settings):
+    """After the first save of a file set up unsaved: copies the model from the temporary folder beside the
+    .blend and stores the relative path, so the project folder (and a farm's copy of it) holds its model."""
+    import shutil
+    if not settings.model_path or settings.model_path.startswith("//"):
+        return
+    source = pathlib.Path(bpy.path.abspath(settings.model_path))
+    target = beside_blend(source)
+    if target is None or not source.is_file():
+        return
+    if not target.is_file():
+        target.parent.mkdir(parents=True, exist_ok=True)
+        partial = target.with_suffix(".partial")
+        shutil.copyfile(source, partial)
+        partial.replace(target)  # atomically: a farm never sees half a model
+    settings.model_path = f"//{CACHE_FOLDER}/{target.name}"

@@ -4,7 +4,7 @@ logged once and shown in the panel, and the last good texture stays."""
 import bpy
 from bpy.app.handlers import persistent
 
-from . import native, rig, runtime
+from . import cache, native, rig, runtime
 
 _busy = False       # re-entrancy guard: writing pixels itself triggers a depsgraph update
 _rendering = False
@@ -62,12 +62,27 @@ def _refresh_all():
 
 @persistent
 def on_load_post(*args):
+    _adopt_models()  # a file saved once after an unsaved Set up still names the temporary folder
     _refresh_all()
 
 
 @persistent
 def on_undo_redo(*args):
     _refresh_all()
+
+
+@persistent
+def on_save_post(*args):
+    _adopt_models()
+
+
+def _adopt_models():
+    for scene in bpy.data.scenes:
+        if rig.has_rig(scene):
+            try:
+                cache.adopt_into_project(scene.facesynth)
+            except OSError as error:
+                runtime.report_problem(scene, f"could not copy the model beside the .blend: {error}")
 
 
 _HANDLERS = (
@@ -78,6 +93,7 @@ _HANDLERS = (
     (bpy.app.handlers.render_cancel, on_render_end),
     (bpy.app.handlers.load_post, on_load_post),
     (bpy.app.handlers.undo_post, on_undo_redo),
+    (bpy.app.handlers.save_post, on_save_post),
     (bpy.app.handlers.redo_post, on_undo_redo),
 )
 

@@ -8,7 +8,7 @@ import time
 import bpy
 import numpy as np
 
-from . import native, rig
+from . import cache, native, rig
 
 _models = {}      # absolute model path -> ((mtime, size), Model)
 _last = {}        # scene name -> key of the frame its image holds
@@ -42,9 +42,12 @@ def forget(scene=None):
 
 
 def load_model(settings):
-    path = bpy.path.abspath(settings.model_path)
     if not settings.model_path:
         raise RuntimeError("no model: press Set up")
+    path = bpy.path.abspath(settings.model_path)
+    beside = cache.beside_blend(path)
+    if not os.path.isfile(path) and beside is not None and beside.is_file():
+        path = str(beside)  # set up before the file was first saved: its copy beside the .blend
     try:
         stat = os.stat(path)
     except OSError:
