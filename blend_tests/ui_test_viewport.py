@@ -116,6 +116,29 @@ def run_step():
         changed = (change > 0.02).mean()
         print(f"moving two empties changed {100 * changed:.2f} % of the viewport's pixels")
         check(changed > 0.002, "the viewport did not change when empties moved")
+        # Esc cancels a running Set up (another grid: the cache does not have it) and leaves the rig alone.
+        state["model_path"] = settings.model_path
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            result = bpy.ops.facesynth.setup("INVOKE_DEFAULT", use_sample=True, grid=48)
+        check(result == {"RUNNING_MODAL"}, f"second Set up did not start: {result}")
+        state["step"] = "cancel"
+        return 0.5
+    if state["step"] == "cancel":
+        check(addon.operators.progress_of_setup is not None, "the second Set up finished before Esc")
+        window.event_simulate(type="ESC", value="PRESS", x=region.x + 50, y=region.y + 50)
+        state["step"] = "cancelled"
+        state["waited"] = 0.0
+        return 0.5
+    if state["step"] == "cancelled":
+        if addon.operators.progress_of_setup is not None:
+            state["waited"] += 0.5
+            check(state["waited"] < 60, "Esc did not stop the analysis within a minute")
+            return 0.5
+        check(settings.model_path == state["model_path"] and addon.rig.problem(bpy.context.scene) is None,
+              "a cancelled Set up changed the rig")
+        cached = list(pathlib.Path(bpy.path.abspath(settings.model_path)).parent.iterdir())
+        check(len(cached) == 1, f"a cancelled analysis left files in the cache: {cached}")
+        print(f"Esc cancelled the analysis after {state['waited']:.1f} s")
         finish(0)
     return None
 
