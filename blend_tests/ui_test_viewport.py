@@ -116,6 +116,12 @@ def run_step():
         changed = (change > 0.02).mean()
         print(f"moving two empties changed {100 * changed:.2f} % of the viewport's pixels")
         check(changed > 0.002, "the viewport did not change when empties moved")
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            check(bpy.ops.facesynth.apply_pose(prototype="franck_03979") == {"FINISHED"}, "pose from the panel")
+        state["step"] = "posed"
+        return 1.5
+    if state["step"] == "posed":
+        screenshot("viewport_pose")  # the README's first picture
         # Esc cancels a running Set up (another grid: the cache does not have it) and leaves the rig alone.
         state["model_path"] = settings.model_path
         with bpy.context.temp_override(window=window, area=area, region=region):
