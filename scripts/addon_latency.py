@@ -9,17 +9,18 @@ import statistics
 import sys
 import time
 
-import addon_utils
 import bpy
 import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from blender_script_support import install_addon  # noqa: E402
 
 arguments = sys.argv[sys.argv.index("--") + 1:]
 zip_path, faces_dir, work = pathlib.Path(arguments[0]), pathlib.Path(arguments[1]), pathlib.Path(arguments[2])
 sizes = [int(s) for s in arguments[3].split(",")] if len(arguments) > 3 else [512, 1024, 2048]
 moves = int(os.environ.get("FACESYNTH_LATENCY_MOVES", "41"))
 
-bpy.ops.preferences.addon_install(filepath=str(zip_path), overwrite=True)
-addon = addon_utils.enable("facesynth_blender", default_set=True)
+addon = install_addon(zip_path)
 core = addon.native.core
 
 

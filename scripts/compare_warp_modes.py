@@ -5,18 +5,15 @@ side by side with their difference, and how far dlib's points on each render are
 import pathlib
 import sys
 
-import addon_utils
 import bpy
 import numpy as np
 from bpy_extras.object_utils import world_to_camera_view
 
-zip_path, out = pathlib.Path(sys.argv[-2]), pathlib.Path(sys.argv[-1])
-out.mkdir(parents=True, exist_ok=True)
-bpy.ops.preferences.addon_install(filepath=str(zip_path), overwrite=True)
-addon = addon_utils.enable("facesynth_blender", default_set=True)
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from blender_script_support import start  # noqa: E402
+
+addon, out = start()
 core = addon.native.core
-for obj in list(bpy.data.objects):
-    bpy.data.objects.remove(obj)
 scene = bpy.context.scene
 bpy.ops.facesynth.setup(use_sample=True)
 settings = scene.facesynth

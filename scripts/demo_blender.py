@@ -5,17 +5,14 @@ and by multi-layer side by side (with 3x crops of the eyes and the mouth)."""
 import pathlib
 import sys
 
-import addon_utils
 import bpy
 import numpy as np
 
-zip_path, out = pathlib.Path(sys.argv[-2]), pathlib.Path(sys.argv[-1])
-out.mkdir(parents=True, exist_ok=True)
-bpy.ops.preferences.addon_install(filepath=str(zip_path), overwrite=True)
-addon = addon_utils.enable("facesynth_blender", default_set=True)
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from blender_script_support import start  # noqa: E402
+
+addon, out = start()
 core = addon.native.core
-for obj in list(bpy.data.objects):
-    bpy.data.objects.remove(obj)
 bpy.ops.wm.save_as_mainfile(filepath=str(out / "face_rig.blend"))  # the model is cached beside it
 scene = bpy.context.scene
 bpy.ops.facesynth.setup(use_sample=True)

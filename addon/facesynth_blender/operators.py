@@ -33,6 +33,19 @@ class _Analysis:
 progress_of_setup = None  # the running Set up's _Analysis, for the panel
 
 
+def _reporting(execute):
+    """An operator's execute() whose exceptions become an ERROR report (the module's own message, naming the
+    file and the problem) and CANCELLED, as glTF-Blender-IO's operators do."""
+    def wrapped(self, context):
+        try:
+            return execute(self, context)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+    wrapped.__doc__ = execute.__doc__
+    return wrapped
+
+
 def _analysis_options(operator):
     return {"grid": operator.grid, "regions": operator.regions or "auto"}
 
@@ -113,22 +126,18 @@ class FACESYNTH_OT_setup(bpy.types.Operator):
         model.save(path)
         return model
 
+    @_reporting
     def execute(self, context):
         """In place (scripts, background mode), printing progress."""
-        try:
-            folder, path, stored = self._start(context)
-            last = [None]
+        folder, path, stored = self._start(context)
+        last = [None]
 
-            def progress(fraction, stage):
-                if stage != last[0]:
-                    last[0] = stage
-                    print(f"FaceSynth: analysing {folder.name}: {100 * fraction:3.0f}% {stage}", flush=True)
+        def progress(fraction, stage):
+            if stage != last[0]:
+                last[0] = stage
+                print(f"FaceSynth: analysing {folder.name}: {100 * fraction:3.0f}% {stage}", flush=True)
 
-            model = self._analyse(folder, path, progress)
-            self._finish(context, folder, path, stored, model)
-        except Exception as exception:
-            self.report({"ERROR"}, str(exception))
-            return {"CANCELLED"}
+        self._finish(context, folder, path, stored, self._analyse(folder, path, progress))
         return {"FINISHED"}
 
     def invoke(self, context, event):
@@ -207,12 +216,9 @@ class FACESYNTH_OT_update(bpy.types.Operator):
     def poll(cls, context):
         return _rig_ready(cls, context)
 
+    @_reporting
     def execute(self, context):
-        try:
-            runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
-        except Exception as exception:
-            self.report({"ERROR"}, str(exception))
-            return {"CANCELLED"}
+        runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
         return {"FINISHED"}
 
 
@@ -225,50 +231,42 @@ def _pose(operator, context, points):
         runtime.update(context.scene, context.evaluated_depsgraph_get())
 
 
-class FACESYNTH_OT_apply_pose(bpy.types.Operator):
+class _PoseOperator:
+    """Moves the empties to a set of points, keyframed at the current frame when asked."""
+    bl_options = {"REGISTER", "UNDO"}
+
+    keyframe: BoolProperty(name="Keyframe", default=False, description="Insert location keys at the current frame")
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_ready(cls, context)
+
+
+class FACESYNTH_OT_apply_pose(_PoseOperator, bpy.types.Operator):
     """Move the feature points to a prototype's pose (and keyframe them)"""
     bl_idname = "facesynth.apply_pose"
     bl_label = "Apply Pose"
-    bl_options = {"REGISTER", "UNDO"}
 
     prototype: StringProperty(name="Prototype", description="A prototype's name (its file stem)")
-    keyframe: BoolProperty(name="Keyframe", default=False, description="Insert location keys at the current frame")
 
-    @classmethod
-    def poll(cls, context):
-        return _rig_ready(cls, context)
-
+    @_reporting
     def execute(self, context):
-        try:
-            model = runtime.load_model(context.scene.facesynth)
-            names = model.prototype_names
-            if self.prototype not in names:
-                raise RuntimeError(f"no prototype '{self.prototype}' in the model (it has: {', '.join(names)})")
-            _pose(self, context, model.prototype_points[names.index(self.prototype)])
-        except Exception as exception:
-            self.report({"ERROR"}, str(exception))
-            return {"CANCELLED"}
+        model = runtime.load_model(context.scene.facesynth)
+        names = model.prototype_names
+        if self.prototype not in names:
+            raise RuntimeError(f"no prototype '{self.prototype}' in the model (it has: {', '.join(names)})")
+        _pose(self, context, model.prototype_points[names.index(self.prototype)])
         return {"FINISHED"}
 
 
-class FACESYNTH_OT_reset(bpy.types.Operator):
+class FACESYNTH_OT_reset(_PoseOperator, bpy.types.Operator):
     """Move the feature points back to the neutral face (and keyframe them)"""
     bl_idname = "facesynth.reset"
     bl_label = "Reset to Neutral"
-    bl_options = {"REGISTER", "UNDO"}
 
-    keyframe: BoolProperty(name="Keyframe", default=False, description="Insert location keys at the current frame")
-
-    @classmethod
-    def poll(cls, context):
-        return _rig_ready(cls, context)
-
+    @_reporting
     def execute(self, context):
-        try:
-            _pose(self, context, runtime.load_model(context.scene.facesynth).neutral_points)
-        except Exception as exception:
-            self.report({"ERROR"}, str(exception))
-            return {"CANCELLED"}
+        _pose(self, context, runtime.load_model(context.scene.facesynth).neutral_points)
         return {"FINISHED"}
 
 
