@@ -7,6 +7,7 @@ import sys
 
 BUILD = pathlib.Path(os.environ["FACESYNTH_BUILD_DIR"])
 SAMPLE_FACES = sorted(pathlib.Path(os.environ["FACESYNTH_SAMPLE_FACES"]).glob("franck_*.jpg"))
+TEST_PHOTOS = pathlib.Path(os.environ["FACESYNTH_TEST_PHOTOS"])  # python3-skimage's, from scripts/install-deps
 ADDON_ZIP = BUILD / "facesynth_blender.zip"
 ADDON = "facesynth_blender"
 sys.path.insert(0, str(BUILD / "python"))

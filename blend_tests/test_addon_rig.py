@@ -27,6 +27,15 @@ scene = bpy.context.scene
 check(scene.facesynth.point_count == 68 and addon.rig.problem(scene) is None, "redo did not restore the rig")
 scene.frame_set(1)
 settings = scene.facesynth
+# Undo after a pose puts the empties and the texture back (undo_post synthesizes again).
+before_pose = image_pixels(settings.image)
+check(bpy.ops.facesynth.apply_pose(prototype="franck_03979") == {"FINISHED"}, "pose")
+bpy.ops.ed.undo_push(message="pose")
+check(not np.array_equal(image_pixels(settings.image), before_pose), "the pose did not change the texture")
+bpy.ops.ed.undo()
+scene = bpy.context.scene
+settings = scene.facesynth
+check(np.array_equal(image_pixels(settings.image), before_pose), "undo after a pose left another texture")
 model = addon.native.core.Model.load(bpy.path.abspath(settings.model_path))
 height, width, _ = model.shape
 

@@ -108,14 +108,47 @@ def run_step():
         empties[48].location.x -= 40 * step_size  # a wide smile
         empties[54].location.x += 40 * step_size
         bpy.context.view_layer.update()
-        state["step"] = "moved"
+        state["step"], state["waited"] = "moved", 0.0
         return 1.5
     if state["step"] == "moved":
+        if addon.runtime._worker.busy():  # the first frames after Set up may go to the worker
+            state["waited"] += 0.2
+            check(state["waited"] < 60, "the moved frame was not applied within a minute")
+            return 0.2
         second = crop(screenshot("viewport_moved"), area)
         change = np.abs(second - state["first"]).mean(axis=2)
         changed = (change > 0.02).mean()
         print(f"moving two empties changed {100 * changed:.2f} % of the viewport's pixels")
         check(changed > 0.002, "the viewport did not change when empties moved")
+        # The path big textures take: the frame made by the worker thread, applied by a timer. 3.4's viewport
+        # shows pixels set from a timer only after image.update_tag(): the screenshot must change.
+        addon.runtime.ASYNC_AFTER = 0.0
+        state["before_async"], state["waited"] = second, 0.0
+        empties = addon.rig.point_empties(settings)
+        empties[48].location.y += 30 * settings.plane.dimensions.y / settings.height  # the corners up
+        empties[54].location.y += 30 * settings.plane.dimensions.y / settings.height
+        bpy.context.view_layer.update()
+        state["step"] = "async"
+        return 1.5
+    if state["step"] == "async":
+        if addon.runtime._worker.busy():  # a loaded machine (CI compiling beside) can take its time
+            state["waited"] += 0.2
+            check(state["waited"] < 60, "the worker's frame was not applied within a minute")
+            return 0.2
+        state["step"] = "async_applied"
+        return 1.0
+    if state["step"] == "async_applied":
+        model = addon.runtime.load_model(settings)
+        points = addon.rig.read_points(bpy.context.scene)
+        expected = model.synthesize(points, layout="blender").ravel()
+        pixels = np.empty(expected.size, np.float32)
+        settings.image.pixels.foreach_get(pixels)
+        check(np.abs(pixels - expected).max() < 1e-6, "the worker's frame was not applied to the image")
+        shot = crop(screenshot("viewport_async"), area)
+        changed = (np.abs(shot - state["before_async"]).mean(axis=2) > 0.02).mean()
+        print(f"a frame made by the worker changed {100 * changed:.2f} % of the viewport's pixels")
+        check(changed > 0.002, "the viewport did not show the worker's frame")
+        addon.runtime.ASYNC_AFTER = 0.025
         with bpy.context.temp_override(window=window, area=area, region=region):
             check(bpy.ops.facesynth.apply_pose(prototype="franck_03979") == {"FINISHED"}, "pose from the panel")
         state["step"] = "posed"

@@ -116,12 +116,14 @@ class _Worker:
     def __init__(self):
         self.pending = None
         self.done = None
-        self.thread = None
+        self.running = False  # set and cleared under the lock: a thread that has decided to exit still
+        self.thread = None    # reports is_alive() for a moment, and a job given to it then would be lost
 
     def submit(self, job):
         with _lock:
             self.pending = job
-            if self.thread is None or not self.thread.is_alive():
+            if not self.running:
+                self.running = True
                 self.thread = threading.Thread(target=self._run, name="facesynth-live", daemon=True)
                 self.thread.start()
         if not bpy.app.timers.is_registered(_apply_done):
@@ -132,6 +134,7 @@ class _Worker:
             with _lock:
                 job, self.pending = self.pending, None
                 if job is None:
+                    self.running = False
                     return
                 buffer = _buffers.take(job["shape"])
             try:
@@ -149,8 +152,7 @@ class _Worker:
 
     def busy(self):
         with _lock:
-            return self.pending is not None or self.done is not None or (
-                self.thread is not None and self.thread.is_alive())
+            return self.pending is not None or self.done is not None or self.running
 
 
 _worker = _Worker()
