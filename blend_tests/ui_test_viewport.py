@@ -114,7 +114,10 @@ def run_step():
         if addon.runtime._worker.busy():  # the first frames after Set up may go to the worker
             state["waited"] += 0.2
             check(state["waited"] < 60, "the moved frame was not applied within a minute")
+            state["was_busy"] = True
             return 0.2
+        if state.pop("was_busy", False):
+            return 1.0  # a redraw after the timer applied the frame
         second = crop(screenshot("viewport_moved"), area)
         change = np.abs(second - state["first"]).mean(axis=2)
         changed = (change > 0.02).mean()
