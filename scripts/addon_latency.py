@@ -108,15 +108,24 @@ for size in sizes:
     copy = median_of(lambda: (settings.image.pixels.foreach_set(out.ravel()), settings.image.update()))
     rest = addon.rig.rest_positions(settings)
     vertices = median_of(lambda: model.warp_positions(points, rest))
-    results.append((size, move_medians["PIXELS"], move_medians["MESH"], synth, synth_hwc, no_warp, vertices, copy,
-                    setup_seconds, len(rest)))
+    bent = model.warp_positions(points, rest)
+
+    def bend():
+        addon.rig.deform_plane(settings, bent)
+        bpy.context.view_layer.update()
+
+    settings.live_update = False
+    bend_ms = median_of(bend)
+    settings.live_update = True
+    results.append((size, move_medians["PIXELS"], move_medians["MESH"], synth, synth_hwc, no_warp, vertices, bend_ms,
+                    copy, setup_seconds, len(rest)))
     print(f"{size}²: move -> image median {move_medians['PIXELS']:.1f} ms (pixels), "
           f"{move_medians['MESH']:.1f} ms (mesh)", flush=True)
 
 print("\n| size | move -> image, post-warp of pixels (median) | move -> image and mesh, mesh post-warp | "
       "synthesis into Blender's layout | synthesis (H, W, 3) | without post-warp | forward map at the vertices | "
-      "foreach_set + update | Set up (analysis) |")
-print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-for size, move, move_mesh, synth, synth_hwc, no_warp, vertices, copy, setup, count in results:
+      "bending the plane (foreach_set + depsgraph) | foreach_set + update | Set up (analysis) |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+for size, move, move_mesh, synth, synth_hwc, no_warp, vertices, bend_ms, copy, setup, count in results:
     print(f"| {size}² | {move:.1f} ms | {move_mesh:.1f} ms | {synth:.1f} ms | {synth_hwc:.1f} ms | {no_warp:.1f} ms "
-          f"| {vertices:.1f} ms ({count} vertices) | {copy:.1f} ms | {setup:.0f} s |")
+          f"| {vertices:.1f} ms ({count} vertices) | {bend_ms:.1f} ms | {copy:.1f} ms | {setup:.0f} s |")
