@@ -14,12 +14,12 @@ bl_info = {
 
 if "bpy" in locals():  # a reload (F3 > Reload Scripts) re-imports the modules in order
     import importlib
-    for _module in (native, cache, rig, runtime, properties, operators, panels, handlers):  # noqa: F821
+    for _module in (native, cache, rig, runtime, bake, properties, operators, panels, handlers):  # noqa: F821
         importlib.reload(_module)
 
 import bpy  # noqa: E402
 
-from . import cache, handlers, native, operators, panels, properties, rig, runtime  # noqa: E402,F401
+from . import bake, cache, handlers, native, operators, panels, properties, rig, runtime  # noqa: E402,F401
 
 classes = properties.classes + operators.classes + panels.classes
 

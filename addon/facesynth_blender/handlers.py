@@ -12,7 +12,7 @@ _rendering = False
 
 def _guarded(scene, depsgraph, allow_async=False, force=False):
     global _busy
-    if _busy or native.core is None or scene is None or not rig.has_rig(scene):
+    if _busy or runtime.suspended or native.core is None or scene is None or not rig.has_rig(scene):
         return
     _busy = True
     try:

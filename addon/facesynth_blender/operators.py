@@ -6,7 +6,7 @@ import threading
 import bpy
 from bpy.props import BoolProperty, IntProperty, StringProperty
 
-from . import cache, native, rig, runtime
+from . import bake, cache, native, rig, runtime
 
 SAMPLE_FACES = rig.SAMPLE_FACES
 
@@ -286,5 +286,117 @@ class FACESYNTH_OT_keyframe_points(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class FACESYNTH_OT_bake(bpy.types.Operator):
+    """Write the rig's synthesized frames as an image sequence (EXR float or PNG) and optionally show them on the plane"""
+    bl_idname = "facesynth.bake"
+    bl_label = "Bake"
+    bl_options = {"REGISTER"}
+
+    filepath: StringProperty(name="File path", subtype="FILE_PATH", default="",
+                             description="Frames to write (default: the panel's): .exr or .png, #### the frame")
+    frame_start: IntProperty(name="Start", default=-1, description="First frame (-1: the scene's)")
+    frame_end: IntProperty(name="End", default=-1, description="Last frame (-1: the scene's)")
+    png_bits: IntProperty(name="PNG bits", default=8, min=8, max=16, description="8 or 16 (PNG only)")
+    use_result: BoolProperty(name="Use baked sequence", default=False,
+                             description="Show the baked frames on the plane (renders then need no add-on)")
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_ready(cls, context)
+
+    def _prepare(self, context):
+        scene = context.scene
+        self._path = self.filepath or scene.facesynth.bake_filepath
+        bake.check_filepath(self._path)
+        if self.png_bits not in (8, 16):
+            raise RuntimeError(f"png_bits must be 8 or 16, got {self.png_bits}")
+        self._start = scene.frame_start if self.frame_start < 0 else self.frame_start
+        self._end = scene.frame_end if self.frame_end < 0 else self.frame_end
+        if self._end < self._start:
+            raise RuntimeError(f"frame_end {self._end} is before frame_start {self._start}")
+        if scene.facesynth.baked_sequence is not None:
+            bake.use_live_image(scene)  # bake what the empties say, not the old sequence
+        self._frames = list(range(self._start, self._end + 1))
+        self._written = []
+        self._frame_before = scene.frame_current
+
+    def _finish(self, context):
+        scene = context.scene
+        scene.frame_set(self._frame_before)
+        if self.use_result:
+            bake.use_baked_sequence(scene, self._written[0], self._start, len(self._written))
+        self.report({"INFO"}, f"FaceSynth: baked {len(self._written)} frames to "
+                              f"{bake.frame_path(self._path, self._start).parent}")
+        return {"FINISHED"}
+
+    @_reporting
+    def execute(self, context):
+        self._prepare(context)
+        for frame in self._frames:
+            self._written.append(bake.bake_frame(context.scene, self._path, frame, self.png_bits))
+            print(f"FaceSynth: baked {self._written[-1]}", flush=True)
+        return self._finish(context)
+
+    def invoke(self, context, event):
+        """In the UI: one frame per timer tick, progress in the status bar, Esc cancels (files already written
+        stay, each complete)."""
+        if bpy.app.background:
+            return self.execute(context)
+        try:
+            self._prepare(context)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        window_manager = context.window_manager
+        self._timer = window_manager.event_timer_add(0.01, window=context.window)
+        window_manager.progress_begin(0, len(self._frames))
+        window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _end(self, context):
+        context.window_manager.event_timer_remove(self._timer)
+        context.window_manager.progress_end()
+        context.workspace.status_text_set(None)
+
+    def modal(self, context, event):
+        if event.type == "ESC" and event.value == "PRESS":
+            self._end(context)
+            context.scene.frame_set(self._frame_before)
+            self.report({"WARNING"}, f"FaceSynth: bake cancelled after {len(self._written)} frames")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"RUNNING_MODAL"}
+        try:
+            frame = self._frames[len(self._written)]
+            self._written.append(bake.bake_frame(context.scene, self._path, frame, self.png_bits))
+        except Exception as exception:
+            self._end(context)
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        context.window_manager.progress_update(len(self._written))
+        context.workspace.status_text_set(f"FaceSynth: baked frame {frame} ({len(self._written)}/"
+                                          f"{len(self._frames)}; Esc cancels)")
+        if len(self._written) < len(self._frames):
+            return {"RUNNING_MODAL"}
+        self._end(context)
+        return self._finish(context)
+
+
+class FACESYNTH_OT_use_live(bpy.types.Operator):
+    """Show the live synthesized image on the plane again, instead of a baked sequence"""
+    bl_idname = "facesynth.use_live"
+    bl_label = "Use Live Image"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return _rig_ready(cls, context) and context.scene.facesynth.baked_sequence is not None
+
+    @_reporting
+    def execute(self, context):
+        bake.use_live_image(context.scene)
+        return {"FINISHED"}
+
+
 classes = (FACESYNTH_OT_setup, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
-           FACESYNTH_OT_keyframe_points)
+           FACESYNTH_OT_keyframe_points, FACESYNTH_OT_bake, FACESYNTH_OT_use_live)

@@ -102,6 +102,27 @@ class VIEW3D_PT_facesynth_advanced(_FaceSynthPanel, bpy.types.Panel):
         column.prop(settings, "model_path", text="Model")
 
 
+class VIEW3D_PT_facesynth_bake(_FaceSynthPanel, bpy.types.Panel):
+    bl_label = "Bake"
+    bl_parent_id = "VIEW3D_PT_facesynth"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    @classmethod
+    def poll(cls, context):
+        return native.core is not None and rig.has_rig(context.scene)
+
+    def draw(self, context):
+        settings = context.scene.facesynth
+        column = self.layout.column()
+        column.prop(settings, "bake_filepath", text="")
+        row = column.row(align=True)
+        row.operator("facesynth.bake", text="Bake", icon="RENDER_ANIMATION")
+        row.operator("facesynth.bake", text="Bake and Use").use_result = True
+        if settings.baked_sequence is not None:
+            column.label(text=f"Showing baked: {settings.baked_sequence.name}", icon="SEQUENCE")
+            column.operator("facesynth.use_live", icon="FILE_REFRESH")
+
+
 class FaceSynthPreferences(bpy.types.AddonPreferences):
     bl_idname = __package__
 
@@ -112,4 +133,5 @@ class FaceSynthPreferences(bpy.types.AddonPreferences):
             self.layout.label(text=f"Native module {native.core.__version__} loaded", icon="CHECKMARK")
 
 
-classes = (VIEW3D_PT_facesynth, VIEW3D_PT_facesynth_poses, VIEW3D_PT_facesynth_advanced, FaceSynthPreferences)
+classes = (VIEW3D_PT_facesynth, VIEW3D_PT_facesynth_poses, VIEW3D_PT_facesynth_advanced, VIEW3D_PT_facesynth_bake,
+           FaceSynthPreferences)

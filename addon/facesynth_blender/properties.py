@@ -59,6 +59,11 @@ class FaceSynthSettings(bpy.types.PropertyGroup):
     grid_rows: IntProperty(min=0)
     neutral: StringProperty()
     poses: CollectionProperty(type=FaceSynthPose)
+    bake_filepath: StringProperty(name="Bake to", subtype="FILE_PATH", default="//bake/face_####.exr",
+                                  description="Frames to write: .exr (float, scene-linear) or .png (sRGB); "
+                                              "#### is the frame number")
+    baked_sequence: PointerProperty(type=bpy.types.Image,
+                                    description="The baked frames the plane shows instead of the live image")
 
 
 classes = (FaceSynthPose, FaceSynthSettings)

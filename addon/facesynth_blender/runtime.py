@@ -16,6 +16,7 @@ _messages = {}    # scene name -> the problem the panel shows
 _logged = set()   # messages printed once already
 _seconds = {}     # scene name -> how long its last synthesis took
 _bent = {}        # scene name -> whether its plane is bent (unknown: flattened once)
+suspended = False  # while a bake sets frames itself
 ASYNC_AFTER = 0.025  # s: slower frames are made off the main thread while the UI runs
 
 
@@ -77,6 +78,12 @@ def _bend_plane(scene, vertices):
     elif _bent.get(scene.name, True):
         rig.deform_plane(settings, rig.rest_positions(settings))
         _bent[scene.name] = False
+
+
+def flatten(scene):
+    """The plane back at its rest grid (before showing baked frames, which are post-warped already)."""
+    rig.deform_plane(scene.facesynth, rig.rest_positions(scene.facesynth))
+    _bent[scene.name] = False
 
 
 def _write(image, rgba):
@@ -191,6 +198,8 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
     if text:
         report_problem(scene, text)
         raise RuntimeError(text)
+    if settings.baked_sequence is not None:
+        return False  # the plane shows baked frames: nothing live to make
     model = load_model(settings)
     if model.n_points != settings.point_count:
         raise RuntimeError(f"{settings.model_path}: the model has {model.n_points} points, the rig "

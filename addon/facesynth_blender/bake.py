@@ -1,0 +1,85 @@
+"""Baking: the rig's finished frames (post-warped, whichever way the live rig shows them) written as an image
+sequence, and the rig's material switched to that sequence, so a machine without the add-on renders the
+same frames. EXR: float RGB, scene-linear (EXR's convention and Blender's for float images), exactly the
+pixels the live image holds. PNG: the synthesized values as the photos encode them (sRGB), 8 or 16-bit. Each
+file is written atomically by the native module, so a cancelled bake leaves only complete files."""
+import pathlib
+import re
+
+import bpy
+import numpy as np
+
+from . import rig, runtime
+
+FORMATS = {".exr": 32, ".png": None}  # None: the operator's PNG bit depth
+
+
+def frame_path(filepath, frame):
+    """`//bake/face_####.exr` at frame 7 -> /abs/bake/face_0007.exr: the last run of '#' is the frame number,
+    zero-padded to its length; a path without one gets `_####` before the extension."""
+    path = bpy.path.abspath(filepath)
+    if "#" not in pathlib.Path(path).name:
+        stem, suffix = path[:len(path) - len(pathlib.Path(path).suffix)], pathlib.Path(path).suffix
+        path = f"{stem}_####{suffix}"
+    runs = list(re.finditer(r"#+", path))
+    last = runs[-1]
+    return pathlib.Path(path[:last.start()] + str(frame).zfill(last.end() - last.start()) + path[last.end():])
+
+
+def check_filepath(filepath):
+    suffix = pathlib.Path(bpy.path.abspath(filepath)).suffix.lower()
+    if suffix not in FORMATS:
+        raise RuntimeError(f"{filepath}: bake to .exr (float, scene-linear) or .png (8/16-bit sRGB), not "
+                           f"'{suffix or 'no extension'}'")
+    return suffix
+
+
+def bake_frame(scene, filepath, frame, png_bits):
+    """Synthesizes `frame` (the empties' positions there, from the depsgraph) and writes its file."""
+    runtime.suspended = True  # the live handlers need not make the frame too
+    try:
+        scene.frame_set(frame)
+    finally:
+        runtime.suspended = False
+    settings = scene.facesynth
+    model = runtime.load_model(settings)
+    points = rig.read_points(scene, bpy.context.evaluated_depsgraph_get())
+    options = dict(runtime.frame_options(settings), post_warp=True)
+    path = frame_path(filepath, frame)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    core = runtime.native.core
+    if check_filepath(filepath) == ".exr":
+        rgba = model.synthesize(points, layout="blender", **options)
+        core.write_image(path, np.ascontiguousarray(rgba[::-1, :, :3]), bits=32)
+    else:
+        core.write_image(path, model.synthesize(points, **options), bits=png_bits)
+    return path
+
+
+def use_baked_sequence(scene, first_file, frame_start, frame_count):
+    """Shows the baked sequence on the plane (an image-sequence texture with auto refresh) instead of the live
+    image, the plane flat: what a render without the add-on needs."""
+    settings = scene.facesynth
+    runtime.flatten(scene)  # the baked frames are post-warped: the plane must be flat
+    sequence = bpy.data.images.load(str(first_file), check_existing=False)
+    sequence.name = "FaceSynth Baked"
+    sequence.source = "SEQUENCE"
+    if bpy.data.filepath:
+        sequence.filepath = bpy.path.relpath(str(first_file))  # the project folder moves as one
+    node = settings.plane.active_material.node_tree.nodes["FaceSynth Image"]
+    node.image = sequence
+    node.image_user.frame_start = frame_start
+    node.image_user.frame_offset = frame_start - 1
+    node.image_user.frame_duration = frame_count
+    node.image_user.use_auto_refresh = True
+    node.image_user.use_cyclic = False
+    settings.baked_sequence = sequence
+
+
+def use_live_image(scene):
+    settings = scene.facesynth
+    node = settings.plane.active_material.node_tree.nodes["FaceSynth Image"]
+    node.image = settings.image
+    settings.baked_sequence = None
+    runtime.forget(scene)
+    runtime.update(scene, bpy.context.evaluated_depsgraph_get() if scene == bpy.context.scene else None)
