@@ -179,6 +179,9 @@ check(settings.method == "MULTILAYER" and settings.point_count == 68 and setting
 check(settings.model_path.startswith("//facesynth_cache/") and (path.parent / "facesynth_cache").is_dir(),
       f"the model was not moved beside the saved .blend: {settings.model_path}")
 check(np.abs(image_pixels(settings.image) - laugh).max() < 1e-6, "texture not recomputed after reload")
+regions = image_pixels(settings.regions_image)
+check(settings.regions_image.packed_file is not None and (regions[..., 3] > 0).mean() > 0.1,
+      "the regions overlay's image did not survive the reload")
 scene.frame_set(20)
 check(np.abs(image_pixels(settings.image) - other).max() < 1e-6, "animation lost after reload")
 
