@@ -181,6 +181,26 @@ def run_step():
         cached = list(pathlib.Path(bpy.path.abspath(settings.model_path)).parent.iterdir())
         check(len(cached) == 1, f"a cancelled analysis left files in the cache: {cached}")
         print(f"Esc cancelled the analysis after {state['waited']:.1f} s")
+        # Esc cancels a bake too: the frames written before it are complete files, nothing else is left.
+        scene = bpy.context.scene
+        scene.frame_start, scene.frame_end = 1, 400
+        state["bake_dir"] = shots / "bake"
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            result = bpy.ops.facesynth.bake("INVOKE_DEFAULT", filepath=str(state["bake_dir"] / "face_####.exr"))
+        check(result == {"RUNNING_MODAL"}, f"the bake did not run as a modal operator: {result}")
+        state["step"] = "baking"
+        return 0.5
+    if state["step"] == "baking":
+        window.event_simulate(type="ESC", value="PRESS", x=region.x + 50, y=region.y + 50)
+        state["step"] = "bake_cancelled"
+        return 1.0
+    if state["step"] == "bake_cancelled":
+        files = sorted(state["bake_dir"].iterdir())
+        check(0 < len(files) < 400, f"Esc did not stop the bake part way: {len(files)} files")
+        check(all(f.name.startswith("face_") and f.suffix == ".exr" for f in files), f"stray files: {files}")
+        for f in files:
+            check(addon.native.core.read_image(f).shape == (settings.height, settings.width, 3), f"{f} incomplete")
+        print(f"Esc cancelled the bake after {len(files)} complete frames")
         finish(0)
     return None
 

@@ -310,13 +310,13 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
         bake.check_filepath(self._path)
         if self.png_bits not in (8, 16):
             raise RuntimeError(f"png_bits must be 8 or 16, got {self.png_bits}")
-        self._start = scene.frame_start if self.frame_start < 0 else self.frame_start
-        self._end = scene.frame_end if self.frame_end < 0 else self.frame_end
-        if self._end < self._start:
-            raise RuntimeError(f"frame_end {self._end} is before frame_start {self._start}")
+        self._first = scene.frame_start if self.frame_start < 0 else self.frame_start
+        self._last = scene.frame_end if self.frame_end < 0 else self.frame_end
+        if self._last < self._first:
+            raise RuntimeError(f"frame_end {self._last} is before frame_start {self._first}")
         if scene.facesynth.baked_sequence is not None:
             bake.use_live_image(scene)  # bake what the empties say, not the old sequence
-        self._frames = list(range(self._start, self._end + 1))
+        self._frames = list(range(self._first, self._last + 1))
         self._written = []
         self._frame_before = scene.frame_current
 
@@ -324,9 +324,9 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
         scene = context.scene
         scene.frame_set(self._frame_before)
         if self.use_result:
-            bake.use_baked_sequence(scene, self._written[0], self._start, len(self._written))
+            bake.use_baked_sequence(scene, self._written[0], self._first, len(self._written))
         self.report({"INFO"}, f"FaceSynth: baked {len(self._written)} frames to "
-                              f"{bake.frame_path(self._path, self._start).parent}")
+                              f"{bake.frame_path(self._path, self._first).parent}")
         return {"FINISHED"}
 
     @_reporting
