@@ -27,6 +27,7 @@ add_library(facesynth_core STATIC
   src/segmentation.cpp
   src/steerable_pyramid.cpp
   src/synthesis.cpp
+  src/uv_maps.cpp
   src/warp.cpp
 )
 target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
