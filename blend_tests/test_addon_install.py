@@ -17,6 +17,20 @@ check((installed / "sample_faces" / "LICENSE.txt").is_file(), "sample face licen
 check(len(list((installed / "sample_faces").glob("franck_*.pts"))) == 11, "sample faces' .pts not in the zip")
 check((installed / "blender_manifest.toml").is_file(), "blender_manifest.toml not in the zip (Blender 4.2+)")
 
+# The manifest keeps the rules Blender 4.2's extension installer checks (its blender_ext.py): the required
+# keys, semantic versions, short texts without closing punctuation, an id that is a Python identifier.
+import tomllib  # noqa: E402
+manifest = tomllib.loads((installed / "blender_manifest.toml").read_text())
+for key in ("schema_version", "id", "name", "tagline", "version", "type", "maintainer", "license",
+            "blender_version_min"):
+    check(key in manifest, f"blender_manifest.toml lacks {key}")
+check(manifest["type"] == "add-on" and manifest["id"].isidentifier(), "manifest type or id")
+check(tuple(int(n) for n in manifest["version"].split(".")) == module.bl_info["version"],
+      "manifest and bl_info versions differ")
+check(manifest["blender_version_min"].count(".") == 2, "blender_version_min needs three numbers")
+for text in [manifest["tagline"], *manifest.get("permissions", {}).values()]:
+    check(len(text) <= 64 and text[-1].isalnum(), f"manifest text too long or ending in punctuation: {text!r}")
+
 
 def registered():
     return (hasattr(bpy.types.Scene, "facesynth"), hasattr(bpy.ops.facesynth, "setup") and
