@@ -34,8 +34,32 @@ def check_filepath(filepath):
     return suffix
 
 
-def bake_frame(scene, filepath, frame, png_bits):
-    """Synthesizes `frame` (the empties' positions there, from the depsgraph) and writes its file."""
+class Writer:
+    """Files written on two threads while the next frames are synthesized (the module's encoders release the
+    GIL; OpenCV's EXR encoder, ZIP-compressed, takes longer than a frame's synthesis). `wait()` returns once
+    every file handed over is complete, and re-raises a failed write."""
+
+    def __init__(self):
+        from concurrent.futures import ThreadPoolExecutor
+        self.pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="facesynth-bake")
+        self.pending = []
+
+    def write(self, path, pixels, bits):
+        self.pending.append(self.pool.submit(runtime.native.core.write_image, path, pixels, bits=bits))
+        while len(self.pending) > 4:  # a few frames in flight, not the whole sequence in memory
+            self.pending.pop(0).result()
+
+    def wait(self):
+        try:
+            for future in self.pending:
+                future.result()
+        finally:
+            self.pending = []
+            self.pool.shutdown(wait=True)
+
+
+def bake_frame(scene, filepath, frame, png_bits, writer):
+    """Synthesizes `frame` (the empties' positions there, from the depsgraph) and hands its file to `writer`."""
     runtime.suspended = True  # the live handlers need not make the frame too
     try:
         scene.frame_set(frame)
@@ -47,12 +71,11 @@ def bake_frame(scene, filepath, frame, png_bits):
     options = dict(runtime.frame_options(settings), post_warp=True)
     path = frame_path(filepath, frame)
     path.parent.mkdir(parents=True, exist_ok=True)
-    core = runtime.native.core
     if check_filepath(filepath) == ".exr":
         rgba = model.synthesize(points, layout="blender", **options)
-        core.write_image(path, np.ascontiguousarray(rgba[::-1, :, :3]), bits=32)
+        writer.write(path, np.ascontiguousarray(rgba[::-1, :, :3]), 32)
     else:
-        core.write_image(path, model.synthesize(points, **options), bits=png_bits)
+        writer.write(path, model.synthesize(points, **options), png_bits)
     return path
 
 

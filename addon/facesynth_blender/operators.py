@@ -318,10 +318,12 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
             bake.use_live_image(scene)  # bake what the empties say, not the old sequence
         self._frames = list(range(self._first, self._last + 1))
         self._written = []
+        self._writer = bake.Writer()
         self._frame_before = scene.frame_current
 
     def _finish(self, context):
         scene = context.scene
+        self._writer.wait()
         scene.frame_set(self._frame_before)
         if self.use_result:
             bake.use_baked_sequence(scene, self._written[0], self._first, len(self._written))
@@ -332,9 +334,13 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
     @_reporting
     def execute(self, context):
         self._prepare(context)
-        for frame in self._frames:
-            self._written.append(bake.bake_frame(context.scene, self._path, frame, self.png_bits))
-            print(f"FaceSynth: baked {self._written[-1]}", flush=True)
+        try:
+            for frame in self._frames:
+                self._written.append(bake.bake_frame(context.scene, self._path, frame, self.png_bits, self._writer))
+                print(f"FaceSynth: baked {self._written[-1]}", flush=True)
+        except BaseException:
+            self._writer.wait()  # the files handed over are complete before the error is reported
+            raise
         return self._finish(context)
 
     def invoke(self, context, event):
@@ -354,7 +360,10 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
         return {"RUNNING_MODAL"}
 
     def _end(self, context):
-        context.window_manager.event_timer_remove(self._timer)
+        try:
+            self._writer.wait()
+        finally:
+            context.window_manager.event_timer_remove(self._timer)
         context.window_manager.progress_end()
         context.workspace.status_text_set(None)
 
@@ -368,7 +377,7 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
             return {"RUNNING_MODAL"}
         try:
             frame = self._frames[len(self._written)]
-            self._written.append(bake.bake_frame(context.scene, self._path, frame, self.png_bits))
+            self._written.append(bake.bake_frame(context.scene, self._path, frame, self.png_bits, self._writer))
         except Exception as exception:
             self._end(context)
             self.report({"ERROR"}, str(exception))
@@ -378,7 +387,11 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
                                           f"{len(self._frames)}; Esc cancels)")
         if len(self._written) < len(self._frames):
             return {"RUNNING_MODAL"}
-        self._end(context)
+        try:
+            self._end(context)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
         return self._finish(context)
 
 
