@@ -11,6 +11,7 @@
 #include <facesynth/points.h>
 #include <facesynth/steerable_pyramid.h>
 #include <facesynth/synthesis.h>
+#include <facesynth/uv_maps.h>
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -362,6 +363,43 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
                std::to_string(model.segmentation.region_count) + " regions>";
       });
 
+  m.def("rasterize_uv", [](const DoubleArray& corner_uvs, const DoubleArray& corner_values, int width, int height) {
+        const auto uv_info = corner_uvs.request(), value_info = corner_values.request();
+        if (uv_info.ndim != 2 || uv_info.shape[1] != 2)
+          throw InvalidArgument("corner_uvs must have shape (3F, 2)");
+        if (value_info.ndim != 2 || value_info.shape[0] != uv_info.shape[0])
+          throw InvalidArgument("corner_values must have shape (3F, C), one row per corner of corner_uvs");
+        const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>> uvs(
+            corner_uvs.data(), uv_info.shape[0], 2);
+        const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> values(
+            corner_values.data(), value_info.shape[0], value_info.shape[1]);
+        cv::Mat map, coverage;
+        std::vector<std::pair<int, int>> overlaps;
+        {
+          py::gil_scoped_release release;
+          rasterize_uv(uvs, values, cv::Size(width, height), map, coverage, overlaps);
+        }
+        py::array_t<uint8_t> mask({coverage.rows, coverage.cols});
+        std::memcpy(mask.mutable_data(), coverage.data, coverage.total());
+        return py::make_tuple(to_array(map, false), mask, overlaps);
+      }, py::arg("corner_uvs"), py::arg("corner_values"), py::arg("width"), py::arg("height"),
+      "Rasterises triangles' per-corner values into a mesh's UV space (uv_maps.h): corner_uvs (3F, 2), UV (0, 0)\n"
+      "bottom-left; corner_values (3F, C), 1 <= C <= 4. Returns (map float32 (H, W, C) top row first,\n"
+      "coverage uint8 (H, W) 255 where a triangle lies, overlaps: [(s, t)] triangle pairs sharing texels).");
+  m.def("push_pull_fill", [](const FloatArray& map, const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& coverage) {
+        cv::Mat filled = image_view(map, "map").clone();
+        const auto info = coverage.request();
+        if (info.ndim != 2 || info.shape[0] != filled.rows || info.shape[1] != filled.cols)
+          throw InvalidArgument("coverage must have shape (" + std::to_string(filled.rows) + ", " +
+                                std::to_string(filled.cols) + ")");
+        const cv::Mat mask(filled.rows, filled.cols, CV_8U, const_cast<void*>(info.ptr));
+        {
+          py::gil_scoped_release release;
+          push_pull_fill(filled, mask);
+        }
+        return to_array(filled, map.ndim() == 2);
+      }, py::arg("map"), py::arg("coverage"),
+      "The texels where coverage is 0 filled by push-pull (uv_maps.h); covered texels unchanged. Returns a copy.");
   m.def("read_image", [](const std::filesystem::path& path) {
         ImageFile file;
         {

@@ -136,3 +136,27 @@ def test_landmarks_and_pyramid_on_debian_test_photos(test_photos):
     assert cameraman.shape == (512, 512, 1)
     for image in (astronaut, cameraman):  # every channel separately, exactly
         assert np.abs(facesynth.SteerablePyramid(image).reconstruct() - image).max() < 1e-4
+
+
+def test_uv_maps_rasterise_islands_and_fill_the_gaps_between():
+    # Two quads (four triangles) side by side in UV space, a linear vector field on them.
+    def quad(u0, u1, v0, v1):
+        corners = [(u0, v0), (u1, v0), (u1, v1), (u0, v0), (u1, v1), (u0, v1)]
+        return np.array(corners, np.float64)
+
+    uvs = np.concatenate([quad(0.05, 0.45, 0.1, 0.9), quad(0.55, 0.95, 0.1, 0.9)])
+    values = np.stack([uvs[:, 0], uvs[:, 1], uvs[:, 0] - uvs[:, 1]], axis=1)
+    texels, coverage, overlaps = facesynth.rasterize_uv(uvs, values, 64, 32)
+    assert texels.shape == (32, 64, 3) and texels.dtype == np.float32 and coverage.shape == (32, 64)
+    assert overlaps == [] and coverage[16, 16] == 255 and coverage[16, 32] == 0
+    assert abs(texels[16, 16, 0] - 16.5 / 64) < 1e-5 and abs(texels[16, 16, 1] - (1 - 16.5 / 32)) < 1e-5
+    filled = facesynth.push_pull_fill(texels, coverage)
+    assert np.array_equal(filled[coverage > 0], texels[coverage > 0])
+    assert texels[16, 28, 0] <= filled[16, 32, 0] <= texels[16, 36, 0]  # between the islands' values
+    folded = np.concatenate([uvs, quad(0.1, 0.3, 0.2, 0.4)])
+    _, _, overlaps = facesynth.rasterize_uv(folded, np.ones((len(folded), 1)), 64, 32)
+    assert overlaps and all(t >= 4 for _, t in overlaps)
+    with pytest.raises(ValueError, match="3 rows per triangle"):
+        facesynth.rasterize_uv(uvs[:4], values[:4], 64, 32)
+    with pytest.raises(ValueError, match="map size"):
+        facesynth.rasterize_uv(uvs, values, 0, 32)
