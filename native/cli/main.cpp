@@ -53,7 +53,7 @@ commands:
       prototypes), .exr (float); --bits overrides.
   evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [DETAIL OPTIONS] [--json]
       leave-one-out: each non-neutral prototype synthesised from the others by both methods; writes
-      report.json, report.md, <stem>.png montages and figures.png.
+      report.json, report.md, report.html (offline: table, charts, montages), <stem>.png montages and figures.png.
     DETAIL OPTIONS (synthesis.h; defaults shown): [--threshold 0.65] [--candidate-weight 0]
           [--selection-smoothing 2] [--blended-levels 3] [--restored-levels 2] [--restore-limit 2]
           [--rim-fraction 0.07 (photos; float maps 0)]

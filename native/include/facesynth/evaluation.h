@@ -53,8 +53,11 @@ struct EvaluationOptions {
 std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const EvaluationOptions& options = {},
                                                   const ProgressCallback& progress = {});
 
-// Writes report.json, report.md, <stem>.png montages (truth | blend shape | multi-layer | detail crops) and
-// figures.png (per-prototype detail ratio and SSIM, both methods) into `folder` (created if missing).
+// Writes report.json, report.md, <stem>.png montages (truth | blend shape | multi-layer | detail crops),
+// figures.png (per-prototype and mean detail ratio and SSIM of both methods: y axes with ticks, each bar's
+// value, full names, a legend) and report.html (the table with the better value of each pair shaded, the
+// figures and every montage, as local files beside it: a browser opens it with no network) into `folder`
+// (created if missing).
 void write_evaluation_report(const std::vector<HeldOutResult>& results, const std::filesystem::path& folder);
 
 }  // namespace facesynth

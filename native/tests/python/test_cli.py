@@ -146,6 +146,32 @@ def test_synthesize_both_methods_and_formats(sample_faces, tmp_path):
     assert not (tmp_path / "x.png").exists()
 
 
+def check_html_report(folder, names):
+    """report.html opens with no network: every picture is a local file beside it; it holds each held-out
+    prototype's rows and montage. Headless Chromium (scripts/install-deps) renders it, as a user's browser
+    would: the screenshot (report-screenshot.png beside it) shows the table, the charts and the faces."""
+    import re
+    import subprocess
+
+    html = (folder / "report.html").read_text()
+    assert "http://" not in html and "https://" not in html and "<script" not in html
+    sources = re.findall(r'<img src="([^"]+)"', html)
+    assert sources == ["figures.png"] + [f"{name}.png" for name in names]
+    assert all((folder / source).is_file() for source in sources)
+    for name in names:
+        assert html.count(f'<td class="name">{name}</td>') == 2  # a row per method
+    shot = folder / "report-screenshot.png"
+    result = subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+                             "--window-size=1300,1800", f"--screenshot={shot}", (folder / "report.html").as_uri()],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and shot.is_file(), result.stderr
+    page = facesynth.read_image(shot)
+    assert page.shape[:2] == (1800, 1300)
+    ink = page.mean(axis=2) < 0.5
+    assert ink[:400].mean() > 0.01   # the heading and the table
+    assert ink[400:1800].mean() > 0.05  # the charts and the first montage
+
+
 def test_evaluate_writes_a_leave_one_out_report(sample_faces, tmp_path):
     import json
 
@@ -162,8 +188,9 @@ def test_evaluate_writes_a_leave_one_out_report(sample_faces, tmp_path):
         assert 0 < mean["ssim"] <= 1 and 0 < mean["blurred_ssim"] <= 1 and mean["psnr"] > 10
         assert mean["detail_ratio"] > 0 and mean["equivalent_blur"] >= 0
     assert json.loads(result.stdout) == report
-    for name in ["report.md", "figures.png"] + [f.stem + ".png" for f in sample_faces[1:3]]:
+    for name in ["report.md", "report.html", "figures.png"] + [f.stem + ".png" for f in sample_faces[1:3]]:
         assert (tmp_path / "report" / name).exists(), name
+    check_html_report(tmp_path / "report", [f.stem for f in sample_faces[1:3]])
     two = tmp_path / "two"
     two.mkdir()
     for face in sample_faces[:2]:
