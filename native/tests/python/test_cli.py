@@ -161,7 +161,8 @@ def check_html_report(folder, names):
     for name in names:
         assert html.count(f'<td class="name">{name}</td>') == 2  # a row per method
     shot = folder / "report-screenshot.png"
-    result = subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+    result = subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+                             "--no-first-run", "--hide-scrollbars",
                              "--window-size=1300,1800", f"--screenshot={shot}", (folder / "report.html").as_uri()],
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0 and shot.is_file(), result.stderr
