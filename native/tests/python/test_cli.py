@@ -161,10 +161,12 @@ def check_html_report(folder, names):
     for name in names:
         assert html.count(f'<td class="name">{name}</td>') == 2  # a row per method
     shot = folder / "report-screenshot.png"
+    # Chromium without the sanitizer build's preloaded runtimes (scripts/test-sanitizers sets LD_PRELOAD).
+    browser_env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "ASAN_OPTIONS", "UBSAN_OPTIONS")}
     result = subprocess.run(["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
                              "--no-first-run", "--hide-scrollbars",
                              "--window-size=1300,1800", f"--screenshot={shot}", (folder / "report.html").as_uri()],
-                            capture_output=True, text=True, timeout=120)
+                            capture_output=True, text=True, timeout=120, env=browser_env)
     assert result.returncode == 0 and shot.is_file(), result.stderr
     page = facesynth.read_image(shot)
     assert page.shape[:2] == (1800, 1300)
