@@ -32,7 +32,7 @@ def render(name):
 
 
 # Colour: the neutral pose through Set up's camera is the neutral photo, over the face.
-neutral_photo = core.read_image(addon.operators.SAMPLE_FACES / f"{model.neutral}.jpg")
+neutral_photo = core.read_image(addon.rig.SAMPLE_FACES / f"{model.neutral}.jpg")
 rendered = render("neutral")
 face = model.regions() >= 0
 difference = (rendered[..., :3] - neutral_photo)[face] * 255

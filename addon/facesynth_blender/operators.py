@@ -8,7 +8,6 @@ from bpy.props import BoolProperty, IntProperty, StringProperty
 
 from . import bake, cache, native, rig, runtime
 
-SAMPLE_FACES = rig.SAMPLE_FACES
 
 
 class Cancelled(Exception):
@@ -89,9 +88,9 @@ class FACESYNTH_OT_setup(bpy.types.Operator):
     def _folder(self, context):
         settings = context.scene.facesynth
         if self.use_sample or (not self.directory and settings.use_sample):
-            if not SAMPLE_FACES.is_dir():
-                raise RuntimeError(f"{SAMPLE_FACES}: the sample face set is not installed with the add-on")
-            return SAMPLE_FACES
+            if not rig.SAMPLE_FACES.is_dir():
+                raise RuntimeError(f"{rig.SAMPLE_FACES}: the sample face set is not installed with the add-on")
+            return rig.SAMPLE_FACES
         folder = bpy.path.abspath(self.directory or settings.directory)
         if not folder:
             raise RuntimeError("choose a prototype folder, or Use sample face")
@@ -105,7 +104,7 @@ class FACESYNTH_OT_setup(bpy.types.Operator):
         path, stored = cache.model_path(folder, _analysis_options(self), native.core.__version__)
         return folder, path, stored
 
-    def _finish(self, context, folder, path, stored, model):
+    def _finish(self, context, folder, stored, model):
         rig.build(context, model, stored, folder)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
@@ -137,7 +136,7 @@ class FACESYNTH_OT_setup(bpy.types.Operator):
                 last[0] = stage
                 print(f"FaceSynth: analysing {folder.name}: {100 * fraction:3.0f}% {stage}", flush=True)
 
-        self._finish(context, folder, path, stored, self._analyse(folder, path, progress))
+        self._finish(context, folder, stored, self._analyse(folder, path, progress))
         return {"FINISHED"}
 
     def invoke(self, context, event):
@@ -200,7 +199,8 @@ class FACESYNTH_OT_setup(bpy.types.Operator):
             self.report({"ERROR"}, str(state.error))
             return {"CANCELLED"}
         try:
-            self._finish(context, *self._job, state.model)
+            folder, _, stored = self._job
+            self._finish(context, folder, stored, state.model)
         except Exception as exception:
             self.report({"ERROR"}, str(exception))
             return {"CANCELLED"}

@@ -26,6 +26,15 @@ class _FaceSynthPanel:
     bl_category = "FaceSynth"
 
 
+class _FaceSynthSubpanel(_FaceSynthPanel):
+    """A subpanel of the FaceSynth panel, shown once the scene has a rig."""
+    bl_parent_id = "VIEW3D_PT_facesynth"
+
+    @classmethod
+    def poll(cls, context):
+        return native.core is not None and rig.has_rig(context.scene)
+
+
 class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
     bl_label = "FaceSynth"
 
@@ -66,13 +75,8 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
         row.operator("facesynth.keyframe_points", text="", icon="KEY_HLT")
 
 
-class VIEW3D_PT_facesynth_poses(_FaceSynthPanel, bpy.types.Panel):
+class VIEW3D_PT_facesynth_poses(_FaceSynthSubpanel, bpy.types.Panel):
     bl_label = "Poses"
-    bl_parent_id = "VIEW3D_PT_facesynth"
-
-    @classmethod
-    def poll(cls, context):
-        return native.core is not None and rig.has_rig(context.scene)
 
     def draw(self, context):
         settings = context.scene.facesynth
@@ -85,14 +89,9 @@ class VIEW3D_PT_facesynth_poses(_FaceSynthPanel, bpy.types.Panel):
             keyed.prototype, keyed.keyframe = pose.name, True
 
 
-class VIEW3D_PT_facesynth_advanced(_FaceSynthPanel, bpy.types.Panel):
+class VIEW3D_PT_facesynth_advanced(_FaceSynthSubpanel, bpy.types.Panel):
     bl_label = "Advanced"
-    bl_parent_id = "VIEW3D_PT_facesynth"
     bl_options = {"DEFAULT_CLOSED"}
-
-    @classmethod
-    def poll(cls, context):
-        return native.core is not None and rig.has_rig(context.scene)
 
     def draw(self, context):
         settings = context.scene.facesynth
@@ -102,14 +101,9 @@ class VIEW3D_PT_facesynth_advanced(_FaceSynthPanel, bpy.types.Panel):
         column.prop(settings, "model_path", text="Model")
 
 
-class VIEW3D_PT_facesynth_bake(_FaceSynthPanel, bpy.types.Panel):
+class VIEW3D_PT_facesynth_bake(_FaceSynthSubpanel, bpy.types.Panel):
     bl_label = "Bake"
-    bl_parent_id = "VIEW3D_PT_facesynth"
     bl_options = {"DEFAULT_CLOSED"}
-
-    @classmethod
-    def poll(cls, context):
-        return native.core is not None and rig.has_rig(context.scene)
 
     def draw(self, context):
         settings = context.scene.facesynth
