@@ -3,7 +3,6 @@
 #include <facesynth/alignment.h>
 #include <facesynth/colour.h>
 #include <facesynth/errors.h>
-#include <facesynth/face_layout.h>
 #include <facesynth/image_io.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/model.h>
@@ -331,14 +330,9 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       .def_property_readonly("shape", &PyModel::shape, "(H, W, C) of the neutral image and of every output.")
       .def_property_readonly("n_points", [](const PyModel& m) { return m.get().point_count(); })
       .def_property_readonly("neutral_points", [](const PyModel& m) { return to_array(m.get().neutral_points); })
-      .def_property_readonly("point_names", [](const PyModel& m) {
-        const Model& model = m.get();
-        if (!model.point_names.empty()) return model.point_names;
-        if (model.point_count() == kDlibPointCount) return dlib68_point_names();
-        std::vector<std::string> names;
-        for (int i = 0; i < model.point_count(); ++i) names.push_back("point_" + std::to_string(i));
-        return names;
-      }, "A name per feature point: prototypes.json's point_names, else the 68 layout's (face_layout.h), else point_<i>.")
+      .def_property_readonly("point_names", [](const PyModel& m) { return m.get().shown_point_names(); },
+                             "A name per feature point: prototypes.json's point_names, else the 68 layout's "
+                             "(face_layout.h), else point_<i>.")
       .def_property_readonly("encoding", [](const PyModel& m) {
         return m.get().source_depth == CV_32F ? "linear" : "srgb";
       }, "'srgb' for 8/16-bit prototypes (photos: sRGB-encoded values), 'linear' for float ones (EXR maps).")

@@ -38,6 +38,14 @@ void report(const ProgressCallback& progress, double fraction, const std::string
 
 }  // namespace
 
+std::vector<std::string> Model::shown_point_names() const {
+  if (!point_names.empty()) return point_names;
+  if (point_count() == kDlibPointCount) return dlib68_point_names();
+  std::vector<std::string> names;
+  for (int i = 0; i < point_count(); ++i) names.push_back("point_" + std::to_string(i));
+  return names;
+}
+
 long long Model::resident_bytes() const {
   long long bytes = static_cast<long long>(neutral_image.total() * neutral_image.elemSize() + face_mask.total() +
                                            segmentation.cell_labels.total() * 4);

@@ -1,5 +1,6 @@
 #include <facesynth/errors.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/face_layout.h>
 #include <facesynth/model.h>
 
 #include <opencv2/imgproc.hpp>
@@ -109,6 +110,16 @@ TEST(Analysis, IsDeterministic) {
       model.prototypes[i].layers[g].convertTo(b, CV_32F);
       EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
     }
+}
+
+TEST(Model, ShownPointNamesComeFromTheSetThenTheLayoutThenTheIndex) {
+  Model model;
+  model.neutral_points = Points::Zero(kDlibPointCount, 2);
+  EXPECT_EQ(model.shown_point_names(), dlib68_point_names());
+  model.neutral_points = Points::Zero(3, 2);
+  EXPECT_EQ(model.shown_point_names(), (std::vector<std::string>{"point_0", "point_1", "point_2"}));
+  model.point_names = {"a", "b", "c"};
+  EXPECT_EQ(model.shown_point_names(), model.point_names);
 }
 
 }  // namespace

@@ -65,6 +65,9 @@ struct Model {
   AnalysisOptions options;        // what the analysis ran with
 
   int point_count() const { return static_cast<int>(neutral_points.rows()); }
+  // A name for every point, for tools that show them: point_names when the set gave them, else the 68
+  // layout's (face_layout.h), else point_<i>.
+  std::vector<std::string> shown_point_names() const;
   // Bytes of pixel data held (layers, statistics, neutral, masks): what a loaded model keeps resident.
   long long resident_bytes() const;
   // A prototype's channel c reassembled from its layers and chroma (grey and luminance exact up to float16;
