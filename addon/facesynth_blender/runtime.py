@@ -100,17 +100,23 @@ def _write(image, rgba):
 
 
 class _Buffers:
-    """Three frame buffers per shape: one being written by the worker, one done, one being applied."""
+    """Frame buffers (H, W, 4) kept for reuse, per shape: at most three are out at once (one being written by
+    the worker, one done, one being applied). Safe from both threads."""
 
     def __init__(self):
         self.free = {}
+        self.lock = threading.Lock()
 
     def take(self, shape):
-        pool = self.free.setdefault(shape, [])
-        return pool.pop() if pool else np.empty((shape[0], shape[1], 4), np.float32)
+        with self.lock:
+            pool = self.free.setdefault(shape, [])
+            if pool:
+                return pool.pop()
+        return np.empty((shape[0], shape[1], 4), np.float32)
 
     def give(self, buffer):
-        self.free.setdefault(buffer.shape[:2], []).append(buffer)
+        with self.lock:
+            self.free.setdefault(buffer.shape[:2], []).append(buffer)
 
 
 _buffers = _Buffers()
@@ -123,16 +129,16 @@ class _Worker:
     def __init__(self):
         self.pending = None
         self.done = None
-        self.running = False  # set and cleared under the lock: a thread that has decided to exit still
-        self.thread = None    # reports is_alive() for a moment, and a job given to it then would be lost
+        # Set and cleared under the lock: a thread that has decided to exit still reports is_alive() for a
+        # moment, and a job given to it then would be lost.
+        self.running = False
 
     def submit(self, job):
         with _lock:
             self.pending = job
             if not self.running:
                 self.running = True
-                self.thread = threading.Thread(target=self._run, name="facesynth-live", daemon=True)
-                self.thread.start()
+                threading.Thread(target=self._run, name="facesynth-live", daemon=True).start()
         if not bpy.app.timers.is_registered(_apply_done):
             bpy.app.timers.register(_apply_done, first_interval=0.005)
 
@@ -143,7 +149,7 @@ class _Worker:
                 if job is None:
                     self.running = False
                     return
-                buffer = _buffers.take(job["shape"])
+            buffer = _buffers.take(job["shape"])
             try:
                 start = time.perf_counter()
                 job["model"].synthesize(job["points"], out=buffer, layout="blender", **job["options"])
@@ -183,8 +189,7 @@ def _apply_done():
                 _seconds[scene.name] = job["seconds"]
                 _messages.pop(scene.name, None)
         finally:
-            with _lock:
-                _buffers.give(buffer)
+            _buffers.give(buffer)
     return 0.005 if _worker.busy() else None
 
 
