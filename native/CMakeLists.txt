@@ -27,7 +27,9 @@ add_library(facesynth_core STATIC
   src/segmentation.cpp
   src/steerable_pyramid.cpp
   src/synthesis.cpp
+  src/uv_analysis.cpp
   src/uv_maps.cpp
+  src/uv_prototype_set.cpp
   src/warp.cpp
 )
 target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

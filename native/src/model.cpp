@@ -46,6 +46,12 @@ std::vector<std::string> Model::shown_point_names() const {
   return names;
 }
 
+std::string Model::description() const {
+  if (kind == ModelKind::uv_map) return channels == 3 ? "vector map" : "single-channel map";
+  if (channels == 3) return "colour photo";
+  return source_depth == CV_32F ? "single-channel map" : "grey photo";
+}
+
 long long Model::resident_bytes() const {
   long long bytes = static_cast<long long>(neutral_image.total() * neutral_image.elemSize() + face_mask.total() +
                                            segmentation.cell_labels.total() * 4);
@@ -62,12 +68,13 @@ cv::Mat Model::reassemble(int prototype, int channel) const {
     throw InvalidArgument("reassemble: prototype or channel out of range");
   const ModelPrototype& p = prototypes[size_t(prototype)];
   cv::Mat sum = cv::Mat::zeros(image_size, CV_32FC1), layer, full;
+  const int planes = layer_planes(), plane = planes == 1 ? 0 : channel;
   for (int g = 0; g < layout.layer_count(); ++g) {
-    p.layers[size_t(g)].convertTo(layer, CV_32F);
+    p.layers[size_t(g * planes + plane)].convertTo(layer, CV_32F);
     if (layer.size() == image_size) sum += layer;
     else upsample_layer(layer, layout, g, full), sum += full;
   }
-  if (channels == 1) return sum;
+  if (channels == 1 || planes > 1) return sum;
   std::vector<cv::Mat> chroma(2);
   for (int k = 0; k < 2; ++k) p.chroma[size_t(k)].convertTo(chroma[size_t(k)], CV_32F);
   cv::Mat rgb;

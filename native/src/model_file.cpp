@@ -114,6 +114,7 @@ std::vector<Section> encode(const Model& model) {
     w.put<double>(o.segmentation.k2);
     w.put<uint32_t>(o.segmentation.seed);
     w.put<int32_t>(o.mirror_for_segmentation ? 1 : 0);
+    w.put<int32_t>(model.kind == ModelKind::uv_map ? 1 : 0);  // since version 3
     sections.push_back({kModel, 0, std::move(w.bytes())});
   }
   {
@@ -151,6 +152,10 @@ std::vector<Section> encode(const Model& model) {
     for (const cv::Mat& layer : p.layers) w.put_mat(layer);
     for (const cv::Mat& plane : p.chroma) w.put_mat(plane);
     for (const cv::Mat& sigma : p.sigma) w.put_mat(sigma);
+    if (model.kind == ModelKind::uv_map) {  // since version 3: the feature vertices' positions
+      for (Eigen::Index i = 0; i < p.positions.rows(); ++i)
+        for (int d = 0; d < 3; ++d) w.put<double>(p.positions(i, d));
+    }
     sections.push_back({kPrototype, static_cast<uint32_t>(i), std::move(w.bytes())});
   }
   return sections;
@@ -389,6 +394,7 @@ Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& pat
     o.segmentation.k2 = r.get_finite("k2");
     o.segmentation.seed = r.get<uint32_t>();
     o.mirror_for_segmentation = r.get_int(0, 1, "mirror flag") == 1;
+    model.kind = r.get_int(0, 1, "model kind") == 1 ? ModelKind::uv_map : ModelKind::photo;
     r.finish();
     if (section_count != 4 + prototype_count) r.fail("section count does not match the prototype count");
     model.prototypes.resize(prototype_count);
@@ -439,10 +445,17 @@ Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& pat
     p.aligned_points = r.get_points(model.point_count(), "aligned points");
     for (int row = 0; row < 2; ++row)
       for (int col = 0; col < 3; ++col) p.head_pose(row, col) = r.get_finite("head pose");
-    for (int g = 0; g < layers; ++g) p.layers.push_back(r.get_mat(model.layout.layer_size(g), CV_16FC1, "layer"));
-    if (model.channels == 3)
+    for (int g = 0; g < layers; ++g)
+      for (int c = 0; c < model.layer_planes(); ++c)
+        p.layers.push_back(r.get_mat(model.layout.layer_size(g), CV_16FC1, "layer"));
+    if (model.channels == 3 && model.layer_planes() == 1)
       for (int k = 0; k < 2; ++k) p.chroma.push_back(r.get_mat(chroma_size(model.image_size), CV_16FC1, "chroma"));
     for (int f = 0; f + 1 < subbands; ++f) p.sigma.push_back(r.get_mat({model.grid, model.grid}, CV_32FC1, "statistics"));
+    if (model.kind == ModelKind::uv_map) {
+      p.positions.resize(model.point_count(), 3);
+      for (int k = 0; k < model.point_count(); ++k)
+        for (int d = 0; d < 3; ++d) p.positions(k, d) = r.get_finite("feature position");
+    }
     r.finish();
   }
   return model;

@@ -89,27 +89,29 @@ double simplex_qp_kkt_violation(const Eigen::MatrixXd& Q, const Eigen::VectorXd&
   return violation;
 }
 
-Eigen::MatrixXd region_weights(const Points& new_points, const std::vector<Points>& prototype_points,
+Eigen::MatrixXd region_weights(const Eigen::MatrixXd& new_points, const std::vector<Eigen::MatrixXd>& prototype_points,
                                const std::vector<std::vector<int>>& region_points, const RegionWeightOptions& options) {
   const Eigen::Index m = static_cast<Eigen::Index>(prototype_points.size());
   if (m < 1) throw InvalidArgument("region weights: no prototypes");
-  check_finite(new_points, "feature points");
-  for (const Points& p : prototype_points)
-    if (p.rows() != new_points.rows())
-      throw InvalidArgument("region weights: " + std::to_string(new_points.rows()) + " points given, the model has " +
-                            std::to_string(p.rows()));
+  if (!new_points.allFinite()) throw InvalidArgument("region weights: feature points are not all finite");
+  const Eigen::Index D = new_points.cols();
+  for (const Eigen::MatrixXd& p : prototype_points)
+    if (p.rows() != new_points.rows() || p.cols() != D)
+      throw InvalidArgument("region weights: " + std::to_string(new_points.rows()) + " by " + std::to_string(D) +
+                            " points given, the model has " + std::to_string(p.rows()) + " by " + std::to_string(p.cols()));
   Eigen::MatrixXd weights(static_cast<Eigen::Index>(region_points.size()), m);
   for (size_t r = 0; r < region_points.size(); ++r) {
     const auto& indices = region_points[r];
-    const Eigen::Index rows = 2 * static_cast<Eigen::Index>(indices.size());
+    const Eigen::Index rows = D * static_cast<Eigen::Index>(indices.size());
     Eigen::MatrixXd A(rows, m);
     Eigen::VectorXd b(rows);
     for (size_t k = 0; k < indices.size(); ++k) {
       const int p = indices[k];
       if (p < 0 || p >= new_points.rows()) throw InvalidArgument("region weights: point index out of range");
-      b(2 * k) = new_points(p, 0);
-      b(2 * k + 1) = new_points(p, 1);
-      for (Eigen::Index i = 0; i < m; ++i) A(2 * k, i) = prototype_points[size_t(i)](p, 0), A(2 * k + 1, i) = prototype_points[size_t(i)](p, 1);
+      for (Eigen::Index d = 0; d < D; ++d) {
+        b(D * Eigen::Index(k) + d) = new_points(p, d);
+        for (Eigen::Index i = 0; i < m; ++i) A(D * Eigen::Index(k) + d, i) = prototype_points[size_t(i)](p, d);
+      }
     }
     // On the simplex ‖b − Aw‖² = ‖(b − ā) − (A − ā1ᵀ)w‖² (ā the mean prototype): centring changes nothing
     // but puts λ on the scale of how the prototypes differ, not of where the face is in the image.
@@ -123,6 +125,14 @@ Eigen::MatrixXd region_weights(const Points& new_points, const std::vector<Point
     weights.row(Eigen::Index(r)) = simplex_qp(2 * Q, 2 * A.transpose() * b).transpose();
   }
   return weights;
+}
+
+Eigen::MatrixXd region_weights(const Points& new_points, const std::vector<Points>& prototype_points,
+                               const std::vector<std::vector<int>>& region_points, const RegionWeightOptions& options) {
+  check_finite(new_points, "feature points");
+  return region_weights(Eigen::MatrixXd(new_points),
+                        std::vector<Eigen::MatrixXd>(prototype_points.begin(), prototype_points.end()), region_points,
+                        options);
 }
 
 }  // namespace facesynth

@@ -148,33 +148,42 @@ int clean_up(cv::Mat& labels, int min_cells) {
 
 }  // namespace
 
-cv::Mat cell_motion(const cv::Mat& motion, int grid) {
-  if (motion.type() != CV_32FC2) throw InvalidArgument("cell_motion: motion must be CV_32FC2");
+cv::Mat cell_motion(const cv::Mat& motion, int grid, const cv::Mat& mask) {
+  if (motion.depth() != CV_32F || motion.channels() > 3)
+    throw InvalidArgument("cell_motion: motion must be CV_32F with 1 to 3 channels");
+  if (!mask.empty() && (mask.type() != CV_8UC1 || mask.size() != motion.size()))
+    throw InvalidArgument("cell_motion: the mask must be CV_8U of the motion's size");
   if (grid < 2 || grid > std::min(motion.rows, motion.cols))
     throw InvalidArgument("cell_motion: grid must be in [2, min(H, W)] = [2, " +
                           std::to_string(std::min(motion.rows, motion.cols)) + "], got " + std::to_string(grid));
-  cv::Mat cells(grid, grid, CV_32FC2);
+  cv::Mat cells(grid, grid, motion.type(), cv::Scalar::all(0));
   for (int r = 0; r < grid; ++r)
     for (int c = 0; c < grid; ++c) {
       const auto [y0, y1] = cell_span(r, grid, motion.rows);
       const auto [x0, x1] = cell_span(c, grid, motion.cols);
-      const cv::Scalar mean = cv::mean(motion(cv::Range(y0, y1), cv::Range(x0, x1)));
-      cells.at<cv::Vec2f>(r, c) = cv::Vec2f(float(mean[0]), float(mean[1]));
+      const cv::Range rows(y0, y1), columns(x0, x1);
+      if (!mask.empty() && cv::countNonZero(mask(rows, columns)) == 0) continue;
+      const cv::Scalar mean = mask.empty() ? cv::mean(motion(rows, columns)) : cv::mean(motion(rows, columns), mask(rows, columns));
+      float* cell = cells.ptr<float>(r) + c * motion.channels();
+      for (int k = 0; k < motion.channels(); ++k) cell[k] = float(mean[k]);
     }
   return cells;
 }
 
-cv::Mat face_cells(const cv::Mat& face_mask, int grid) {
+cv::Mat face_cells(const cv::Mat& face_mask, int grid, double min_fraction) {
   if (face_mask.type() != CV_8UC1) throw InvalidArgument("face_cells: mask must be CV_8U");
   if (grid < 2 || grid > std::min(face_mask.rows, face_mask.cols))
     throw InvalidArgument("face_cells: grid must be in [2, min(H, W)], got " + std::to_string(grid));
+  if (!(min_fraction >= 0 && min_fraction <= 1))
+    throw InvalidArgument("face_cells: min_fraction must be in [0, 1], got " + std::to_string(min_fraction));
   cv::Mat cells(grid, grid, CV_8UC1);
   for (int r = 0; r < grid; ++r)
     for (int c = 0; c < grid; ++c) {
       const auto [y0, y1] = cell_span(r, grid, face_mask.rows);
       const auto [x0, x1] = cell_span(c, grid, face_mask.cols);
       const cv::Mat block = face_mask(cv::Range(y0, y1), cv::Range(x0, x1));
-      cells.at<unsigned char>(r, c) = 2 * cv::countNonZero(block) >= int(block.total()) ? 255 : 0;
+      const int inside = cv::countNonZero(block);
+      cells.at<unsigned char>(r, c) = inside > 0 && inside >= min_fraction * double(block.total()) ? 255 : 0;
     }
   return cells;
 }
@@ -186,9 +195,11 @@ Segmentation segment_face(const std::vector<cv::Mat>& cell_motions, const cv::Ma
   if (cell_motions.size() < 2)
     throw InvalidArgument("segmentation: needs the motion of at least 2 prototypes, got " +
                           std::to_string(cell_motions.size()));
+  const int D = cell_motions.front().channels();  // 2-D image motion or 3-D offsets
   for (const cv::Mat& m : cell_motions)
-    if (m.type() != CV_32FC2 || m.rows != g || m.cols != g)
-      throw InvalidArgument("segmentation: every cell motion must be G by G CV_32FC2 with G = " + std::to_string(g));
+    if (m.depth() != CV_32F || m.channels() != D || D > 3 || m.rows != g || m.cols != g)
+      throw InvalidArgument("segmentation: every cell motion must be G by G CV_32F, all with the same 1 to 3 "
+                            "channels, with G = " + std::to_string(g));
   if (options.min_regions < 1 || options.max_regions < options.min_regions)
     throw InvalidArgument("segmentation: need 1 <= min_regions <= max_regions");
   if (options.regions && *options.regions < 1) throw InvalidArgument("segmentation: regions must be >= 1");
@@ -203,20 +214,18 @@ Segmentation segment_face(const std::vector<cv::Mat>& cell_motions, const cv::Ma
     throw InvalidArgument("segmentation: only " + std::to_string(n) + " face cells for up to " +
                           std::to_string(most) + " regions (use a finer grid or fewer regions)");
 
-  // Centred motion samples, one row per cell: [x_1 .. x_T, y_1 .. y_T] minus the cell's mean motion, so
-  // dot products of rows are Σ_t (m_a^t - m̄_a)·(m_b^t - m̄_b).
+  // Centred motion samples, one row per cell: [x_1 .. x_T, y_1 .. y_T (, z_1 .. z_T)] minus the cell's mean
+  // motion, so dot products of rows are Σ_t (m_a^t - m̄_a)·(m_b^t - m̄_b).
   const int T = static_cast<int>(cell_motions.size());
-  Eigen::MatrixXd samples(n, 2 * T);
+  Eigen::MatrixXd samples(n, D * T);
   for (Eigen::Index i = 0; i < n; ++i)
     for (int t = 0; t < T; ++t) {
-      const cv::Vec2f m = cell_motions[size_t(t)].at<cv::Vec2f>(nodes[size_t(i)]);
-      samples(i, t) = m[0];
-      samples(i, T + t) = m[1];
+      const cv::Point at = nodes[size_t(i)];
+      const float* m = cell_motions[size_t(t)].ptr<float>(at.y) + at.x * D;
+      for (int k = 0; k < D; ++k) samples(i, k * T + t) = m[k];
     }
-  for (Eigen::Index i = 0; i < n; ++i) {
-    samples.row(i).head(T).array() -= samples.row(i).head(T).mean();
-    samples.row(i).tail(T).array() -= samples.row(i).tail(T).mean();
-  }
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int k = 0; k < D; ++k) samples.row(i).segment(k * T, T).array() -= samples.row(i).segment(k * T, T).mean();
   Eigen::VectorXd deviation = samples.rowwise().norm();
   const double largest = deviation.maxCoeff();
   if (!(largest > 1e-6))

@@ -247,7 +247,9 @@ struct LayerSource {
   int first, count;
   cv::Size size;
 };
-LayerSource pyramid_layer(const Model& m, int g) { return {&ModelPrototype::layers, g, 1, m.layout.layer_size(g)}; }
+LayerSource pyramid_layer(const Model& m, int g) {
+  return {&ModelPrototype::layers, g * m.layer_planes(), m.layer_planes(), m.layout.layer_size(g)};
+}
 LayerSource chroma_planes(const Model& m) { return {&ModelPrototype::chroma, 0, 2, chroma_size(m.image_size)}; }
 
 // planes[c] += Σ_i W_i(x) source_{i,c}(x) (a pyramid layer g, or the chroma), one row at a time (so the rows of all layers of one
@@ -420,13 +422,15 @@ std::vector<float> cell_covariances(const Model& m, int g) {
   const size_t pairs = size_t(P) * size_t(P + 1) / 2;
   std::vector<Eigen::MatrixXf> sums(size_t(G * G), Eigen::MatrixXf::Zero(P, P));
   std::vector<int> counts(size_t(G * G), 0);
+  const int planes = m.layer_planes();  // a vector's components: covariance of the dot product
   Eigen::MatrixXf row(P, size.width);  // luminance of every prototype along one row
-  for (int y = 0; y < size.height; ++y) {
+  for (int y = 0; y < size.height * planes; ++y) {
     for (int i = 0; i < P; ++i) {
-      const cv::float16_t* v = m.prototypes[size_t(i)].layers[size_t(g)].ptr<cv::float16_t>(y);
+      const cv::float16_t* v =
+          m.prototypes[size_t(i)].layers[size_t(g * planes + y % planes)].ptr<cv::float16_t>(y / planes);
       for (int x = 0; x < size.width; ++x) row(i, x) = float(v[x]);
     }
-    const int cy = std::min(G - 1, int((y + 0.5) * G / size.height));
+    const int cy = std::min(G - 1, int((y / planes + 0.5) * G / size.height));
     for (int x0 = 0; x0 < size.width;) {
       const int cx = std::min(G - 1, int((x0 + 0.5) * G / size.width));
       int x1 = x0;
@@ -504,23 +508,32 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   for (cv::Mat& map : cell_feather_) map /= total;
 }
 
-Eigen::MatrixXd Synthesizer::weights(const Points& points, const SynthesisOptions& options) const {
+Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const SynthesisOptions& options) const {
   const Model& m = *model_;
-  if (points.rows() != m.point_count())
-    throw InvalidArgument("synthesis: " + std::to_string(points.rows()) + " points given, the model has " +
-                          std::to_string(m.point_count()));
-  check_finite(points, "synthesis points");
-  const Points head_free = apply_similarity(fit_similarity(points, m.neutral_points), points);
-  std::vector<Points> aligned;
-  for (const ModelPrototype& p : m.prototypes) aligned.push_back(p.aligned_points);
+  if (points.rows() != m.point_count() || points.cols() != m.point_dimensions())
+    throw InvalidArgument("synthesis: " + std::to_string(points.rows()) + " by " + std::to_string(points.cols()) +
+                          " points given, the model (" + m.description() + ") takes " + std::to_string(m.point_count()) +
+                          " by " + std::to_string(m.point_dimensions()));
+  if (!points.allFinite()) throw InvalidArgument("synthesis points: not all coordinates are finite");
   if (!(options.weight_floor >= 0 && options.weight_floor < 1))
     throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
-  Eigen::MatrixXd w = region_weights(head_free, aligned, m.segmentation.region_points, options.weights);
+  std::vector<Eigen::MatrixXd> prototype_points;
+  Eigen::MatrixXd w;
+  if (m.kind == ModelKind::uv_map) {
+    // The mesh's local frame: no head motion to remove.
+    for (const ModelPrototype& p : m.prototypes) prototype_points.push_back(p.positions);
+    w = region_weights(points, prototype_points, m.segmentation.region_points, options.weights);
+  } else {
+    const Points given = points;
+    const Points head_free = apply_similarity(fit_similarity(given, m.neutral_points), given);
+    for (const ModelPrototype& p : m.prototypes) prototype_points.push_back(p.aligned_points);
+    w = region_weights(Eigen::MatrixXd(head_free), prototype_points, m.segmentation.region_points, options.weights);
+  }
   for (Eigen::Index r = 0; r < w.rows(); ++r) soft_threshold(w.row(r), options.weight_floor);
   return w;
 }
 
-void Synthesizer::synthesize(const Points& points, const SynthesisOptions& options, cv::Mat& out) const {
+void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptions& options, cv::Mat& out) const {
   const Model& m = *model_;
   if (options.blended_levels < 0 || options.restored_levels < 0)
     throw InvalidArgument("synthesis: blended_levels and restored_levels must be >= 0");
@@ -531,9 +544,10 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
   const int restored_levels = std::min(options.restored_levels, blended_levels);
   const Eigen::MatrixXd w = weights(points, options);
   const int prototypes = int(m.prototypes.size());
-  // C: the planes the pyramid's layers hold (colour: the luminance alone; its chroma is blended beside).
-  const int L = m.layout.layer_count(), C = 1;
-  const bool colour = m.channels == 3;
+  // C: the planes the pyramid's layers hold (colour: the luminance alone, its chroma blended beside; a
+  // vector map: its components).
+  const int L = m.layout.layer_count(), C = m.layer_planes();
+  const bool colour = m.channels == 3 && C == 1;
   thread_local Workspace work;
   work.planes.resize(sizes_.size());
   for (size_t s = 0; s < sizes_.size(); ++s) {
@@ -627,20 +641,27 @@ void Synthesizer::synthesize(const Points& points, const SynthesisOptions& optio
     }, double(std::max(1, cv::getNumThreads())));
   }
 
-  if (!options.post_warp) {
+  if (!options.post_warp || m.kind == ModelKind::uv_map) {  // a UV map is in its own geometry already
     if (colour) merge_luma_chroma(full[0], work.chroma, out);
-    else full[0].copyTo(out);
+    else if (C == 1) full[0].copyTo(out);
+    else cv::merge(full, out);
     return;
   }
   // Resampled once, straight from the planes (in place when `out` is preallocated), each band of the warp
   // map made just before it is used; colour's chroma at half size through the same map's 2 by 2 means.
-  const BandedWarpMap map = alignment_warp_bands(m.neutral_points, points, m.image_size, m.options.alignment);
+  const BandedWarpMap map = alignment_warp_bands(m.neutral_points, Points(points), m.image_size, m.options.alignment);
   if (!colour) {
     remap_planes(full, map, out);
     return;
   }
   remap_planes(full, work.chroma, map, work.warped_luma, work.warped_chroma);
   merge_luma_chroma(work.warped_luma, work.warped_chroma, out);
+}
+
+SynthesisOptions recommended_synthesis_options(const Model& model) {
+  SynthesisOptions options;
+  if (model.kind == ModelKind::uv_map) options.blended_levels = 1, options.restored_levels = 1;
+  return options;
 }
 
 Points post_warp_positions(const Model& model, const Points& points, const Points& positions) {

@@ -23,6 +23,7 @@ add_executable(facesynth_tests
   segmentation_test.cpp
   steerable_pyramid_test.cpp
   synthesis_test.cpp
+  uv_analysis_test.cpp
   uv_maps_test.cpp
   warp_test.cpp
 )

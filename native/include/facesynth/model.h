@@ -13,6 +13,12 @@
 // them 2x oversampled: for 3 levels 3.3 planes, 6.6 bytes per pixel (plus 1 for the chroma), within the
 // budget of 8 times the 8-bit prototype bytes. The sub-bands themselves are kept only as their statistics:
 // the standard deviation of every high sub-band in every grid cell, σ(P_i^f, k), on the luminance.
+//
+// Two kinds of model (ModelKind): photos (and height maps) in image space, analysed by `analyze` — aligned
+// to the neutral, post-warped at synthesis, driven by 2-D feature points; and maps in a mesh's UV space
+// (uv_analysis.h), already in correspondence — no alignment, no post-warp, driven by the feature vertices'
+// 3-D positions. A UV map with three channels is a vector (an XYZ offset), not colour: each channel keeps its
+// own full-size layers (layers[g * 3 + c]) and its statistics are those of the vector's length.
 #pragma once
 
 #include <facesynth/alignment.h>
@@ -37,23 +43,31 @@ struct AnalysisOptions {
   bool mirror_for_segmentation = true;  // include mirrored prototypes in the correlation (paper §3.2)
 };
 
+enum class ModelKind {
+  photo,   // image space: alignment, post-warp, N by 2 points; 3 channels are colour
+  uv_map,  // a mesh's UV space: in correspondence, N by 3 points; 3 channels are a vector
+};
+
 struct ModelPrototype {
   std::string name;
   Points points;             // N by 2, as given, in the prototype's own image
   Points aligned_points;     // N by 2, in the neutral frame with head motion removed
   Similarity head_pose;      // prototype image -> neutral frame
-  std::vector<cv::Mat> layers;  // layer_count, of the luminance (colour) or the one channel: layout.layer_size(g), CV_16F
+  Eigen::MatrixXd positions; // uv maps: N by 3, the feature vertices' positions (mesh space); photos: empty
+  std::vector<cv::Mat> layers;  // layer_count × layer_planes(): layers[g * layer_planes() + c], of the luminance
+                                // (colour), the one channel or each vector component: layout.layer_size(g), CV_16F
   std::vector<cv::Mat> chroma;  // colour: {U, V} (colour.h), each chroma_size(image_size) CV_16F; grey: none
   std::vector<cv::Mat> sigma;   // high sub-bands f in [0, subband_count - 1): G by G CV_32F, σ(P_i^f, k)
 };
 
 struct Model {
+  ModelKind kind = ModelKind::photo;
   cv::Size image_size;       // the neutral's
   int channels = 0;          // 1 or 3
   int source_depth = CV_8U;  // of the prototype files: CV_8U, CV_16U or CV_32F
   PyramidLayout layout;
   int grid = 0;
-  Points neutral_points;     // N by 2
+  Points neutral_points;     // N by 2 (uv maps: the feature vertices' texel positions, for the regions)
   std::vector<std::pair<int, int>> symmetric_pairs;
   std::vector<std::string> point_names;
   int neutral_index = 0;
@@ -65,6 +79,12 @@ struct Model {
   AnalysisOptions options;        // what the analysis ran with
 
   int point_count() const { return static_cast<int>(neutral_points.rows()); }
+  // Coordinates per feature point that synthesis takes: 2 (photos) or 3 (uv maps).
+  int point_dimensions() const { return kind == ModelKind::uv_map ? 3 : 2; }
+  // Planes per pyramid layer: 3 for a vector map, else 1 (colour's chroma is kept beside).
+  int layer_planes() const { return kind == ModelKind::uv_map ? channels : 1; }
+  // What the pixels are, in words: "colour photo", "grey photo", "single-channel map", "vector map".
+  std::string description() const;
   // A name for every point, for tools that show them: point_names when the set gave them, else the 68
   // layout's (face_layout.h), else point_<i>.
   std::vector<std::string> shown_point_names() const;

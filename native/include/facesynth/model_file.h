@@ -4,7 +4,7 @@
 //   header (64 bytes): magic "FACESYNTH-MODEL\n" | u32 format version | u32 header bytes (64) |
 //                      u64 section count | u64 file bytes | u32 CRC-32 of the section table | 20 reserved
 //   section table: per section  u32 kind | u32 index | u64 offset | u64 bytes | u32 CRC-32 | u32 reserved
-//   sections: kind 1 "model" (sizes, neutral points, names, pairs, analysis options), 2 neutral image,
+//   sections: kind 1 "model" (sizes, neutral points, names, pairs, analysis options, model kind), 2 neutral image,
 //             3 face mask, 4 segmentation, 5 prototype (one per prototype, index = its number)
 //
 // Loading checks, before using or allocating anything large: the magic, the version (a future version is
@@ -21,7 +21,9 @@
 
 namespace facesynth {
 
-constexpr unsigned kModelFormatVersion = 2;  // 2: colour as luminance layers and half-size chroma
+// 2: colour as luminance layers and half-size chroma; 3: the model's kind (photo or UV map) and, for UV maps,
+// per-component layers and the feature vertices' 3-D positions.
+constexpr unsigned kModelFormatVersion = 3;
 constexpr int kMaxPrototypes = 4096;
 
 // Writes `model` atomically (temporary file beside `path`, then rename). FileError on failure.

@@ -44,4 +44,10 @@ Eigen::MatrixXd region_weights(const Points& new_points, const std::vector<Point
                                const std::vector<std::vector<int>>& region_points,
                                const RegionWeightOptions& options = {});
 
+// The same for points of any dimension D (UV maps: the feature vertices' 3-D positions, N by 3): new_points
+// N by D, prototype_points m sets N by D; G^R stacks the D coordinates of R's points.
+Eigen::MatrixXd region_weights(const Eigen::MatrixXd& new_points, const std::vector<Eigen::MatrixXd>& prototype_points,
+                               const std::vector<std::vector<int>>& region_points,
+                               const RegionWeightOptions& options = {});
+
 }  // namespace facesynth

@@ -4,8 +4,8 @@
 // and columns [c W / G, (c+1) W / G)); cells at least half inside the face mask (face_layout.h: landmark hull
 // plus forehead) are the graph's nodes.
 //
-// Motion of cell a at prototype t: the mean motion vector m_a^t of its pixels. Correlation, eq. (1), with the
-// 2-D motion entering as vectors (products are dot products, S the RMS deviation):
+// Motion of cell a at prototype t: the mean motion vector m_a^t of its pixels (2-D image motion for photos,
+// the texels' 3-D offsets, or heights, for UV maps). Correlation, eq. (1), with the motion entering as vectors (products are dot products, S the RMS deviation):
 //   Corr(a, b) = 1/(n-1) Σ_t (m_a^t - m̄_a)·(m_b^t - m̄_b) / (S_a S_b),   S_a² = 1/(n-1) Σ_t |m_a^t - m̄_a|²,
 // over the n prototypes and their mirror images (image and points flipped, symmetric pairs swapped), which
 // makes Corr — and so the regions — left-right symmetric. A cell that never moves (S_a ≈ 0) correlates 0.
@@ -61,14 +61,17 @@ struct Segmentation {
   cv::Mat pixel_labels() const;
 };
 
-// Mean motion of every grid cell: motion (H by W, CV_32FC2) -> G by G, CV_32FC2.
-cv::Mat cell_motion(const cv::Mat& motion, int grid);
+// Mean motion of every grid cell: motion (H by W, CV_32FC2 image motion, or CV_32FC1 / CV_32FC3 a UV map's
+// height or 3-D offsets) -> G by G of the same type. With a mask (H by W CV_8U) only its non-zero pixels count; a cell with none gets 0.
+cv::Mat cell_motion(const cv::Mat& motion, int grid, const cv::Mat& mask = {});
 
-// Which cells are graph nodes: face_mask (H by W, CV_8U) -> G by G CV_8U (255: at least half inside).
-cv::Mat face_cells(const cv::Mat& face_mask, int grid);
+// Which cells are graph nodes: face_mask (H by W, CV_8U) -> G by G CV_8U, 255 where at least `min_fraction`
+// of the cell (and at least one pixel) is inside: photos take half; UV maps any covered texel, so no texel a
+// UV island covers falls outside the regions.
+cv::Mat face_cells(const cv::Mat& face_mask, int grid, double min_fraction = 0.5);
 
 // Segments the face from the grid motions of all prototypes (mirrored ones included by the caller):
-// cell_motions: T >= 2 matrices G by G CV_32FC2 (cell_motion), cells: G by G CV_8U (face_cells),
+// cell_motions: T >= 2 matrices G by G CV_32F, all with the same 1 to 3 channels (cell_motion), cells: G by G CV_8U (face_cells),
 // points: the neutral's N by 2 feature points, image_size: the neutral frame.
 // Throws InvalidArgument when no face cell moves at all (correlation undefined everywhere) or when fewer
 // face cells than regions exist.

@@ -95,6 +95,14 @@ struct SynthesisOptions {
   RegionWeightOptions weights;
 };
 
+// The defaults for a model's kind: photos SynthesisOptions{}; UV maps (uv_analysis.h) blend only the coarsest
+// level (blended_levels 1, restored_levels 1). Why: step 4b blends mid levels because a tile picked from a
+// photo's skin texture never lines up with the truth's and costs SSIM; UV maps are in correspondence, and
+// the mid levels are where a mesh's wrinkles live — blended, out-of-phase wrinkles cancel (procedural test,
+// uv_analysis_test: high-frequency energy 0.48 of the truth's blended and restored, 1.07 picked, coarse
+// error alike).
+SynthesisOptions recommended_synthesis_options(const Model& model);
+
 constexpr double kPhotoRimFraction = 0.07;
 constexpr double kDefaultFeatherCells = 1.5;
 
@@ -110,15 +118,18 @@ class Synthesizer {
 
   const Model& model() const { return *model_; }
 
-  // Region weights synthesis uses for `points` (N by 2, image coordinates), steps 1-2: R by m.
-  Eigen::MatrixXd weights(const Points& points, const SynthesisOptions& options = {}) const;
+  // Region weights synthesis uses for `points`, steps 1-2: R by m. Points: N by model().point_dimensions() —
+  // photos N by 2 in image coordinates, UV maps (uv_analysis.h) N by 3 in the mesh's local frame, where
+  // step 1 does not apply.
+  Eigen::MatrixXd weights(const Eigen::MatrixXd& points, const SynthesisOptions& options = {}) const;
 
-  // The expression at `points` (N by 2, image coordinates, the model's point layout): out is H by W by C
-  // CV_32F (the neutral's size and channels). A preallocated `out` of that size and type is written in
+  // The expression at `points` (as weights() takes them, the model's point layout): out is H by W by C
+  // CV_32F (the neutral's size and channels). UV maps skip the post-warp (step 5): they are in the
+  // mesh's geometry already. A preallocated `out` of that size and type is written in
   // place. Thread-safe: any number of threads may synthesise from one Synthesizer. Each call also spreads
   // its own work over OpenCV's thread pool (cv::setNumThreads; bands of rows for the layer sums and the
   // collapse, the warp map and the resampling): one core gives the same result, only slower.
-  void synthesize(const Points& points, const SynthesisOptions& options, cv::Mat& out) const;
+  void synthesize(const Eigen::MatrixXd& points, const SynthesisOptions& options, cv::Mat& out) const;
 
  private:
   std::shared_ptr<const Model> model_;

@@ -1,0 +1,250 @@
+#include <facesynth/errors.h>
+#include <facesynth/model_file.h>
+#include <facesynth/synthesis.h>
+#include <facesynth/uv_analysis.h>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "procedural_surface.h"
+#include "test_support.h"
+
+namespace facesynth {
+namespace {
+
+using testing::held_out_expression;
+using testing::procedural_set;
+using testing::training_expressions;
+
+constexpr int kSize = 256;
+
+AnalysisOptions test_options() {
+  AnalysisOptions options;
+  options.segmentation.grid = 32;  // 8-texel cells, as 16 at 1024² and the default grid
+  return options;
+}
+
+// The z component's fine part (what a Gaussian of 3 texels removes) and coarse part, over the covered texels.
+struct Parts {
+  cv::Mat fine, coarse;
+};
+Parts split_z(const cv::Mat& map) {
+  cv::Mat z, coarse;
+  cv::extractChannel(map, z, 2);
+  cv::GaussianBlur(z, coarse, cv::Size(0, 0), 3.0);
+  return {z - coarse, coarse};
+}
+double energy(const cv::Mat& plane, const cv::Mat& mask) {
+  const cv::Scalar mean = cv::mean(plane.mul(plane), mask);
+  return mean[0];
+}
+
+class UvAnalysis : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    model_ = std::make_shared<const Model>(analyze_uv_maps(procedural_set(training_expressions(), kSize), test_options()));
+  }
+  static void TearDownTestSuite() { model_.reset(); }
+  static std::shared_ptr<const Model> model_;
+};
+std::shared_ptr<const Model> UvAnalysis::model_;
+
+TEST_F(UvAnalysis, RecordsAVectorMapWithThreeDimensionalPointsAndPerComponentLayers) {
+  const Model& m = *model_;
+  EXPECT_EQ(m.kind, ModelKind::uv_map);
+  EXPECT_EQ(m.description(), "vector map");
+  EXPECT_EQ(m.point_dimensions(), 3);
+  EXPECT_EQ(m.channels, 3);
+  ASSERT_EQ(m.prototypes.size(), 5u);
+  for (const ModelPrototype& p : m.prototypes) {
+    EXPECT_EQ(p.layers.size(), size_t(3 * m.layout.layer_count()));
+    EXPECT_TRUE(p.chroma.empty());
+    EXPECT_EQ(p.positions.rows(), 30);
+  }
+  // Every cell belongs to a region, gutter included (it is synthesized like the island beside it).
+  double smallest;
+  cv::minMaxLoc(m.segmentation.cell_labels, &smallest);
+  EXPECT_GE(smallest, 0);
+  EXPECT_GE(m.segmentation.region_count, 2);
+  // Each component reassembles to its map on the covered texels (float16 layers).
+  const UvPrototypeSet set = procedural_set(training_expressions(), kSize);
+  for (int c = 0; c < 3; ++c) {
+    cv::Mat truth;
+    cv::extractChannel(set.maps[2], truth, c);
+    const cv::Mat back = m.reassemble(2, c);
+    cv::Mat difference = cv::abs(back - truth);
+    double worst;
+    cv::minMaxLoc(difference, nullptr, &worst, nullptr, nullptr, set.coverage);
+    EXPECT_LT(worst, 2e-4) << "component " << c;
+  }
+}
+
+TEST_F(UvAnalysis, ReproducesEachPrototypeAtItsOwnPositions) {
+  const Synthesizer synthesizer(model_);
+  const UvPrototypeSet set = procedural_set(training_expressions(), kSize);
+  for (size_t i = 0; i < set.maps.size(); ++i) {
+    cv::Mat out;
+    synthesizer.synthesize(set.positions[i], {}, out);
+    ASSERT_EQ(out.type(), CV_32FC3);
+    cv::Mat difference = cv::abs(out - set.maps[i]);
+    double worst;
+    cv::minMaxLoc(difference.reshape(1), nullptr, &worst);
+    cv::Mat error = difference.reshape(1, kSize * kSize), masked;
+    const double mean = cv::mean(difference, set.coverage)[2];
+    EXPECT_LT(mean, 0.01 * testing::kScale) << set.names[i];  // 1 % of the bulge height on average
+  }
+}
+
+TEST_F(UvAnalysis, LeftOutExpressionKeepsItsRipplesWhereBlendShapeLosesThem) {
+  const Synthesizer synthesizer(model_);
+  const UvPrototypeSet truth_set = procedural_set({held_out_expression()}, kSize);
+  const cv::Mat& truth = truth_set.maps.front();
+  cv::Mat mask = truth_set.coverage.clone();
+  cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 4);  // away from island borders, where the blur sees the gutter
+  const SynthesisOptions multilayer = recommended_synthesis_options(*model_);
+  SynthesisOptions blendshape = multilayer;
+  blendshape.method = SynthesisMethod::blendshape;
+  cv::Mat ml, bs;
+  synthesizer.synthesize(truth_set.positions.front(), multilayer, ml);
+  synthesizer.synthesize(truth_set.positions.front(), blendshape, bs);
+  const Parts t = split_z(truth), a = split_z(ml), b = split_z(bs);
+  const double ml_ratio = energy(a.fine, mask) / energy(t.fine, mask);
+  const double bs_ratio = energy(b.fine, mask) / energy(t.fine, mask);
+  const double ml_coarse = std::sqrt(energy(a.coarse - t.coarse, mask));
+  const double bs_coarse = std::sqrt(energy(b.coarse - t.coarse, mask));
+  const double bulge_rms = std::sqrt(energy(t.coarse, mask));
+  std::cout << "high-frequency energy ratio: multi-layer " << ml_ratio << ", blend shape " << bs_ratio
+            << "; coarse RMS error: multi-layer " << ml_coarse / bulge_rms << ", blend shape " << bs_coarse / bulge_rms
+            << " of the bulge's RMS\n";
+  EXPECT_GT(ml_ratio, 0.8);
+  EXPECT_LT(ml_ratio, 1.25);
+  EXPECT_LT(bs_ratio, 0.6);
+  EXPECT_LT(ml_coarse, 1.1 * bs_coarse + 0.01 * bulge_rms);
+  EXPECT_LT(ml_coarse, 0.1 * bulge_rms);
+}
+
+TEST(UvAnalysisSeam, ABulgeAcrossTheSeamShowsNoStep) {
+  // Smooth bulges centred on the seam s = 0.5, which lies at u = 0.47 (the left island's right border) and
+  // u = 0.53 (the right island's left border). A renderer reads a border vertex bilinearly, gutter texels
+  // included: read so, half a texel inside each island, the synthesized map must give the surface's offset
+  // there (the truth's gutter holds nothing, so the truth is the analytic surface) on both sides.
+  using testing::Expression;
+  const std::vector<Expression> training = {{"neutral", {}},
+                                            {"weak", {{0.5, 0.5, 0.6, 0.0, 0.0}}},
+                                            {"strong", {{0.5, 0.5, 1.0, 0.0, 0.0}}},
+                                            {"low", {{0.5, 0.3, 0.7, 0.0, 0.0}}}};
+  const auto model = std::make_shared<const Model>(analyze_uv_maps(procedural_set(training, kSize), test_options()));
+  const Synthesizer synthesizer(model);
+  const Expression held_out{"held_out", {{0.5, 0.5, 0.8, 0.0, 0.0}}};
+  const UvPrototypeSet truth_set = procedural_set({held_out}, kSize);
+  SynthesisOptions options = recommended_synthesis_options(*model);
+  for (const SynthesisMethod method : {SynthesisMethod::multilayer, SynthesisMethod::blendshape}) {
+    options.method = method;
+    cv::Mat out;
+    synthesizer.synthesize(truth_set.positions.front(), options, out);
+    const auto at = [&](double u, int row) {
+      cv::Mat sample;
+      cv::getRectSubPix(out, cv::Size(1, 1), cv::Point2f(float(u * kSize - 0.5), float(row)), sample);
+      return cv::Vec3d(sample.at<cv::Vec3f>(0));
+    };
+    const double inside = 0.5 / kSize;
+    double worst = 0, largest_offset = 0;
+    for (int i = 0; i < kSize; ++i) {
+      const double t = 1 - (i + 0.5) / kSize;
+      for (const double u : {0.47 - inside, 0.53 + inside}) {
+        double s = 0;
+        ASSERT_TRUE(testing::surface_s(u, s));
+        const cv::Vec3d truth = testing::surface_offset(held_out, s, t);
+        worst = std::max(worst, cv::norm(at(u, i) - truth));
+        largest_offset = std::max(largest_offset, cv::norm(truth));
+      }
+    }
+    std::cout << (method == SynthesisMethod::multilayer ? "multi-layer" : "blend shape")
+              << " at the seam: largest error " << worst << " where the offset reaches " << largest_offset << "\n";
+    EXPECT_GT(largest_offset, 0.5 * testing::kScale);
+    EXPECT_LT(worst, 0.05 * largest_offset);
+  }
+}
+
+TEST_F(UvAnalysis, RoundTripsThroughTheModelFile) {
+  testing::TemporaryFolder folder;
+  save_model(*model_, folder.path() / "uv.fsm");
+  const Model back = load_model(folder.path() / "uv.fsm");
+  EXPECT_EQ(back.kind, ModelKind::uv_map);
+  ASSERT_EQ(back.prototypes.size(), model_->prototypes.size());
+  EXPECT_EQ(back.prototypes[3].positions, model_->prototypes[3].positions);
+  EXPECT_EQ(back.prototypes[3].layers.size(), model_->prototypes[3].layers.size());
+  const Synthesizer a(model_), b(std::make_shared<const Model>(back));
+  cv::Mat x, y;
+  const Eigen::MatrixXd points = model_->prototypes[2].positions;
+  a.synthesize(points, {}, x), b.synthesize(points, {}, y);
+  EXPECT_EQ(cv::norm(x, y, cv::NORM_INF), 0.0);
+}
+
+TEST_F(UvAnalysis, RefusesImagePointsAndPhotoModelsRefuseThreeDimensionalOnes) {
+  const Synthesizer synthesizer(model_);
+  cv::Mat out;
+  try {
+    synthesizer.synthesize(Eigen::MatrixXd::Zero(30, 2), {}, out);
+    FAIL() << "2-D points accepted by a UV model";
+  } catch (const InvalidArgument& error) {
+    EXPECT_NE(std::string(error.what()).find("takes 30 by 3"), std::string::npos) << error.what();
+  }
+}
+
+TEST(UvPrototypeSet, SavesAndLoadsTheSameSet) {
+  testing::TemporaryFolder folder;
+  const UvPrototypeSet set = procedural_set(training_expressions(), 64);
+  save_uv_prototype_set(set, folder.path() / "set");
+  EXPECT_TRUE(is_uv_prototype_set(folder.path() / "set"));
+  const UvPrototypeSet back = load_uv_prototype_set(folder.path() / "set");
+  ASSERT_EQ(back.names.size(), 5u);
+  EXPECT_EQ(back.names[back.neutral_index], "neutral");
+  for (size_t i = 0; i < back.names.size(); ++i) {
+    const size_t j = size_t(std::find(set.names.begin(), set.names.end(), back.names[i]) - set.names.begin());
+    EXPECT_EQ(cv::norm(back.maps[i], set.maps[j], cv::NORM_INF), 0.0) << back.names[i];
+    EXPECT_TRUE(back.positions[i].isApprox(set.positions[j], 1e-15));
+  }
+  EXPECT_EQ(cv::countNonZero(back.coverage != set.coverage), 0);
+}
+
+TEST(UvPrototypeSet, RefusesSetsItCannotAnalyseNamingTheProblem) {
+  const auto refusal = [](UvPrototypeSet set) {
+    try {
+      validate_uv_prototype_set(set, "set");
+    } catch (const InvalidArgument& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  UvPrototypeSet two = procedural_set(training_expressions(), 32);
+  two.maps.resize(2), two.names.resize(2), two.positions.resize(2);
+  EXPECT_NE(refusal(two).find("at least 3 prototypes"), std::string::npos) << refusal(two);
+  UvPrototypeSet few = procedural_set(training_expressions(), 32);
+  few.feature_uv = few.feature_uv.topRows(3).eval();
+  EXPECT_NE(refusal(few).find("at least 4 feature points"), std::string::npos) << refusal(few);
+  UvPrototypeSet sizes = procedural_set(training_expressions(), 32);
+  sizes.maps[1] = cv::Mat::zeros(16, 16, CV_32FC3);
+  EXPECT_NE(refusal(sizes).find("\"left_weak\" is 16 by 16"), std::string::npos) << refusal(sizes);
+  UvPrototypeSet slash = procedural_set(training_expressions(), 32);
+  slash.names[1] = "../escape";
+  EXPECT_NE(refusal(slash).find("cannot be a file name"), std::string::npos) << refusal(slash);
+  UvPrototypeSet empty = procedural_set(training_expressions(), 32);
+  empty.coverage.setTo(0);
+  EXPECT_NE(refusal(empty).find("covers no texel"), std::string::npos) << refusal(empty);
+}
+
+TEST(UvPrototypeSet, ReportsAMissingMapByItsFile) {
+  testing::TemporaryFolder folder;
+  save_uv_prototype_set(procedural_set(training_expressions(), 32), folder.path());
+  std::filesystem::remove(folder.path() / "right_weak.exr");
+  try {
+    load_uv_prototype_set(folder.path());
+    FAIL() << "a set with a missing map loaded";
+  } catch (const FileError& error) {
+    EXPECT_NE(std::string(error.what()).find("right_weak.exr"), std::string::npos) << error.what();
+  }
+}
+
+}  // namespace
+}  // namespace facesynth
