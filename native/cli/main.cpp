@@ -14,6 +14,8 @@
 #include <facesynth/prototype_set.h>
 #include <facesynth/steerable_pyramid.h>
 #include <facesynth/synthesis.h>
+#include <facesynth/uv_analysis.h>
+#include <facesynth/uv_prototype_set.h>
 
 #include <algorithm>
 #include <cctype>
@@ -46,9 +48,13 @@ commands:
   analyze PROTOTYPE_DIR -o MODEL [--neutral STEM] [--regions auto|N] [--grid G] [--levels L]
           [--orientations K] [--json]
       the offline stage: alignment, segmentation, pyramid layers and statistics, saved as MODEL.
+      A UV prototype set (prototypes.json with "kind": "uv_map": maps in a mesh's UV space, see
+      native/include/facesynth/uv_prototype_set.h) is analysed without alignment (uv_analysis.h).
   synthesize MODEL --points TARGET.pts -o OUT [--method multilayer|blendshape] [DETAIL OPTIONS]
           [--bits 8|16|32] [--no-post-warp] [--json]
-      the expression at TARGET's points (image coordinates), in the neutral's size; OUT's format from its
+      the expression at TARGET's points (image coordinates), in the neutral's size (a UV model: TARGET is
+      a JSON array of the feature vertices' [x, y, z] and OUT the map; its detail defaults are
+      --blended-levels 1 --restored-levels 1); OUT's format from its
       extension: .png (8-bit; 16-bit for 16-bit or float prototypes), .tif (16-bit; float for float
       prototypes), .exr (float); --bits overrides.
   evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [DETAIL OPTIONS] [--json]
@@ -277,7 +283,9 @@ nlohmann::json model_summary(const Model& model) {
   for (const ModelPrototype& p : model.prototypes) prototypes.push_back(p.name);
   nlohmann::json regions = nlohmann::json::array();
   for (const auto& points : model.segmentation.region_points) regions.push_back(points);
-  return {{"width", model.image_size.width},
+  return {{"kind", model.kind == ModelKind::uv_map ? "uv_map" : "photo"},
+          {"description", model.description()},
+          {"width", model.image_size.width},
           {"height", model.image_size.height},
           {"channels", model.channels},
           {"points", model.point_count()},
@@ -299,8 +307,9 @@ void print_summary(const nlohmann::json& summary, bool json) {
     std::cout << summary.dump(2) << "\n";
     return;
   }
-  std::cout << "size " << summary["width"] << " x " << summary["height"] << ", " << summary["channels"]
-            << " channel(s), " << summary["points"] << " points\n"
+  std::cout << summary["description"].get<std::string>() << " (" << summary["kind"].get<std::string>() << "), size "
+            << summary["width"] << " x " << summary["height"] << ", " << summary["channels"] << " channel(s), "
+            << summary["points"] << " points\n"
             << "prototypes " << summary["prototypes"].size() << " (neutral " << summary["neutral"].get<std::string>()
             << ")\n"
             << "pyramid " << summary["levels"] << " levels x " << summary["orientations"] << " orientations, grid "
@@ -324,8 +333,10 @@ int run_analyze(const Arguments& args) {
   PrototypeSetOptions set_options;
   set_options.neutral = args.get("--neutral");
   check_destination(*out);  // before minutes of analysis, not after
-  const PrototypeSet set = load_prototype_set(args.positional[0], set_options);
-  const Model model = analyze(set, options, progress_printer());
+  // A folder whose prototypes.json says "kind": "uv_map" holds maps in a mesh's UV space (uv_prototype_set.h).
+  const Model model = is_uv_prototype_set(args.positional[0])
+                          ? analyze_uv_maps(load_uv_prototype_set(args.positional[0]), options, progress_printer())
+                          : analyze(load_prototype_set(args.positional[0], set_options), options, progress_printer());
   save_model(model, *out);
   print_summary(model_summary(model), args.has("--json"));
   return 0;
@@ -363,20 +374,42 @@ std::optional<double> read_rim_fraction(const Arguments& args) {
   return args.get_double("--rim-fraction", kPhotoRimFraction);
 }
 
+// A UV model's target: a JSON array of N [x, y, z] (the feature vertices' positions, the mesh's local frame).
+Eigen::MatrixXd read_positions_json(const fs::path& path) {
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(read_file(path, 64u << 20));
+  } catch (const nlohmann::json::exception& failure) {
+    throw FileError(path, std::string("not valid JSON: ") + failure.what());
+  }
+  if (!json.is_array()) throw FileError(path, "must be a JSON array of [x, y, z], one per feature vertex");
+  Eigen::MatrixXd points(Eigen::Index(json.size()), 3);
+  for (size_t i = 0; i < json.size(); ++i) {
+    if (!json[i].is_array() || json[i].size() != 3 || !json[i][0].is_number() || !json[i][1].is_number() ||
+        !json[i][2].is_number())
+      throw FileError(path, "entry " + std::to_string(i) + " must be [x, y, z]");
+    for (int d = 0; d < 3; ++d) points(Eigen::Index(i), d) = json[i][size_t(d)].get<double>();
+  }
+  return points;
+}
+
 int run_synthesize(const Arguments& args) {
   if (args.positional.size() != 1) throw UsageError("synthesize needs exactly one MODEL");
   const auto points_path = args.get("--points");
   const auto out = args.get("-o");
   if (!points_path || !out) throw UsageError("--points TARGET.pts and -o OUT are required");
-  SynthesisOptions options;
   const std::string method = args.get("--method").value_or("multilayer");
-  if (method == "blendshape") options.method = SynthesisMethod::blendshape;
-  else if (method != "multilayer") throw UsageError("--method is multilayer or blendshape, got '" + method + "'");
-  read_detail_options(args, options);
-  options.post_warp = !args.has("--no-post-warp");
+  if (method != "multilayer" && method != "blendshape")
+    throw UsageError("--method is multilayer or blendshape, got '" + method + "'");
   check_destination(*out);
   const auto model = std::make_shared<const Model>(load_model(args.positional[0]));
-  const Points points = read_pts(*points_path);
+  SynthesisOptions options = recommended_synthesis_options(*model);  // the detail defaults of the model's kind
+  if (method == "blendshape") options.method = SynthesisMethod::blendshape;
+  read_detail_options(args, options);
+  options.post_warp = !args.has("--no-post-warp");
+  // Photos: an iBUG .pts; UV maps: a JSON array of the feature vertices' [x, y, z].
+  const Eigen::MatrixXd points =
+      model->kind == ModelKind::uv_map ? read_positions_json(*points_path) : Eigen::MatrixXd(read_pts(*points_path));
   if (points.rows() != model->neutral_points.rows())
     throw InvalidArgument(*points_path + ": has " + std::to_string(points.rows()) + " points, the model has " +
                           std::to_string(model->neutral_points.rows()));

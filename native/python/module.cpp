@@ -10,13 +10,17 @@
 #include <facesynth/points.h>
 #include <facesynth/steerable_pyramid.h>
 #include <facesynth/synthesis.h>
+#include <facesynth/uv_analysis.h>
 #include <facesynth/uv_maps.h>
+#include <facesynth/uv_prototype_set.h>
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <memory>
 #include <opencv2/core.hpp>
@@ -61,6 +65,25 @@ Points points_from(const DoubleArray& array, const char* what) {
   const double* data = static_cast<const double*>(info.ptr);
   for (py::ssize_t i = 0; i < info.shape[0]; ++i) points.row(i) << data[2 * i], data[2 * i + 1];
   return points;
+}
+
+// An N by D float64 array as a matrix (D = 2 image points, 3 a UV model's feature vertices).
+Eigen::MatrixXd matrix_from(const DoubleArray& array, int D, const char* what) {
+  const auto info = array.request();
+  if (info.ndim != 2 || info.shape[1] != D)
+    throw InvalidArgument(std::string(what) + " must have shape (N, " + std::to_string(D) + ")" +
+                          (info.ndim == 2 ? ", got (" + std::to_string(info.shape[0]) + ", " + std::to_string(info.shape[1]) + ")"
+                                          : ", got ndim " + std::to_string(info.ndim)));
+  return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      static_cast<const double*>(info.ptr), info.shape[0], D);
+}
+
+py::array_t<double> to_array(const Eigen::MatrixXd& matrix) {
+  py::array_t<double> array({static_cast<py::ssize_t>(matrix.rows()), static_cast<py::ssize_t>(matrix.cols())});
+  auto view = array.mutable_unchecked<2>();
+  for (Eigen::Index i = 0; i < matrix.rows(); ++i)
+    for (Eigen::Index d = 0; d < matrix.cols(); ++d) view(i, d) = matrix(i, d);
+  return array;
 }
 
 py::array_t<double> to_array(const Points& points) {
@@ -125,8 +148,8 @@ class PyModel {
   explicit PyModel(Model model)
       : model_(std::make_shared<const Model>(std::move(model))), synthesizer_(std::make_shared<Synthesizer>(model_)) {}
 
-  static SynthesisOptions options_for(const std::string& method, double threshold) {
-    SynthesisOptions options;
+  static SynthesisOptions options_for(const Model& model, const std::string& method, double threshold) {
+    SynthesisOptions options = recommended_synthesis_options(model);
     if (method == "blendshape") options.method = SynthesisMethod::blendshape;
     else if (method != "multilayer") throw InvalidArgument("method must be 'multilayer' or 'blendshape', got '" + method + "'");
     if (!(threshold >= 0 && threshold <= 1)) throw InvalidArgument("threshold must be in [0, 1]");
@@ -135,20 +158,23 @@ class PyModel {
   }
 
   py::array synthesize(const DoubleArray& points, const std::string& method, double threshold, py::object out,
-                       bool post_warp, double candidate_weight, int selection_smoothing, int blended_levels,
-                       int restored_levels, double restore_limit, const std::string& layout) const {
-    const Points p = points_from(points, "points");
-    SynthesisOptions options = options_for(method, threshold);
+                       bool post_warp, double candidate_weight, int selection_smoothing,
+                       std::optional<int> blended_levels, std::optional<int> restored_levels, double restore_limit,
+                       const std::string& layout, std::optional<double> encode_range) const {
+    const Model& m = *model_;
+    const Eigen::MatrixXd p = matrix_from(points, m.point_dimensions(), "points");
+    SynthesisOptions options = options_for(m, method, threshold);
     options.post_warp = post_warp;
     options.candidate_weight = candidate_weight;
     options.selection_smoothing = selection_smoothing;
-    options.blended_levels = blended_levels;
-    options.restored_levels = restored_levels;
+    if (blended_levels) options.blended_levels = *blended_levels;
+    if (restored_levels) options.restored_levels = *restored_levels;
     options.restore_limit = restore_limit;
     if (layout != "hwc" && layout != "blender")
       throw InvalidArgument("layout must be 'hwc' or 'blender', got '" + layout + "'");
     const bool blender = layout == "blender";
-    const Model& m = *model_;
+    if (encode_range && (!blender || !(*encode_range > 0) || !std::isfinite(*encode_range)))
+      throw InvalidArgument("encode_range must be a finite range > 0 and needs layout='blender'");
     const py::ssize_t h = m.image_size.height, w = m.image_size.width, c = blender ? 4 : m.channels;
     py::array_t<float> result;
     if (out.is_none()) {
@@ -172,6 +198,8 @@ class PyModel {
         thread_local cv::Mat frame;
         frame.create(int(h), int(w), CV_32FC(m.channels));
         synthesizer_->synthesize(p, options, frame);
+        // A Displace modifier reads a float texture clamped below 0: signed values around mid level 0.5.
+        if (encode_range) frame.convertTo(frame, CV_32F, 1.0 / *encode_range, 0.5);
         to_bottom_up_rgba(frame, m.source_depth != CV_32F, data);
       } else {
         cv::Mat target(int(h), int(w), CV_32FC(int(c)), data);
@@ -182,7 +210,7 @@ class PyModel {
   }
 
   py::array weights(const DoubleArray& points) const {
-    const Points p = points_from(points, "points");
+    const Eigen::MatrixXd p = matrix_from(points, model_->point_dimensions(), "points");
     Eigen::MatrixXd w;
     {
       py::gil_scoped_release release;
@@ -215,6 +243,7 @@ class PyModel {
       };
     }
     py::gil_scoped_release release;
+    if (is_uv_prototype_set(directory)) return PyModel(analyze_uv_maps(load_uv_prototype_set(directory), options, callback));
     const PrototypeSet set = load_prototype_set(directory, set_options);
     return PyModel(facesynth::analyze(set, options, callback));
   }
@@ -291,7 +320,8 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       .def_static("analyze", &PyModel::analyze, py::arg("directory"), py::kw_only(), py::arg("neutral") = py::none(),
                   py::arg("regions") = "auto", py::arg("grid") = 64, py::arg("levels") = 3, py::arg("orientations") = 4,
                   py::arg("progress") = py::none(),
-                  "Analyses a prototype folder (images + .pts; missing .pts are detected with dlib).\n"
+                  "Analyses a prototype folder (images + .pts; missing .pts are detected with dlib), or a UV\n"
+                  "prototype set (write_uv_prototype_set; prototypes.json kind uv_map) without alignment.\n"
                   "progress: optional callable(fraction, stage), called from the analysing thread.")
       .def_static("load", &PyModel::load, py::arg("path"), "Loads and validates a model file (OSError when bad).")
       .def("save", &PyModel::save, py::arg("path"), "Saves the model atomically.")
@@ -299,19 +329,24 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
            py::arg("threshold") = 0.65, py::arg("out") = py::none(), py::kw_only(), py::arg("post_warp") = true,
            py::arg("candidate_weight") = SynthesisOptions{}.candidate_weight,
            py::arg("selection_smoothing") = SynthesisOptions{}.selection_smoothing,
-           py::arg("blended_levels") = SynthesisOptions{}.blended_levels,
-           py::arg("restored_levels") = SynthesisOptions{}.restored_levels,
+           py::arg("blended_levels") = py::none(), py::arg("restored_levels") = py::none(),
            py::arg("restore_limit") = SynthesisOptions{}.restore_limit, py::arg("layout") = "hwc",
-           "The expression at `points` ((N, 2), image coordinates): float32 (H, W, C).\n"
+           py::arg("encode_range") = py::none(),
+           "The expression at `points`: float32 (H, W, C). Points: (N, 2) image coordinates for photo models,\n"
+           "(N, 3) feature-vertex positions (the mesh's local frame) for UV models (kind 'uv_map').\n"
            "method: 'multilayer' or 'blendshape'; threshold: maximum-effect enhancement (0.65).\n"
            "out: optional preallocated C-contiguous float32 (H, W, C) array, written in place and returned.\n"
            "post_warp: False gives the expression's texture in the neutral's geometry (no warp to the points).\n"
            "candidate_weight, selection_smoothing, blended_levels, restored_levels, restore_limit: the detail\n"
            "options of native/include/facesynth/synthesis.h (the CLI's DETAIL OPTIONS); blended_levels=0,\n"
-           "restored_levels=0 is the paper's tile choice at every level.\n"
+           "restored_levels=0 is the paper's tile choice at every level; None: the model kind's default\n"
+           "(photos 3 and 2, UV maps 1 and 1: synthesis.h recommended_synthesis_options).\n"
            "layout: 'hwc' (default) gives (H, W, C) top row first, values as the prototypes hold them; 'blender'\n"
            "gives (H, W, 4) as a Blender image's pixels: rows bottom to top, RGB (grey repeated), alpha 1, and\n"
            "scene-linear (8/16-bit photos sRGB-decoded; float prototypes unchanged), ready for foreach_set.\n"
+           "encode_range (layout='blender' only): values v written as 0.5 + v / encode_range, what a Displace\n"
+           "modifier with mid level 0.5 and strength encode_range turns back into v (Blender clamps a float\n"
+           "texture below 0, so signed offsets need a mid level).\n"
            "Releases the GIL; safe to call from several threads on one model.")
       .def("warp_positions", [](const PyModel& m, const DoubleArray& points, const DoubleArray& positions) {
             const Points p = points_from(points, "points"), x = points_from(positions, "positions");
@@ -333,6 +368,24 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       .def_property_readonly("point_names", [](const PyModel& m) { return m.get().shown_point_names(); },
                              "A name per feature point: prototypes.json's point_names, else the 68 layout's "
                              "(face_layout.h), else point_<i>.")
+      .def_property_readonly("kind", [](const PyModel& m) { return m.get().kind == ModelKind::uv_map ? "uv_map" : "photo"; },
+                             "'photo' (image space: aligned, post-warped, (N, 2) points) or 'uv_map' (a mesh's UV\n"
+                             "space: in correspondence, (N, 3) feature-vertex positions).")
+      .def_property_readonly("description", [](const PyModel& m) { return m.get().description(); },
+                             "What the pixels are: 'colour photo', 'grey photo', 'single-channel map' or 'vector map'.")
+      .def_property_readonly("point_dimensions", [](const PyModel& m) { return m.get().point_dimensions(); },
+                             "Coordinates per feature point synthesize takes: 2 (photos) or 3 (UV maps).")
+      .def_property_readonly("prototype_positions", [](const PyModel& m) {
+        py::list positions;
+        for (const auto& p : m.get().prototypes) positions.append(to_array(p.positions));
+        return positions;
+      }, "UV models: each prototype's feature-vertex positions, one (N, 3) array each; photos: empty arrays.")
+      .def_property_readonly("coverage", [](const PyModel& m) {
+        const cv::Mat& mask = m.get().face_mask;
+        py::array_t<uint8_t> array({mask.rows, mask.cols});
+        std::memcpy(array.mutable_data(), mask.data, mask.total());
+        return array;
+      }, "uint8 (H, W): the face mask (photos) or the texels a UV layout covers (UV maps), 255 inside.")
       .def_property_readonly("encoding", [](const PyModel& m) {
         return m.get().source_depth == CV_32F ? "linear" : "srgb";
       }, "'srgb' for 8/16-bit prototypes (photos: sRGB-encoded values), 'linear' for float ones (EXR maps).")
@@ -357,6 +410,33 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
                std::to_string(model.segmentation.region_count) + " regions>";
       });
 
+  m.def("write_uv_prototype_set", [](const std::filesystem::path& folder, const std::vector<std::string>& names,
+                                     const std::vector<FloatArray>& maps,
+                                     const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& coverage,
+                                     const DoubleArray& feature_uv, const std::vector<DoubleArray>& positions,
+                                     const std::string& neutral, const std::vector<int>& feature_vertices,
+                                     const std::vector<std::string>& point_names) {
+        UvPrototypeSet set;
+        for (const FloatArray& map : maps) set.maps.push_back(image_view(map, "maps[i]").clone());
+        const auto info = coverage.request();
+        if (info.ndim != 2) throw InvalidArgument("coverage must have shape (H, W)");
+        set.coverage = cv::Mat(int(info.shape[0]), int(info.shape[1]), CV_8U, const_cast<void*>(info.ptr)).clone();
+        set.names = names;
+        set.feature_uv = matrix_from(feature_uv, 2, "feature_uv");
+        for (const DoubleArray& p : positions) set.positions.push_back(matrix_from(p, 3, "positions[i]"));
+        const auto found = std::find(names.begin(), names.end(), neutral);
+        if (found == names.end()) throw InvalidArgument("neutral '" + neutral + "' is not one of the names");
+        set.neutral_index = size_t(found - names.begin());
+        set.feature_vertices = feature_vertices;
+        set.point_names = point_names;
+        py::gil_scoped_release release;
+        save_uv_prototype_set(set, folder);
+      }, py::arg("folder"), py::arg("names"), py::arg("maps"), py::arg("coverage"), py::arg("feature_uv"),
+      py::arg("positions"), py::arg("neutral"), py::kw_only(), py::arg("feature_vertices") = std::vector<int>{},
+      py::arg("point_names") = std::vector<std::string>{},
+      "Writes a UV prototype set (uv_prototype_set.h) that Model.analyze and the CLI's analyze read: maps float32\n"
+      "(H, W) or (H, W, 3) in the mesh's UV space (top row first), coverage uint8 (H, W), feature_uv (N, 2) in\n"
+      "[0, 1], positions (N, 3) per prototype. ValueError naming the problem for an inconsistent set.");
   m.def("rasterize_uv", [](const DoubleArray& corner_uvs, const DoubleArray& corner_values, int width, int height) {
         const auto uv_info = corner_uvs.request(), value_info = corner_values.request();
         if (uv_info.ndim != 2 || uv_info.shape[1] != 2)

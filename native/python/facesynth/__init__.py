@@ -16,6 +16,7 @@ from ._facesynth import (  # noqa: F401
     read_pts,
     write_image,
     write_pts,
+    write_uv_prototype_set,
 )
 
 __all__ = [
@@ -31,4 +32,5 @@ __all__ = [
     "read_pts",
     "write_image",
     "write_pts",
+    "write_uv_prototype_set",
 ]

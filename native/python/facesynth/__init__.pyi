@@ -1,5 +1,5 @@
 from os import PathLike
-from typing import Callable, List, Literal, Optional, Tuple, TypedDict, Union
+from typing import Callable, List, Literal, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -35,10 +35,11 @@ class Model:
         post_warp: bool = True,
         candidate_weight: float = 0.0,
         selection_smoothing: int = 2,
-        blended_levels: int = 3,
-        restored_levels: int = 2,
+        blended_levels: Optional[int] = None,
+        restored_levels: Optional[int] = None,
         restore_limit: float = 2.0,
         layout: Literal["hwc", "blender"] = "hwc",
+        encode_range: Optional[float] = None,
     ) -> npt.NDArray[np.float32]: ...
     def warp_positions(self, points: npt.ArrayLike, positions: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
     def weights(self, points: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
@@ -53,6 +54,16 @@ class Model:
     def point_names(self) -> List[str]: ...
     @property
     def encoding(self) -> Literal["srgb", "linear"]: ...
+    @property
+    def kind(self) -> Literal["photo", "uv_map"]: ...
+    @property
+    def description(self) -> Literal["colour photo", "grey photo", "single-channel map", "vector map"]: ...
+    @property
+    def point_dimensions(self) -> int: ...
+    @property
+    def prototype_positions(self) -> List[npt.NDArray[np.float64]]: ...
+    @property
+    def coverage(self) -> npt.NDArray[np.uint8]: ...
     @property
     def prototype_names(self) -> List[str]: ...
     @property
@@ -101,3 +112,15 @@ def rasterize_uv(
     corner_uvs: npt.ArrayLike, corner_values: npt.ArrayLike, width: int, height: int
 ) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint8], List[Tuple[int, int]]]: ...
 def push_pull_fill(map: npt.ArrayLike, coverage: npt.ArrayLike) -> npt.NDArray[np.float32]: ...
+def write_uv_prototype_set(
+    folder: _Path,
+    names: Sequence[str],
+    maps: Sequence[npt.ArrayLike],
+    coverage: npt.ArrayLike,
+    feature_uv: npt.ArrayLike,
+    positions: Sequence[npt.ArrayLike],
+    neutral: str,
+    *,
+    feature_vertices: Sequence[int] = ...,
+    point_names: Sequence[str] = ...,
+) -> None: ...
