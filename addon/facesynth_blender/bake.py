@@ -71,7 +71,9 @@ def bake_frame(scene, filepath, frame, png_bits, writer):
     options = dict(runtime.frame_options(settings), post_warp=True)
     path = frame_path(filepath, frame)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if check_filepath(filepath) == ".exr":
+    if settings.rig_kind == "MESH":  # the map's raw offsets (the mesh's local frame), top row first
+        writer.write(path, model.synthesize(points, **dict(options, encode_range=None)), 32)
+    elif check_filepath(filepath) == ".exr":
         rgba = model.synthesize(points, layout="blender", **options)
         writer.write(path, np.ascontiguousarray(rgba[::-1, :, :3]), 32)
     else:

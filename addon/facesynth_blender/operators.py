@@ -6,7 +6,7 @@ import threading
 import bpy
 from bpy.props import BoolProperty, IntProperty, StringProperty
 
-from . import bake, cache, native, rig, runtime
+from . import bake, cache, mesh_rig, native, rig, runtime
 
 
 
@@ -252,10 +252,7 @@ class FACESYNTH_OT_apply_pose(_PoseOperator, bpy.types.Operator):
     @_reporting
     def execute(self, context):
         model = runtime.load_model(context.scene.facesynth)
-        names = model.prototype_names
-        if self.prototype not in names:
-            raise RuntimeError(f"no prototype '{self.prototype}' in the model (it has: {', '.join(names)})")
-        _pose(self, context, model.prototype_points[names.index(self.prototype)])
+        _pose(self, context, runtime.pose_points(model, self.prototype))
         return {"FINISHED"}
 
 
@@ -266,7 +263,8 @@ class FACESYNTH_OT_reset(_PoseOperator, bpy.types.Operator):
 
     @_reporting
     def execute(self, context):
-        _pose(self, context, runtime.load_model(context.scene.facesynth).neutral_points)
+        model = runtime.load_model(context.scene.facesynth)
+        _pose(self, context, runtime.pose_points(model, model.neutral))
         return {"FINISHED"}
 
 
@@ -314,6 +312,12 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
         self._last = scene.frame_end if self.frame_end < 0 else self.frame_end
         if self._last < self._first:
             raise RuntimeError(f"frame_end {self._last} is before frame_start {self._first}")
+        if scene.facesynth.rig_kind == "MESH":
+            if bake.check_filepath(self._path) != ".exr":
+                raise RuntimeError(f"{self._path}: a mesh rig bakes its displacement maps to .exr (float offsets)")
+            if self.use_result:
+                raise RuntimeError("use_result is for photo rigs: a mesh rig's baked maps hold the raw offsets, "
+                                   "which Blender 3.4's Displace modifier cannot read (it clamps below 0)")
         if scene.facesynth.baked_sequence is not None:
             bake.use_live_image(scene)  # bake what the empties say, not the old sequence
         self._frames = list(range(self._first, self._last + 1))
@@ -411,5 +415,70 @@ class FACESYNTH_OT_use_live(bpy.types.Operator):
         return {"FINISHED"}
 
 
+class FACESYNTH_OT_setup_mesh(bpy.types.Operator):
+    """Rig the active mesh: its shape keys (or the other selected meshes of the same topology) become vector
+    displacement maps, a Displace modifier shows the synthesized map, and empties sit at the feature vertices"""
+    bl_idname = "facesynth.setup_mesh"
+    bl_label = "Set Up from Mesh"
+    bl_options = {"REGISTER", "UNDO"}
+
+    resolution: IntProperty(name="Map size", default=1024, min=64, max=8192,
+                            description="Width and height of the displacement map, in texels")
+    project_uv: BoolProperty(name="Project UVs", default=False,
+                             description="Give the mesh a front-projection UV map first (scans without UVs)")
+
+    @classmethod
+    def poll(cls, context):
+        if not _native_ready(cls, context):
+            return False
+        if context.active_object is None or context.active_object.type != "MESH":
+            cls.poll_message_set("Select the neutral mesh (active) first")
+            return False
+        return True
+
+    @_reporting
+    def execute(self, context):
+        obj = context.active_object
+
+        def progress(fraction, stage):
+            print(f"FaceSynth: {int(100 * fraction):3d}% {stage}", flush=True)
+
+        absolute, stored, chosen, encode_range = mesh_rig.analyse(context, obj, self.resolution, self.project_uv,
+                                                                  progress)
+        model = native.core.Model.load(absolute)
+        mesh_rig.build(context, obj, model, stored, chosen, encode_range)
+        runtime.forget(context.scene)
+        runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
+        self.report({"INFO"}, f"FaceSynth: rigged '{obj.name}' with {len(chosen)} feature vertices and "
+                              f"{len(model.prototype_names)} expressions")
+        return {"FINISHED"}
+
+
+class FACESYNTH_OT_bake_shape_key(bpy.types.Operator):
+    """Add the displaced mesh at the current frame as a shape key (to go on sculpting from it)"""
+    bl_idname = "facesynth.bake_shape_key"
+    bl_label = "Bake to Shape Key"
+    bl_options = {"REGISTER", "UNDO"}
+
+    name: StringProperty(name="Name", default="", description="The shape key's name (default: FaceSynth frame N)")
+
+    @classmethod
+    def poll(cls, context):
+        if not _rig_ready(cls, context):
+            return False
+        if context.scene.facesynth.rig_kind != "MESH":
+            cls.poll_message_set("The scene's rig is a photo rig: bake it to images")
+            return False
+        return True
+
+    @_reporting
+    def execute(self, context):
+        runtime.update(context.scene, context.evaluated_depsgraph_get())
+        key = mesh_rig.bake_shape_key(context, self.name or f"FaceSynth frame {context.scene.frame_current}")
+        self.report({"INFO"}, f"FaceSynth: added shape key '{key.name}'")
+        return {"FINISHED"}
+
+
 classes = (FACESYNTH_OT_setup, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
-           FACESYNTH_OT_keyframe_points, FACESYNTH_OT_bake, FACESYNTH_OT_use_live)
+           FACESYNTH_OT_keyframe_points, FACESYNTH_OT_bake, FACESYNTH_OT_use_live, FACESYNTH_OT_setup_mesh,
+           FACESYNTH_OT_bake_shape_key)

@@ -55,6 +55,7 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
             column.label(text="Esc cancels")
         else:
             column.operator("facesynth.setup", icon="IMPORT")
+            column.operator("facesynth.setup_mesh", icon="MESH_DATA")
         if not rig.has_rig(context.scene):
             return
         problem = rig.problem(context.scene) or runtime.message(context.scene)
@@ -65,11 +66,17 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
         column = layout.column()
         column.row().prop(settings, "method", expand=True)
         column.prop(settings, "threshold")
-        column.row().prop(settings, "warp", expand=True)
+        if settings.rig_kind == "MESH":
+            column.label(text=f"Mesh: {settings.mesh.name if settings.mesh else '?'}", icon="MESH_DATA")
+        else:
+            column.row().prop(settings, "warp", expand=True)
         row = column.row(align=True)
         row.prop(settings, "live_update")
         row.operator("facesynth.update", icon="FILE_REFRESH")
-        column.prop(settings, "show_regions")
+        if settings.rig_kind == "PHOTO":
+            column.prop(settings, "show_regions")
+        else:
+            column.operator("facesynth.bake_shape_key", icon="SHAPEKEY_DATA")
         row = column.row(align=True)
         row.operator("facesynth.reset", icon="LOOP_BACK")
         row.operator("facesynth.keyframe_points", text="", icon="KEY_HLT")

@@ -58,7 +58,12 @@ def problem(scene):
     settings = scene.facesynth
     if not has_rig(scene):
         return None
-    if settings.plane is None or scene.objects.get(settings.plane.name) != settings.plane:
+    if settings.rig_kind == "MESH":
+        from . import mesh_rig
+        text = mesh_rig.problem(scene)
+        if text:
+            return text
+    elif settings.plane is None or scene.objects.get(settings.plane.name) != settings.plane:
         return "The image plane was deleted: undo, or press Set up again"
     if settings.image is None:
         return "The synthesized image was deleted: press Set up again"
@@ -71,9 +76,13 @@ def problem(scene):
 
 
 def read_points(scene, depsgraph=None):
-    """The empties' positions as (N, 2) image coordinates. With a depsgraph, its evaluated objects (during a
-    render the animated positions live there, not on the original objects)."""
+    """The empties' positions as (N, 2) image coordinates (mesh rigs: (N, 3) in the mesh's frame). With a
+    depsgraph, its evaluated objects (during a render the animated positions live there, not on the original
+    objects)."""
     settings = scene.facesynth
+    if settings.rig_kind == "MESH":
+        from . import mesh_rig
+        return mesh_rig.read_points(scene, depsgraph)
 
     def evaluated(obj):
         return obj.evaluated_get(depsgraph) if depsgraph is not None else obj
@@ -85,7 +94,11 @@ def read_points(scene, depsgraph=None):
 
 
 def set_points(settings, points, keyframe_frame=None):
-    """Moves the empties to (N, 2) image coordinates (in the plane's space); keyframes them when asked."""
+    """Moves the empties to (N, 2) image coordinates (in the plane's space; mesh rigs: (N, 3) in the mesh's);
+    keyframes them when asked."""
+    if settings.rig_kind == "MESH":
+        from . import mesh_rig
+        return mesh_rig.set_points(settings, points, keyframe_frame)
     local = image_to_local(np.asarray(points, dtype=np.float64), settings.width, settings.height)
     for obj, (x, y) in zip(point_empties(settings), local):
         obj.matrix_parent_inverse = Matrix.Identity(4)
@@ -279,6 +292,10 @@ def build(context, model, stored_model_path, directory):
     settings.regions_image = regions_image
     settings.camera = camera
     settings.model_path = stored_model_path
+    settings.rig_kind = "PHOTO"
+    settings.mesh = None
+    for name, value in model.recommended_options.items():
+        setattr(settings, name, value)
     sample = pathlib.Path(directory).resolve() == SAMPLE_FACES.resolve()
     settings.use_sample = sample
     if not sample:

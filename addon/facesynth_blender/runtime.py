@@ -62,16 +62,35 @@ def load_model(settings):
 
 
 def frame_options(settings):
-    return dict(method=settings.method.lower(), threshold=settings.threshold, post_warp=settings.warp == "PIXELS",
-                candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
-                blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
-                restore_limit=settings.restore_limit)
+    options = dict(method=settings.method.lower(), threshold=settings.threshold,
+                   post_warp=settings.warp == "PIXELS" or settings.rig_kind == "MESH",
+                   candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
+                   blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
+                   restore_limit=settings.restore_limit)
+    if settings.rig_kind == "MESH":
+        options["encode_range"] = settings.encode_range  # the Displace modifier's mid level and strength
+    return options
+
+
+def bends_plane(settings):
+    return settings.rig_kind == "PHOTO" and settings.warp == "MESH"
+
+
+def pose_points(model, name):
+    """A prototype's points (photos: (N, 2) as given; UV maps: the feature vertices' (N, 3) positions)."""
+    names = model.prototype_names
+    if name not in names:
+        raise RuntimeError(f"no prototype '{name}' in the model (it has: {', '.join(names)})")
+    points = model.prototype_positions if model.kind == "uv_map" else model.prototype_points
+    return points[names.index(name)]
 
 
 def _bend_plane(scene, vertices):
     """The plane's mesh for a frame: `vertices` (the post-warp's forward map of the rest grid, MESH mode), or
     flat (None: PIXELS mode; flattened once after a mode switch or a load, then left alone)."""
     settings = scene.facesynth
+    if settings.rig_kind == "MESH":
+        return  # the Displace modifier moves the mesh
     if vertices is not None:
         rig.deform_plane(settings, vertices)
         _bent[scene.name] = True
@@ -82,6 +101,8 @@ def _bend_plane(scene, vertices):
 
 def flatten(scene):
     """The plane back at its rest grid (before showing baked frames, which are post-warped already)."""
+    if scene.facesynth.rig_kind == "MESH":
+        return
     rig.deform_plane(scene.facesynth, rig.rest_positions(scene.facesynth))
     _bent[scene.name] = False
 
@@ -97,6 +118,12 @@ def _write(image, rgba):
             for area in window.screen.areas:
                 if area.type in {"VIEW_3D", "IMAGE_EDITOR"}:
                     area.tag_redraw()
+
+
+def _retag(settings):
+    """A mesh rig's modifier does not watch its texture's pixels: its mesh is evaluated again by hand."""
+    if settings.rig_kind == "MESH" and settings.mesh is not None:
+        settings.mesh.update_tag()
 
 
 class _Buffers:
@@ -185,6 +212,7 @@ def _apply_done():
             else:
                 _bend_plane(scene, job["vertices"])
                 _write(scene.facesynth.image, buffer)
+                _retag(scene.facesynth)
                 _last[scene.name] = job["key"]
                 _seconds[scene.name] = job["seconds"]
                 _messages.pop(scene.name, None)
@@ -216,7 +244,7 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
         return False
     height, width, _ = model.shape
     if allow_async and not bpy.app.background and _seconds.get(scene.name, 0.0) > ASYNC_AFTER:
-        rest = rig.rest_positions(settings) if settings.warp == "MESH" else None
+        rest = rig.rest_positions(settings) if bends_plane(settings) else None
         _worker.submit(dict(scene=scene.name, model=model, points=points, options=options, key=key,
                             shape=(height, width), rest=rest))
         return True
@@ -224,10 +252,11 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
     try:
         start = time.perf_counter()
         model.synthesize(points, out=buffer, layout="blender", **options)
-        vertices = model.warp_positions(points, rig.rest_positions(settings)) if settings.warp == "MESH" else None
+        vertices = model.warp_positions(points, rig.rest_positions(settings)) if bends_plane(settings) else None
         _seconds[scene.name] = time.perf_counter() - start
         _bend_plane(scene, vertices)
         _write(settings.image, buffer)
+        _retag(settings)
     finally:
         _buffers.give(buffer)
     _last[scene.name] = key

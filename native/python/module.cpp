@@ -375,6 +375,14 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
                              "What the pixels are: 'colour photo', 'grey photo', 'single-channel map' or 'vector map'.")
       .def_property_readonly("point_dimensions", [](const PyModel& m) { return m.get().point_dimensions(); },
                              "Coordinates per feature point synthesize takes: 2 (photos) or 3 (UV maps).")
+      .def_property_readonly("recommended_options", [](const PyModel& m) {
+        const SynthesisOptions o = recommended_synthesis_options(m.get());
+        py::dict options;
+        options["blended_levels"] = o.blended_levels;
+        options["restored_levels"] = o.restored_levels;
+        return options;
+      }, "The detail defaults of the model's kind (synthesis.h recommended_synthesis_options), as synthesize's\n"
+         "keyword arguments: photos blend 3 levels and restore 2, UV maps 1 and 1.")
       .def_property_readonly("prototype_positions", [](const PyModel& m) {
         py::list positions;
         for (const auto& p : m.get().prototypes) positions.append(to_array(p.positions));

@@ -512,9 +512,12 @@ Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const Synthe
   const Model& m = *model_;
   if (points.rows() != m.point_count() || points.cols() != m.point_dimensions())
     throw InvalidArgument("synthesis: " + std::to_string(points.rows()) + " by " + std::to_string(points.cols()) +
-                          " points given, the model (" + m.description() + ") takes " + std::to_string(m.point_count()) +
-                          " by " + std::to_string(m.point_dimensions()));
-  if (!points.allFinite()) throw InvalidArgument("synthesis points: not all coordinates are finite");
+                          " points given, the model has " + std::to_string(m.point_count()) + " (a " +
+                          m.description() + ": it takes " + std::to_string(m.point_count()) + " by " +
+                          std::to_string(m.point_dimensions()) + ")");
+  for (Eigen::Index i = 0; i < points.rows(); ++i)
+    if (!points.row(i).allFinite())
+      throw InvalidArgument("synthesis points: point " + std::to_string(i) + " has a non-finite coordinate");
   if (!(options.weight_floor >= 0 && options.weight_floor < 1))
     throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
   std::vector<Eigen::MatrixXd> prototype_points;

@@ -188,7 +188,7 @@ TEST_F(UvAnalysis, RefusesImagePointsAndPhotoModelsRefuseThreeDimensionalOnes) {
     synthesizer.synthesize(Eigen::MatrixXd::Zero(30, 2), {}, out);
     FAIL() << "2-D points accepted by a UV model";
   } catch (const InvalidArgument& error) {
-    EXPECT_NE(std::string(error.what()).find("takes 30 by 3"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("it takes 30 by 3"), std::string::npos) << error.what();
   }
 }
 

@@ -1,5 +1,5 @@
 from os import PathLike
-from typing import Callable, List, Literal, Optional, Sequence, Tuple, TypedDict, Union
+from typing import Callable, Dict, List, Literal, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -60,6 +60,8 @@ class Model:
     def description(self) -> Literal["colour photo", "grey photo", "single-channel map", "vector map"]: ...
     @property
     def point_dimensions(self) -> int: ...
+    @property
+    def recommended_options(self) -> Dict[str, int]: ...
     @property
     def prototype_positions(self) -> List[npt.NDArray[np.float64]]: ...
     @property

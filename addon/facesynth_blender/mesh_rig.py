@@ -1,0 +1,309 @@
+"""The 3D rig: a UV-mapped mesh whose expressions (shape keys, or other meshes of the same topology) become
+vector displacement maps in its UV space (the native module's UV prototype set and model), a Displace
+modifier reading the synthesized map, and one empty per feature vertex on the neutral surface, parented to
+the mesh. Moving the empties (the feature vertices' positions in the mesh's local frame) re-synthesizes the
+map and the mesh follows.
+
+Feature vertices: the vertex group `FaceSynth points` when the mesh has one; otherwise up to FEATURE_COUNT
+vertices chosen among those the expressions move most (at least MOVING_FRACTION of the largest motion),
+spread by farthest-point sampling on the neutral, starting from the vertex that moves most."""
+import math
+import pathlib
+import tempfile
+
+import bpy
+import numpy as np
+from mathutils import Matrix
+
+from . import cache, native, rig
+
+VERTEX_GROUP = "FaceSynth points"
+VERTEX_PROPERTY = "facesynth_vertex"   # an empty's vertex index
+FEATURE_COUNT = 24
+MOVING_FRACTION = 0.25
+MIN_FEATURE_VERTICES = 4
+MIN_PROTOTYPES = 3
+RANGE_MARGIN = 2.5   # the map's encoding range: this times the largest offset (mid level 0.5 keeps ±0.4)
+MODIFIER_DISPLACE = "FaceSynth Displace"
+MODIFIER_SUBDIVISION = "FaceSynth Subdivision"
+
+
+def _coordinates(mesh):
+    co = np.empty(len(mesh.vertices) * 3, np.float64)
+    mesh.vertices.foreach_get("co", co)
+    return co.reshape(-1, 3)
+
+
+def expressions(context, obj):
+    """[(name, (V, 3) vertex positions)] with the neutral first: other selected meshes when there are any,
+    else the mesh's shape keys (the basis is the neutral)."""
+    mesh = obj.data
+    others = [o for o in context.selected_objects if o is not obj and o.type == "MESH"]
+    if others:
+        found = [(obj.name, _coordinates(mesh))]
+        for other in sorted(others, key=lambda o: o.name):
+            if len(other.data.vertices) != len(mesh.vertices):
+                raise RuntimeError(f"'{other.name}' has {len(other.data.vertices)} vertices and '{obj.name}' "
+                                   f"{len(mesh.vertices)}: expressions must share the neutral's topology "
+                                   "(same vertex count and order)")
+            found.append((other.name, _coordinates(other.data)))
+    elif mesh.shape_keys is not None:
+        found = []
+        for key in mesh.shape_keys.key_blocks:
+            co = np.empty(len(key.data) * 3, np.float64)
+            key.data.foreach_get("co", co)
+            found.append((key.name, co.reshape(-1, 3)))
+    else:
+        found = [(obj.name, _coordinates(mesh))]
+    if len(found) < MIN_PROTOTYPES:
+        raise RuntimeError(f"'{obj.name}': needs at least {MIN_PROTOTYPES} expressions (the neutral and 2 more: shape "
+                           f"keys, or other selected meshes of the same topology), got {len(found)}")
+    return found
+
+
+def project_front_uv(obj):
+    """A front-projection UV layout (the mesh's local X right, Z up, seen from -Y), fitted to [0.02, 0.98]²
+    keeping the aspect: for scans that come without UVs."""
+    mesh = obj.data
+    co = _coordinates(mesh)
+    low, high = co.min(axis=0), co.max(axis=0)
+    extent = max(high[0] - low[0], high[2] - low[2]) or 1.0
+    uv_vertex = np.stack([(co[:, 0] - low[0]) / extent, (co[:, 2] - low[2]) / extent], axis=1) * 0.96 + 0.02
+    loops = np.empty(len(mesh.loops), np.int32)
+    mesh.loops.foreach_get("vertex_index", loops)
+    layer = mesh.uv_layers.get("FaceSynth Front") or mesh.uv_layers.new(name="FaceSynth Front")
+    layer.data.foreach_set("uv", uv_vertex[loops].astype(np.float32).ravel())
+    mesh.uv_layers.active = layer
+    return layer
+
+
+def _triangles(mesh):
+    """(corner loops (T, 3), their vertices (T, 3), polygon of each triangle (T,))."""
+    mesh.calc_loop_triangles()
+    count = len(mesh.loop_triangles)
+    loops = np.empty(count * 3, np.int32)
+    vertices = np.empty(count * 3, np.int32)
+    polygons = np.empty(count, np.int32)
+    mesh.loop_triangles.foreach_get("loops", loops)
+    mesh.loop_triangles.foreach_get("vertices", vertices)
+    mesh.loop_triangles.foreach_get("polygon_index", polygons)
+    return loops.reshape(-1, 3), vertices.reshape(-1, 3), polygons
+
+
+def feature_vertices(obj, offsets, neutral):
+    """The feature vertices' indices (see the module's docstring for the rule)."""
+    group = obj.vertex_groups.get(VERTEX_GROUP)
+    if group is not None:
+        chosen = [v.index for v in obj.data.vertices if any(g.group == group.index and g.weight > 0 for g in v.groups)]
+        if len(chosen) < MIN_FEATURE_VERTICES:
+            raise RuntimeError(f"'{obj.name}': the vertex group '{VERTEX_GROUP}' has {len(chosen)} vertices; "
+                               f"feature points need at least {MIN_FEATURE_VERTICES}")
+        return chosen
+    motion = np.max([np.linalg.norm(o, axis=1) for o in offsets], axis=0)
+    if motion.max() <= 0:
+        raise RuntimeError(f"'{obj.name}': no expression moves any vertex")
+    candidates = np.flatnonzero(motion >= MOVING_FRACTION * motion.max())
+    chosen = [int(candidates[np.argmax(motion[candidates])])]
+    distance = np.linalg.norm(neutral[candidates] - neutral[chosen[0]], axis=1)
+    while len(chosen) < min(FEATURE_COUNT, len(candidates)):
+        pick = int(np.argmax(distance))
+        chosen.append(int(candidates[pick]))
+        distance = np.minimum(distance, np.linalg.norm(neutral[candidates] - neutral[candidates[pick]], axis=1))
+    if len(chosen) < MIN_FEATURE_VERTICES:
+        raise RuntimeError(f"'{obj.name}': only {len(chosen)} vertices move; paint a vertex group '{VERTEX_GROUP}' "
+                           f"of at least {MIN_FEATURE_VERTICES} vertices")
+    return sorted(chosen)
+
+
+def prototype_set(context, obj, resolution, folder, project_uv=False):
+    """Writes the mesh's expressions as a UV prototype set into `folder`; returns (feature vertices, range)."""
+    mesh = obj.data
+    if project_uv:
+        project_front_uv(obj)
+    if mesh.uv_layers.active is None:
+        raise RuntimeError(f"'{obj.name}' has no UV map: unwrap it, or set up with project_uv=True for a "
+                           "front projection")
+    found = expressions(context, obj)
+    names = [name for name, _ in found]
+    neutral = found[0][1]
+    offsets = [co - neutral for _, co in found]
+    loops, vertices, polygons = _triangles(mesh)
+    uv = np.empty(len(mesh.loops) * 2, np.float64)
+    mesh.uv_layers.active.data.foreach_get("uv", uv)
+    uv = uv.reshape(-1, 2)
+    corner_uvs = uv[loops.ravel()]
+    maps = []
+    for offset in offsets:
+        offset_map, coverage, overlaps = native.core.rasterize_uv(corner_uvs, offset[vertices.ravel()], resolution,
+                                                                  resolution)
+        if overlaps:
+            faces = sorted({int(polygons[t]) for pair in overlaps[:20] for t in pair})
+            raise RuntimeError(f"'{obj.name}': the UV map '{mesh.uv_layers.active.name}' overlaps itself (faces "
+                               f"{', '.join(map(str, faces[:12]))}{' ...' if len(faces) > 12 else ''}); one texel "
+                               "cannot hold two offsets: unwrap without overlaps")
+        maps.append(np.ascontiguousarray(offset_map))
+    chosen = feature_vertices(obj, offsets, neutral)
+    first_loop = {}
+    loop_vertex = np.empty(len(mesh.loops), np.int32)
+    mesh.loops.foreach_get("vertex_index", loop_vertex)
+    for loop, vertex in enumerate(loop_vertex):
+        first_loop.setdefault(int(vertex), loop)
+    feature_uv = np.clip(np.array([uv[first_loop[v]] for v in chosen]), 0.0, 1.0)
+    positions = [co[chosen] for _, co in found]
+    largest = max(float(np.abs(m).max()) for m in maps)
+    native.core.write_uv_prototype_set(folder, names, maps, coverage, feature_uv, positions, names[0],
+                                       feature_vertices=chosen)
+    return chosen, RANGE_MARGIN * 2 * max(largest, 1e-6)
+
+
+def analyse(context, obj, resolution, project_uv=False, progress=None):
+    """The mesh's model: (absolute model path, the path to store, feature vertices, encoding range). The set
+    is written to a temporary folder, keyed like photo sets (cache.py), so an unchanged mesh is not analysed
+    again."""
+    with tempfile.TemporaryDirectory(prefix="facesynth-uv-") as temporary:
+        folder = pathlib.Path(temporary) / (bpy.path.clean_name(obj.name) or "mesh")
+        chosen, encode_range = prototype_set(context, obj, resolution, folder, project_uv)
+        options = dict(kind="uv_map", resolution=resolution)
+        absolute, stored = cache.model_path(folder, options, native.core.__version__)
+        if not absolute.is_file():
+            absolute.parent.mkdir(parents=True, exist_ok=True)
+            model = native.core.Model.analyze(folder, progress=progress)
+            model.save(absolute)
+    return absolute, stored, chosen, encode_range
+
+
+def _subdivision_levels(vertex_count, resolution):
+    """Simple subdivisions until the mesh has about one vertex per 4 by 4 texels of the map (at most 3)."""
+    levels = 0
+    while levels < 3 and vertex_count * 4 ** levels < (resolution / 4) ** 2:
+        levels += 1
+    return levels
+
+
+def build(context, obj, model, stored_model_path, chosen, encode_range):
+    """The 3D rig on `obj`: the synthesized map's image and texture, Subdivision (where the mesh is coarser
+    than the map) and Displace modifiers, and the empties at the feature vertices."""
+    scene = context.scene
+    settings = scene.facesynth
+    if rig.has_rig(scene):
+        rig.remove(scene)
+    height, width, _ = model.shape
+    collection = bpy.data.collections.new(rig.COLLECTION)
+    scene.collection.children.link(collection)
+    points_collection = bpy.data.collections.new("FaceSynth Points")
+    collection.children.link(points_collection)
+    image = bpy.data.images.new("FaceSynth Map", width, height, alpha=True, float_buffer=True)
+    image.colorspace_settings.name = "Non-Color"
+    texture = bpy.data.textures.get("FaceSynth Map") or bpy.data.textures.new("FaceSynth Map", "IMAGE")
+    texture.image = image
+    texture.extension = "EXTEND"
+    texture.use_mipmap = False
+    texture.filter_type = "BOX"
+    texture.filter_size = 0.1
+    for name in (MODIFIER_DISPLACE, MODIFIER_SUBDIVISION):
+        if obj.modifiers.get(name) is not None:
+            obj.modifiers.remove(obj.modifiers[name])
+    levels = _subdivision_levels(len(obj.data.vertices), width)
+    if levels:
+        subdivision = obj.modifiers.new(MODIFIER_SUBDIVISION, "SUBSURF")
+        subdivision.subdivision_type = "SIMPLE"  # keeps the neutral's shape: the map carries every offset
+        subdivision.levels = subdivision.render_levels = levels
+    displace = obj.modifiers.new(MODIFIER_DISPLACE, "DISPLACE")
+    displace.texture = texture
+    displace.texture_coords = "UV"
+    displace.uv_layer = obj.data.uv_layers.active.name
+    displace.direction = "RGB_TO_XYZ"
+    displace.space = "LOCAL"
+    displace.mid_level = 0.5
+    displace.strength = encode_range
+
+    names = [f"v{vertex}" for vertex in chosen]
+    neutral = model.prototype_positions[model.prototype_names.index(model.neutral)]
+    size = 0.01 * max(obj.dimensions) / max(max(obj.scale), 1e-9)
+    for index, (vertex, name) in enumerate(zip(chosen, names)):
+        empty = bpy.data.objects.new(f"FP.{index:02d}.{name}", None)
+        empty.empty_display_type = "SPHERE"
+        empty.empty_display_size = size
+        empty.show_in_front = True
+        empty[rig.POINT_PROPERTY] = index
+        empty[VERTEX_PROPERTY] = int(vertex)
+        empty.parent = obj
+        empty.matrix_parent_inverse = Matrix.Identity(4)
+        empty.location = neutral[index]
+        points_collection.objects.link(empty)
+
+    settings.rig_kind = "MESH"
+    settings.collection = collection
+    settings.points = points_collection
+    settings.plane = None
+    settings.mesh = obj
+    settings.camera = None
+    settings.image = image
+    settings.regions_image = None
+    settings.model_path = stored_model_path
+    settings.encode_range = encode_range
+    settings.width, settings.height = width, height
+    settings.poses.clear()
+    for name in model.prototype_names:
+        settings.poses.add().name = name
+    settings.neutral = model.neutral
+    settings.point_count = len(chosen)
+    for name, value in model.recommended_options.items():
+        setattr(settings, name, value)
+
+
+def problem(scene):
+    settings = scene.facesynth
+    if settings.mesh is None or scene.objects.get(settings.mesh.name) != settings.mesh:
+        return "The rigged mesh was deleted: undo, or press Set up again"
+    if settings.mesh.modifiers.get(MODIFIER_DISPLACE) is None:
+        return f"The mesh's '{MODIFIER_DISPLACE}' modifier was removed: press Set up again"
+    return None
+
+
+def read_points(scene, depsgraph=None):
+    """The empties' positions in the mesh's local frame, (N, 3)."""
+    settings = scene.facesynth
+
+    def evaluated(obj):
+        return obj.evaluated_get(depsgraph) if depsgraph is not None else obj
+
+    to_mesh = evaluated(settings.mesh).matrix_world.inverted()
+    return np.array([tuple(to_mesh @ evaluated(obj).matrix_world.translation) for obj in rig.point_empties(settings)],
+                    dtype=np.float64)
+
+
+def set_points(settings, points, keyframe_frame=None):
+    for obj, position in zip(rig.point_empties(settings), np.asarray(points, dtype=np.float64)):
+        obj.matrix_parent_inverse = Matrix.Identity(4)
+        obj.location = tuple(position)
+        if keyframe_frame is not None:
+            obj.keyframe_insert("location", frame=keyframe_frame)
+
+
+def bake_shape_key(context, name):
+    """The displaced mesh at the current frame as a new shape key (the Subdivision modifier off while it is
+    read, so the key has the mesh's own vertices), for users who go on sculpting."""
+    settings = context.scene.facesynth
+    obj = settings.mesh
+    subdivision = obj.modifiers.get(MODIFIER_SUBDIVISION)
+    shown = subdivision.show_viewport if subdivision else None
+    if subdivision:
+        subdivision.show_viewport = False
+    try:
+        depsgraph = context.evaluated_depsgraph_get()
+        depsgraph.update()
+        evaluated = obj.evaluated_get(depsgraph).to_mesh()
+        co = np.empty(len(evaluated.vertices) * 3, np.float32)
+        evaluated.vertices.foreach_get("co", co)
+        obj.evaluated_get(depsgraph).to_mesh_clear()
+    finally:
+        if subdivision:
+            subdivision.show_viewport = shown
+    if len(co) != 3 * len(obj.data.vertices):
+        raise RuntimeError(f"'{obj.name}': its modifiers change the vertex count; cannot bake a shape key")
+    if obj.data.shape_keys is None:
+        obj.shape_key_add(name="Basis", from_mix=False)
+    key = obj.shape_key_add(name=name, from_mix=False)
+    key.data.foreach_set("co", co)
+    return key
