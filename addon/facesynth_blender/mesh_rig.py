@@ -221,35 +221,14 @@ def build(context, obj, model, stored_model_path, chosen, encode_range):
     neutral = model.prototype_positions[model.prototype_names.index(model.neutral)]
     size = 0.01 * max(obj.dimensions) / max(max(obj.scale), 1e-9)
     for index, (vertex, name) in enumerate(zip(chosen, names)):
-        empty = bpy.data.objects.new(f"FP.{index:02d}.{name}", None)
-        empty.empty_display_type = "SPHERE"
-        empty.empty_display_size = size
-        empty.show_in_front = True
-        empty[rig.POINT_PROPERTY] = index
+        empty = rig.new_empty(f"FP.{index:02d}.{name}", index, obj, size, points_collection)
         empty[VERTEX_PROPERTY] = int(vertex)
-        empty.parent = obj
         empty.matrix_parent_inverse = Matrix.Identity(4)
         empty.location = neutral[index]
-        points_collection.objects.link(empty)
 
-    settings.rig_kind = "MESH"
-    settings.collection = collection
-    settings.points = points_collection
-    settings.plane = None
-    settings.mesh = obj
-    settings.camera = None
-    settings.image = image
-    settings.regions_image = None
-    settings.model_path = stored_model_path
     settings.encode_range = encode_range
-    settings.width, settings.height = width, height
-    settings.poses.clear()
-    for name in model.prototype_names:
-        settings.poses.add().name = name
-    settings.neutral = model.neutral
-    settings.point_count = len(chosen)
-    for name, value in model.recommended_options.items():
-        setattr(settings, name, value)
+    rig.record(settings, model, "MESH", stored_model_path, len(chosen), collection=collection, points=points_collection,
+               plane=None, mesh=obj, image=image, regions_image=None, camera=None)
 
 
 def problem(scene):

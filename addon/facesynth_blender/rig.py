@@ -221,6 +221,36 @@ def remove(scene):
     settings.point_count = 0
 
 
+def new_empty(name, index, parent, size, collection):
+    """A feature point's empty: a sphere drawn in front, carrying its point index, parented."""
+    empty = bpy.data.objects.new(name, None)
+    empty.empty_display_type = "SPHERE"
+    empty.empty_display_size = size
+    empty.show_in_front = True
+    empty[POINT_PROPERTY] = index
+    empty.parent = parent
+    collection.objects.link(empty)
+    return empty
+
+
+def record(settings, model, kind, stored_model_path, point_count, **objects):
+    """Points the scene's settings at a new rig (`objects`: collection, points, plane, mesh, image, ...) and
+    its model: size, poses, neutral and the detail defaults of the model's kind."""
+    settings.rig_kind = kind
+    for name, value in objects.items():
+        setattr(settings, name, value)
+    settings.model_path = stored_model_path
+    height, width, _ = model.shape
+    settings.width, settings.height = width, height
+    settings.poses.clear()
+    for name in model.prototype_names:
+        settings.poses.add().name = name
+    settings.neutral = model.neutral
+    for name, value in model.recommended_options.items():
+        setattr(settings, name, value)
+    settings.point_count = point_count
+
+
 def build(context, model, stored_model_path, directory):
     """Creates the rig for `model` in the context's scene, at the 3D cursor, standing upright facing the front
     view (-Y), and points the scene's settings at it."""
@@ -255,14 +285,8 @@ def build(context, model, stored_model_path, directory):
     empty_size = EMPTY_SIZE * plane_h
     empties = []
     for index, name in enumerate(names):
-        empty = bpy.data.objects.new(f"FP.{index:02d}.{name}", None)
-        empty.empty_display_type = "SPHERE"
-        empty.empty_display_size = empty_size
-        empty.show_in_front = True
-        empty[POINT_PROPERTY] = index
-        empty.parent = plane
+        empty = new_empty(f"FP.{index:02d}.{name}", index, plane, empty_size, points_collection)
         empty.lock_location = (False, False, True)  # stays on the plane's surface
-        points_collection.objects.link(empty)
         empties.append(empty)
 
     camera_data = bpy.data.cameras.new("FaceSynth Camera")
@@ -285,27 +309,12 @@ def build(context, model, stored_model_path, directory):
     scene.view_settings.exposure = 0.0
     scene.view_settings.gamma = 1.0
 
-    settings.collection = collection
-    settings.points = points_collection
-    settings.plane = plane
-    settings.image = image
-    settings.regions_image = regions_image
-    settings.camera = camera
-    settings.model_path = stored_model_path
-    settings.rig_kind = "PHOTO"
-    settings.mesh = None
-    for name, value in model.recommended_options.items():
-        setattr(settings, name, value)
+    record(settings, model, "PHOTO", stored_model_path, len(names), collection=collection, points=points_collection,
+           plane=plane, mesh=None, image=image, regions_image=regions_image, camera=camera)
     sample = pathlib.Path(directory).resolve() == SAMPLE_FACES.resolve()
     settings.use_sample = sample
     if not sample:
         settings.directory = str(directory)
-    settings.width, settings.height = width, height
-    settings.poses.clear()
-    for name in model.prototype_names:
-        settings.poses.add().name = name
-    settings.neutral = model.neutral
-    settings.point_count = len(names)
     set_points(settings, model.neutral_points)
     set_regions_overlay(settings, settings.show_regions)
     return plane, empties
