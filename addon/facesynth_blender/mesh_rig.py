@@ -7,7 +7,6 @@ map and the mesh follows.
 Feature vertices: the vertex group `FaceSynth points` when the mesh has one; otherwise up to FEATURE_COUNT
 vertices chosen among those the expressions move most (at least MOVING_FRACTION of the largest motion),
 spread by farthest-point sampling on the neutral, starting from the vertex that moves most."""
-import math
 import pathlib
 import tempfile
 

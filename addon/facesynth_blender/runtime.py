@@ -63,7 +63,7 @@ def load_model(settings):
 
 def frame_options(settings):
     options = dict(method=settings.method.lower(), threshold=settings.threshold,
-                   post_warp=settings.warp == "PIXELS" or settings.rig_kind == "MESH",
+                   post_warp=settings.warp == "PIXELS",
                    candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
                    blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
                    restore_limit=settings.restore_limit)

@@ -11,21 +11,6 @@ namespace {
 // A set whose expressions move no feature point this far (pixels, head motion removed) has no motion at all.
 constexpr double kMinimumExpressionMotion = 0.5;
 
-// Standard deviation of `band` in every cell of a G by G grid laid over it (cells scale with the band).
-cv::Mat cell_deviation(const cv::Mat& band, int grid) {
-  cv::Mat sigma(grid, grid, CV_32FC1);
-  for (int r = 0; r < grid; ++r)
-    for (int c = 0; c < grid; ++c) {
-      const int y0 = r * band.rows / grid, y1 = std::max(y0 + 1, (r + 1) * band.rows / grid);
-      const int x0 = c * band.cols / grid, x1 = std::max(x0 + 1, (c + 1) * band.cols / grid);
-      cv::Scalar mean, deviation;
-      cv::meanStdDev(band(cv::Range(y0, std::min(y1, band.rows)), cv::Range(x0, std::min(x1, band.cols))), mean,
-                     deviation);
-      sigma.at<float>(r, c) = float(deviation[0]);
-    }
-  return sigma;
-}
-
 cv::Mat as_half(const cv::Mat& plane) {
   cv::Mat half;
   plane.convertTo(half, CV_16F);
@@ -37,6 +22,26 @@ void report(const ProgressCallback& progress, double fraction, const std::string
 }
 
 }  // namespace
+
+cv::Mat cell_deviation(const std::vector<cv::Mat>& bands, int grid) {
+  if (bands.empty()) throw InvalidArgument("cell_deviation: no bands");
+  const cv::Mat& first = bands.front();
+  cv::Mat sigma(grid, grid, CV_32FC1);
+  for (int r = 0; r < grid; ++r)
+    for (int c = 0; c < grid; ++c) {
+      const int y0 = r * first.rows / grid, y1 = std::max(y0 + 1, (r + 1) * first.rows / grid);
+      const int x0 = c * first.cols / grid, x1 = std::max(x0 + 1, (c + 1) * first.cols / grid);
+      const cv::Range rows(y0, std::min(y1, first.rows)), columns(x0, std::min(x1, first.cols));
+      double variance = 0, only = 0;
+      for (const cv::Mat& band : bands) {
+        cv::Scalar mean, deviation;
+        cv::meanStdDev(band(rows, columns), mean, deviation);
+        variance += deviation[0] * deviation[0], only = deviation[0];
+      }
+      sigma.at<float>(r, c) = float(bands.size() == 1 ? only : std::sqrt(variance));  // one band: its σ as is
+    }
+  return sigma;
+}
 
 std::vector<std::string> Model::shown_point_names() const {
   if (!point_names.empty()) return point_names;
@@ -157,7 +162,7 @@ Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const Pro
     for (const cv::Mat& layer : layers) prototype.layers.push_back(as_half(layer));
     for (const cv::Mat& plane : chroma) prototype.chroma.push_back(as_half(plane));
     const SteerablePyramid pyramid(luma, model.layout.levels, model.layout.orientations);
-    for (int f = 0; f + 1 < F; ++f) prototype.sigma.push_back(cell_deviation(pyramid.subband(f), model.grid));
+    for (int f = 0; f + 1 < F; ++f) prototype.sigma.push_back(cell_deviation({pyramid.subband(f)}, model.grid));
     model.prototypes.push_back(std::move(prototype));
   }
   report(progress, 0.9, "segment");

@@ -9,26 +9,6 @@
 namespace facesynth {
 namespace {
 
-// Standard deviation of every grid cell of `bands` (one plane, or the components of a vector whose length's
-// deviation is wanted: √ Σ_c σ_c²).
-cv::Mat cell_deviation(const std::vector<cv::Mat>& bands, int grid) {
-  const cv::Mat& first = bands.front();
-  cv::Mat sigma(grid, grid, CV_32FC1);
-  for (int r = 0; r < grid; ++r)
-    for (int c = 0; c < grid; ++c) {
-      const cv::Range rows(r * first.rows / grid, std::max(r * first.rows / grid + 1, (r + 1) * first.rows / grid));
-      const cv::Range columns(c * first.cols / grid, std::max(c * first.cols / grid + 1, (c + 1) * first.cols / grid));
-      double variance = 0;
-      for (const cv::Mat& band : bands) {
-        cv::Scalar mean, deviation;
-        cv::meanStdDev(band(rows, columns), mean, deviation);
-        variance += deviation[0] * deviation[0];
-      }
-      sigma.at<float>(r, c) = float(std::sqrt(variance));
-    }
-  return sigma;
-}
-
 // Cells outside every region (-1) take the region of a 4-neighbour, growing outwards until none is left.
 void extend_regions_to_all_cells(cv::Mat& labels) {
   for (bool changed = true; changed;) {

@@ -86,10 +86,7 @@ TEST_F(UvAnalysis, ReproducesEachPrototypeAtItsOwnPositions) {
     cv::Mat out;
     synthesizer.synthesize(set.positions[i], {}, out);
     ASSERT_EQ(out.type(), CV_32FC3);
-    cv::Mat difference = cv::abs(out - set.maps[i]);
-    double worst;
-    cv::minMaxLoc(difference.reshape(1), nullptr, &worst);
-    cv::Mat error = difference.reshape(1, kSize * kSize), masked;
+    const cv::Mat difference = cv::abs(out - set.maps[i]);
     const double mean = cv::mean(difference, set.coverage)[2];
     EXPECT_LT(mean, 0.01 * testing::kScale) << set.names[i];  // 1 % of the bulge height on average
   }

@@ -95,6 +95,11 @@ struct Model {
   cv::Mat reassemble(int prototype, int channel) const;
 };
 
+// σ(P_i^f, k): the standard deviation of a sub-band in every cell of a G by G grid laid over it (cells
+// scale with the band). bands: one H_f by W_f CV_32F band, or a vector's components (all of one size), whose
+// length's deviation √ Σ_c σ_c² is taken. Out: G by G CV_32F.
+cv::Mat cell_deviation(const std::vector<cv::Mat>& bands, int grid);
+
 // The offline analysis of a loaded prototype set: alignment, colour equalisation, motion and segmentation,
 // layers and statistics. Progress goes to `progress` (stages "align NAME (i/m)",
 // "decompose NAME (i/m)", "segment", "done").
