@@ -1,8 +1,7 @@
-"""The 3D rig on a procedural mesh made here: a grid of skin in two UV islands (a seam down the middle) with
+"""The 3D rig on the procedural mesh of scripts/procedural_mesh.py: a grid of skin in two UV islands (a seam) with
 shape keys that raise bulges (left, outwards) and press dents (right, inwards), each carrying ripples that
 follow it. Set up from the mesh; the modified mesh must equal the neutral displaced by the map the module
 returns, an inward offset included; poses, keyframes, an EXR bake, Bake to Shape Key and bad input."""
-import math
 import os
 import pathlib
 import sys
@@ -11,59 +10,14 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
+sys.path.insert(0, str(pathlib.Path(__file__).parent.parent / "scripts"))
 from blend_support import check, empty_scene, install_addon  # noqa: E402
+from procedural_mesh import DEPTH, EXPRESSIONS, grid_mesh, offsets, with_keys  # noqa: E402
 
 work = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"])
 install_addon()
 empty_scene()
 core = sys.modules["facesynth_blender.native"].core
-N = 48  # quads per side
-EXPRESSIONS = {"left_weak": [(0.27, 0.5, 0.6, 0.0)], "left_strong": [(0.27, 0.5, 1.0, 2.6)],
-               "right_weak": [(0.73, 0.5, -0.6, 1.3)], "right_strong": [(0.73, 0.5, -1.0, 4.1)]}
-
-
-def offsets(bulges, s, t):
-    """(V, 3) offsets: -Y is out of the skin (towards the front view), so a positive height bulges out."""
-    out = np.zeros((len(s), 3))
-    for cs, ct, height, phase in bulges:
-        bump = height * np.exp(-((s - cs) ** 2 + (t - ct) ** 2) / (2 * 0.12 ** 2))
-        ripple = 0.12 * bump * np.sin(2 * math.pi * 20 * (s + 0.3 * t) + phase)
-        out[:, 1] -= 0.05 * (bump + ripple)
-        out[:, 0] += 0.015 * bump * (s - cs)
-    return out
-
-
-def grid_mesh(name, with_uv=True, overlap=False):
-    """A unit square in the XZ plane, its UVs in two islands: u in [0.02, 0.47] for s < 0.5, [0.53, 0.98] after."""
-    s, t = np.meshgrid(np.linspace(0, 1, N + 1), np.linspace(0, 1, N + 1))
-    s, t = s.ravel(), t.ravel()
-    co = np.stack([s, np.zeros_like(s), t], axis=1)
-    faces = [(j * (N + 1) + i, j * (N + 1) + i + 1, (j + 1) * (N + 1) + i + 1, (j + 1) * (N + 1) + i)
-             for j in range(N) for i in range(N)]
-    mesh = bpy.data.meshes.new(name)
-    mesh.from_pydata(co.tolist(), [], faces)
-    if with_uv:
-        layer = mesh.uv_layers.new(name="UVMap")
-        for polygon in mesh.polygons:
-            left = (polygon.center.x < 0.5) or overlap
-            for loop in polygon.loop_indices:
-                vs, vt = co[mesh.loops[loop].vertex_index][[0, 2]]
-                u = 0.02 + vs / 0.5 * 0.45 if left else 0.53 + (vs - 0.5) / 0.5 * 0.45
-                layer.data[loop].uv = (u if not overlap else 0.02 + (vs % 0.5) / 0.5 * 0.45, vt)
-    obj = bpy.data.objects.new(name, mesh)
-    bpy.context.scene.collection.objects.link(obj)
-    return obj, s, t
-
-
-def with_keys(obj, s, t, names):
-    obj.shape_key_add(name="Basis", from_mix=False)
-    base = np.array([v.co[:] for v in obj.data.vertices])
-    for name in names:
-        key = obj.shape_key_add(name=name, from_mix=False)
-        key.data.foreach_set("co", (base + offsets(EXPRESSIONS[name], s, t)).astype(np.float32).ravel())
-    return base
-
-
 def select_only(*objects):
     for o in bpy.context.scene.objects:
         o.select_set(False)
@@ -157,7 +111,7 @@ co, _, _ = evaluated_vertices(face)
 face.modifiers["FaceSynth Displace"].show_viewport = False
 rest, rest_uv, rest_loops = evaluated_vertices(face)
 face.modifiers["FaceSynth Displace"].show_viewport = True
-check(np.abs(co - rest).max() < 2e-3 * 0.05 * 10, f"the neutral pose moves the mesh by {np.abs(co - rest).max()}")
+check(np.abs(co - rest).max() < 2e-2 * DEPTH, f"the neutral pose moves the mesh by {np.abs(co - rest).max()}")
 
 for pose in ("right_strong", "left_strong"):
     check(bpy.ops.facesynth.apply_pose(prototype=pose) == {"FINISHED"}, f"apply_pose {pose} failed")
@@ -189,7 +143,7 @@ for pose in ("right_strong", "left_strong"):
         subdivision.show_viewport = True
     miss = np.linalg.norm(own - truth, axis=1)
     print(f"{pose}: against its shape key: mean {miss.mean():.2e}, max {miss.max():.2e}")
-    check(miss.mean() < 0.02 * 0.05 and miss.max() < 0.1 * 0.05, f"{pose}: the pose misses its shape key by {miss.max()}")
+    check(miss.mean() < 0.02 * DEPTH and miss.max() < 0.1 * DEPTH, f"{pose}: the pose misses its shape key by {miss.max()}")
 
 # Seam: vertices on s = 0.5 have a UV in each island; read from either, the map gives the same offset.
 offset_map = model.synthesize(np.array([tuple(e.location) for e in empties]))
@@ -225,5 +179,5 @@ check(bpy.ops.facesynth.bake_shape_key(name="Sculpt me") == {"FINISHED"}, "bake_
 key = face.data.shape_keys.key_blocks["Sculpt me"]
 key_co = np.array([k.co[:] for k in key.data])
 truth = base + offsets(EXPRESSIONS["right_weak"], s, t)
-check(np.linalg.norm(key_co - truth, axis=1).mean() < 0.02 * 0.05, "the baked shape key is not the frame's mesh")
+check(np.linalg.norm(key_co - truth, axis=1).mean() < 0.02 * DEPTH, "the baked shape key is not the frame's mesh")
 print("mesh rig: OK")

@@ -1,15 +1,16 @@
 """Baking: the rig's finished frames (post-warped, whichever way the live rig shows them) written as an image
 sequence, and the rig's material switched to that sequence, so a machine without the add-on renders the
 same frames. EXR: float RGB, scene-linear (EXR's convention and Blender's for float images), exactly the
-pixels the live image holds. PNG: the synthesized values as the photos encode them (sRGB), 8 or 16-bit. Each
-file is written atomically by the native module, so a cancelled bake leaves only complete files."""
+pixels the live image holds. PNG: the synthesized values as the photos encode them (sRGB), 8 or 16-bit. A
+mesh rig's frames are its maps' signed offsets (EXR only), shown through the Displace texture. Each file is
+written atomically by the native module, so a cancelled bake leaves only complete files."""
 import pathlib
 import re
 
 import bpy
 import numpy as np
 
-from . import rig, runtime
+from . import mesh_rig, rig, runtime
 
 FORMATS = {".exr": 32, ".png": None}  # None: the operator's PNG bit depth
 
@@ -72,7 +73,7 @@ def bake_frame(scene, filepath, frame, png_bits, writer):
     path = frame_path(filepath, frame)
     path.parent.mkdir(parents=True, exist_ok=True)
     if settings.rig_kind == "MESH":  # the map's raw offsets (the mesh's local frame), top row first
-        writer.write(path, model.synthesize(points, **dict(options, encode_range=None)), 32)
+        writer.write(path, model.synthesize(points, **options), 32)
     elif check_filepath(filepath) == ".exr":
         rgba = model.synthesize(points, layout="blender", **options)
         writer.write(path, np.ascontiguousarray(rgba[::-1, :, :3]), 32)
@@ -81,30 +82,41 @@ def bake_frame(scene, filepath, frame, png_bits, writer):
     return path
 
 
+def _image_users(settings):
+    """Where the rig shows its image: (owner with an `image`, its ImageUser) — the plane's image node, or the
+    mesh's Displace texture."""
+    if settings.rig_kind == "MESH":
+        texture = settings.mesh.modifiers[mesh_rig.MODIFIER_DISPLACE].texture
+        return texture, texture.image_user
+    node = settings.plane.active_material.node_tree.nodes["FaceSynth Image"]
+    return node, node.image_user
+
+
 def use_baked_sequence(scene, first_file, frame_start, frame_count):
-    """Shows the baked sequence on the plane (an image-sequence texture with auto refresh) instead of the live
-    image, the plane flat: what a render without the add-on needs."""
+    """Shows the baked sequence (an image sequence with auto refresh) instead of the live image — on the
+    plane, kept flat, or in the mesh's Displace texture: what a render without the add-on needs."""
     settings = scene.facesynth
     runtime.flatten(scene)  # the baked frames are post-warped: the plane must be flat
     sequence = bpy.data.images.load(str(first_file), check_existing=False)
     sequence.name = "FaceSynth Baked"
     sequence.source = "SEQUENCE"
+    if settings.rig_kind == "MESH":
+        sequence.colorspace_settings.name = "Non-Color"  # offsets, not colours
     if bpy.data.filepath:
         sequence.filepath = bpy.path.relpath(str(first_file))  # the project folder moves as one
-    node = settings.plane.active_material.node_tree.nodes["FaceSynth Image"]
-    node.image = sequence
-    node.image_user.frame_start = frame_start
-    node.image_user.frame_offset = frame_start - 1
-    node.image_user.frame_duration = frame_count
-    node.image_user.use_auto_refresh = True
-    node.image_user.use_cyclic = False
+    owner, user = _image_users(settings)
+    owner.image = sequence
+    user.frame_start = frame_start
+    user.frame_offset = frame_start - 1
+    user.frame_duration = frame_count
+    user.use_auto_refresh = True
+    user.use_cyclic = False
     settings.baked_sequence = sequence
 
 
 def use_live_image(scene):
     settings = scene.facesynth
-    node = settings.plane.active_material.node_tree.nodes["FaceSynth Image"]
-    node.image = settings.image
+    _image_users(settings)[0].image = settings.image
     settings.baked_sequence = None
     runtime.forget(scene)
     runtime.update(scene, bpy.context.evaluated_depsgraph_get() if scene == bpy.context.scene else None)

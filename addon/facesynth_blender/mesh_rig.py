@@ -22,7 +22,6 @@ FEATURE_COUNT = 24
 MOVING_FRACTION = 0.25
 MIN_FEATURE_VERTICES = 4
 MIN_PROTOTYPES = 3
-RANGE_MARGIN = 2.5   # the map's encoding range: this times the largest offset (mid level 0.5 keeps ±0.4)
 MODIFIER_DISPLACE = "FaceSynth Displace"
 MODIFIER_SUBDIVISION = "FaceSynth Subdivision"
 
@@ -115,7 +114,7 @@ def feature_vertices(obj, offsets, neutral):
 
 
 def prototype_set(context, obj, resolution, folder, project_uv=False):
-    """Writes the mesh's expressions as a UV prototype set into `folder`; returns (feature vertices, range)."""
+    """Writes the mesh's expressions as a UV prototype set into `folder`; returns the feature vertices."""
     mesh = obj.data
     if project_uv:
         project_front_uv(obj)
@@ -149,10 +148,9 @@ def prototype_set(context, obj, resolution, folder, project_uv=False):
         first_loop.setdefault(int(vertex), loop)
     feature_uv = np.clip(np.array([uv[first_loop[v]] for v in chosen]), 0.0, 1.0)
     positions = [co[chosen] for _, co in found]
-    largest = max(float(np.abs(m).max()) for m in maps)
     native.core.write_uv_prototype_set(folder, names, maps, coverage, feature_uv, positions, names[0],
                                        feature_vertices=chosen)
-    return chosen, RANGE_MARGIN * 2 * max(largest, 1e-6)
+    return chosen
 
 
 def analyse(context, obj, resolution, project_uv=False, progress=None):
@@ -161,14 +159,14 @@ def analyse(context, obj, resolution, project_uv=False, progress=None):
     again."""
     with tempfile.TemporaryDirectory(prefix="facesynth-uv-") as temporary:
         folder = pathlib.Path(temporary) / (bpy.path.clean_name(obj.name) or "mesh")
-        chosen, encode_range = prototype_set(context, obj, resolution, folder, project_uv)
+        chosen = prototype_set(context, obj, resolution, folder, project_uv)
         options = dict(kind="uv_map", resolution=resolution)
         absolute, stored = cache.model_path(folder, options, native.core.__version__)
         if not absolute.is_file():
             absolute.parent.mkdir(parents=True, exist_ok=True)
             model = native.core.Model.analyze(folder, progress=progress)
             model.save(absolute)
-    return absolute, stored, chosen, encode_range
+    return absolute, stored, chosen
 
 
 def _subdivision_levels(vertex_count, resolution):
@@ -179,7 +177,7 @@ def _subdivision_levels(vertex_count, resolution):
     return levels
 
 
-def build(context, obj, model, stored_model_path, chosen, encode_range):
+def build(context, obj, model, stored_model_path, chosen):
     """The 3D rig on `obj`: the synthesized map's image and texture, Subdivision (where the mesh is coarser
     than the map) and Displace modifiers, and the empties at the feature vertices."""
     scene = context.scene
@@ -199,6 +197,7 @@ def build(context, obj, model, stored_model_path, chosen, encode_range):
     texture.use_mipmap = False
     texture.filter_type = "BOX"
     texture.filter_size = 0.1
+    texture.use_clamp = False  # the map holds signed offsets: a clamped texture drops the inward half
     for name in (MODIFIER_DISPLACE, MODIFIER_SUBDIVISION):
         if obj.modifiers.get(name) is not None:
             obj.modifiers.remove(obj.modifiers[name])
@@ -213,8 +212,8 @@ def build(context, obj, model, stored_model_path, chosen, encode_range):
     displace.uv_layer = obj.data.uv_layers.active.name
     displace.direction = "RGB_TO_XYZ"
     displace.space = "LOCAL"
-    displace.mid_level = 0.5
-    displace.strength = encode_range
+    displace.mid_level = 0.0
+    displace.strength = 1.0
 
     names = [f"v{vertex}" for vertex in chosen]
     neutral = model.prototype_positions[model.prototype_names.index(model.neutral)]
@@ -225,7 +224,6 @@ def build(context, obj, model, stored_model_path, chosen, encode_range):
         empty.matrix_parent_inverse = Matrix.Identity(4)
         empty.location = neutral[index]
 
-    settings.encode_range = encode_range
     rig.record(settings, model, "MESH", stored_model_path, len(chosen), collection=collection, points=points_collection,
                plane=None, mesh=obj, image=image, regions_image=None, camera=None)
 

@@ -315,9 +315,6 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
         if scene.facesynth.rig_kind == "MESH":
             if bake.check_filepath(self._path) != ".exr":
                 raise RuntimeError(f"{self._path}: a mesh rig bakes its displacement maps to .exr (float offsets)")
-            if self.use_result:
-                raise RuntimeError("use_result is for photo rigs: a mesh rig's baked maps hold the raw offsets, "
-                                   "which Blender 3.4's Displace modifier cannot read (it clamps below 0)")
         if scene.facesynth.baked_sequence is not None:
             bake.use_live_image(scene)  # bake what the empties say, not the old sequence
         self._frames = list(range(self._first, self._last + 1))
@@ -443,10 +440,10 @@ class FACESYNTH_OT_setup_mesh(bpy.types.Operator):
         def progress(fraction, stage):
             print(f"FaceSynth: {int(100 * fraction):3d}% {stage}", flush=True)
 
-        absolute, stored, chosen, encode_range = mesh_rig.analyse(context, obj, self.resolution, self.project_uv,
+        absolute, stored, chosen = mesh_rig.analyse(context, obj, self.resolution, self.project_uv,
                                                                   progress)
         model = native.core.Model.load(absolute)
-        mesh_rig.build(context, obj, model, stored, chosen, encode_range)
+        mesh_rig.build(context, obj, model, stored, chosen)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
         self.report({"INFO"}, f"FaceSynth: rigged '{obj.name}' with {len(chosen)} feature vertices and "

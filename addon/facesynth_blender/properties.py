@@ -50,8 +50,6 @@ class FaceSynthSettings(bpy.types.PropertyGroup):
         ("PHOTO", "Photo", "An image plane showing the synthesized photo, driven by 2-D feature points"),
         ("MESH", "Mesh", "A mesh displaced by the synthesized vector map, driven by its feature vertices")])
     mesh: PointerProperty(type=bpy.types.Object, description="The rigged mesh (mesh rigs)")
-    encode_range: FloatProperty(name="Map range", default=1.0, min=1e-9,
-                                description="Mesh rigs: the map holds 0.5 + offset / range (the Displace strength)")
     collection: PointerProperty(type=bpy.types.Collection)
     points: PointerProperty(type=bpy.types.Collection, description="The feature point empties, in point order")
     plane: PointerProperty(type=bpy.types.Object, description="The image plane")

@@ -62,14 +62,11 @@ def load_model(settings):
 
 
 def frame_options(settings):
-    options = dict(method=settings.method.lower(), threshold=settings.threshold,
+    return dict(method=settings.method.lower(), threshold=settings.threshold,
                    post_warp=settings.warp == "PIXELS",
                    candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
                    blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
                    restore_limit=settings.restore_limit)
-    if settings.rig_kind == "MESH":
-        options["encode_range"] = settings.encode_range  # the Displace modifier's mid level and strength
-    return options
 
 
 def bends_plane(settings):

@@ -160,7 +160,7 @@ class PyModel {
   py::array synthesize(const DoubleArray& points, const std::string& method, double threshold, py::object out,
                        bool post_warp, double candidate_weight, int selection_smoothing,
                        std::optional<int> blended_levels, std::optional<int> restored_levels, double restore_limit,
-                       const std::string& layout, std::optional<double> encode_range) const {
+                       const std::string& layout) const {
     const Model& m = *model_;
     const Eigen::MatrixXd p = matrix_from(points, m.point_dimensions(), "points");
     SynthesisOptions options = options_for(m, method, threshold);
@@ -173,8 +173,6 @@ class PyModel {
     if (layout != "hwc" && layout != "blender")
       throw InvalidArgument("layout must be 'hwc' or 'blender', got '" + layout + "'");
     const bool blender = layout == "blender";
-    if (encode_range && (!blender || !(*encode_range > 0) || !std::isfinite(*encode_range)))
-      throw InvalidArgument("encode_range must be a finite range > 0 and needs layout='blender'");
     const py::ssize_t h = m.image_size.height, w = m.image_size.width, c = blender ? 4 : m.channels;
     py::array_t<float> result;
     if (out.is_none()) {
@@ -198,8 +196,6 @@ class PyModel {
         thread_local cv::Mat frame;
         frame.create(int(h), int(w), CV_32FC(m.channels));
         synthesizer_->synthesize(p, options, frame);
-        // A Displace modifier reads a float texture clamped below 0: signed values around mid level 0.5.
-        if (encode_range) frame.convertTo(frame, CV_32F, 1.0 / *encode_range, 0.5);
         to_bottom_up_rgba(frame, m.source_depth != CV_32F, data);
       } else {
         cv::Mat target(int(h), int(w), CV_32FC(int(c)), data);
@@ -331,7 +327,6 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
            py::arg("selection_smoothing") = SynthesisOptions{}.selection_smoothing,
            py::arg("blended_levels") = py::none(), py::arg("restored_levels") = py::none(),
            py::arg("restore_limit") = SynthesisOptions{}.restore_limit, py::arg("layout") = "hwc",
-           py::arg("encode_range") = py::none(),
            "The expression at `points`: float32 (H, W, C). Points: (N, 2) image coordinates for photo models,\n"
            "(N, 3) feature-vertex positions (the mesh's local frame) for UV models (kind 'uv_map').\n"
            "method: 'multilayer' or 'blendshape'; threshold: maximum-effect enhancement (0.65).\n"
@@ -343,10 +338,9 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
            "(photos 3 and 2, UV maps 1 and 1: synthesis.h recommended_synthesis_options).\n"
            "layout: 'hwc' (default) gives (H, W, C) top row first, values as the prototypes hold them; 'blender'\n"
            "gives (H, W, 4) as a Blender image's pixels: rows bottom to top, RGB (grey repeated), alpha 1, and\n"
-           "scene-linear (8/16-bit photos sRGB-decoded; float prototypes unchanged), ready for foreach_set.\n"
-           "encode_range (layout='blender' only): values v written as 0.5 + v / encode_range, what a Displace\n"
-           "modifier with mid level 0.5 and strength encode_range turns back into v (Blender clamps a float\n"
-           "texture below 0, so signed offsets need a mid level).\n"
+           "scene-linear (8/16-bit photos sRGB-decoded; float prototypes unchanged), ready for foreach_set\n"
+           "(a UV model's signed offsets as they are: a Displace modifier reads them with its texture's\n"
+           "use_clamp off).\n"
            "Releases the GIL; safe to call from several threads on one model.")
       .def("warp_positions", [](const PyModel& m, const DoubleArray& points, const DoubleArray& positions) {
             const Points p = points_from(points, "points"), x = points_from(positions, "positions");

@@ -75,12 +75,10 @@ def test_a_uv_set_analyses_to_a_vector_map_model_driven_by_3d_points(uv_set):
     # Image points are refused, naming the shape the model takes.
     with pytest.raises(ValueError, match=r"points must have shape \(N, 3\)"):
         model.synthesize(np.zeros((30, 2)))
-    # Blender's layout with a mid level: 0.5 + v / range, rows bottom-up, alpha 1.
-    rgba = model.synthesize(positions["left_strong"], layout="blender", encode_range=0.2)
-    np.testing.assert_allclose(rgba[::-1, :, :3], 0.5 + out / 0.2, atol=1e-6)
-    assert (rgba[..., 3] == 1).all()
-    with pytest.raises(ValueError, match="encode_range"):
-        model.synthesize(positions["left_strong"], encode_range=0.2)
+    # Blender's layout: the signed offsets unchanged (a float image holds them), rows bottom-up, alpha 1.
+    rgba = model.synthesize(positions["left_strong"], layout="blender")
+    np.testing.assert_array_equal(rgba[::-1, :, :3], out)
+    assert (rgba[..., 3] == 1).all() and (out < 0).any()
 
 
 def test_the_cli_analyses_a_uv_set_and_synthesizes_from_a_json_of_positions(uv_set, tmp_path):
