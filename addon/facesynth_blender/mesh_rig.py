@@ -148,8 +148,9 @@ def prototype_set(context, obj, resolution, folder, project_uv=False):
         first_loop.setdefault(int(vertex), loop)
     feature_uv = np.clip(np.array([uv[first_loop[v]] for v in chosen]), 0.0, 1.0)
     positions = [co[chosen] for _, co in found]
+    seams = native.core.uv_seams(corner_uvs, vertices.ravel())
     native.core.write_uv_prototype_set(folder, names, maps, coverage, feature_uv, positions, names[0],
-                                       feature_vertices=chosen)
+                                       feature_vertices=chosen, seams=seams)
     return chosen
 
 

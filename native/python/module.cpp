@@ -417,8 +417,9 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
                                      const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& coverage,
                                      const DoubleArray& feature_uv, const std::vector<DoubleArray>& positions,
                                      const std::string& neutral, const std::vector<int>& feature_vertices,
-                                     const std::vector<std::string>& point_names) {
+                                     const std::vector<std::string>& point_names, const py::object& seams) {
         UvPrototypeSet set;
+        if (!seams.is_none()) set.seams = matrix_from(seams.cast<DoubleArray>(), 8, "seams");
         for (const FloatArray& map : maps) set.maps.push_back(image_view(map, "maps[i]").clone());
         const auto info = coverage.request();
         if (info.ndim != 2) throw InvalidArgument("coverage must have shape (H, W)");
@@ -435,7 +436,7 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
         save_uv_prototype_set(set, folder);
       }, py::arg("folder"), py::arg("names"), py::arg("maps"), py::arg("coverage"), py::arg("feature_uv"),
       py::arg("positions"), py::arg("neutral"), py::kw_only(), py::arg("feature_vertices") = std::vector<int>{},
-      py::arg("point_names") = std::vector<std::string>{},
+      py::arg("point_names") = std::vector<std::string>{}, py::arg("seams") = py::none(),
       "Writes a UV prototype set (uv_prototype_set.h) that Model.analyze and the CLI's analyze read: maps float32\n"
       "(H, W) or (H, W, 3) in the mesh's UV space (top row first), coverage uint8 (H, W), feature_uv (N, 2) in\n"
       "[0, 1], positions (N, 3) per prototype. ValueError naming the problem for an inconsistent set.");
@@ -462,6 +463,27 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       "Rasterises triangles' per-corner values into a mesh's UV space (uv_maps.h): corner_uvs (3F, 2), UV (0, 0)\n"
       "bottom-left; corner_values (3F, C), 1 <= C <= 4. Returns (map float32 (H, W, C) top row first,\n"
       "coverage uint8 (H, W) 255 where a triangle lies, overlaps: [(s, t)] triangle pairs sharing texels).");
+  m.def("uv_seams", [](const DoubleArray& corner_uvs, const py::array_t<int, py::array::c_style | py::array::forcecast>& corner_vertices) {
+        const auto uv_info = corner_uvs.request(), vertex_info = corner_vertices.request();
+        if (uv_info.ndim != 2 || uv_info.shape[1] != 2) throw InvalidArgument("corner_uvs must have shape (3F, 2)");
+        if (vertex_info.ndim != 1 || vertex_info.shape[0] != uv_info.shape[0])
+          throw InvalidArgument("corner_vertices must have shape (3F,), one vertex per row of corner_uvs");
+        const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>> uvs(corner_uvs.data(),
+                                                                                              uv_info.shape[0], 2);
+        const Eigen::Map<const Eigen::VectorXi> vertices(corner_vertices.data(), vertex_info.shape[0]);
+        Eigen::MatrixXd seams;
+        {
+          py::gil_scoped_release release;
+          seams = uv_seams(uvs, vertices);
+        }
+        py::array_t<double> out({py::ssize_t(seams.rows()), py::ssize_t(8)});
+        for (Eigen::Index i = 0; i < seams.rows(); ++i)
+          for (int d = 0; d < 8; ++d) out.mutable_at(i, d) = seams(i, d);
+        return out;
+      }, py::arg("corner_uvs"), py::arg("corner_vertices"),
+      "A mesh's UV seams (uv_maps.h): corner_uvs (3F, 2) and corner_vertices (3F,) the mesh vertex of each\n"
+      "corner. Returns (S, 8) float64: per edge whose two triangles' UVs differ, [u_a0, v_a0, u_a1, v_a1, u_b0,\n"
+      "v_b0, u_b1, v_b1] (its UV segment in each, a0 and b0 the same vertex): write_uv_prototype_set's seams.");
   m.def("push_pull_fill", [](const FloatArray& map, const py::array_t<uint8_t, py::array::c_style | py::array::forcecast>& coverage) {
         cv::Mat filled = image_view(map, "map").clone();
         const auto info = coverage.request();

@@ -115,6 +115,11 @@ std::vector<Section> encode(const Model& model) {
     w.put<uint32_t>(o.segmentation.seed);
     w.put<int32_t>(o.mirror_for_segmentation ? 1 : 0);
     w.put<int32_t>(model.kind == ModelKind::uv_map ? 1 : 0);  // since version 3
+    if (model.kind == ModelKind::uv_map) {  // since version 4: the seams
+      w.put<uint32_t>(static_cast<uint32_t>(model.seams.rows()));
+      for (Eigen::Index i = 0; i < model.seams.rows(); ++i)
+        for (int d = 0; d < 8; ++d) w.put<double>(model.seams(i, d));
+    }
     sections.push_back({kModel, 0, std::move(w.bytes())});
   }
   {
@@ -228,11 +233,11 @@ class Reader {
   [[noreturn]] void fail(const std::string& problem) const {
     throw FileError(path_, "corrupt model file (" + section_ + " section): " + problem);
   }
-
- private:
   void need(size_t count) const {
     if (count > bytes_.size() - at_) fail("ends early");
   }
+
+ private:
   const std::string& bytes_;
   fs::path path_;
   std::string section_;
@@ -395,6 +400,17 @@ Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& pat
     o.segmentation.seed = r.get<uint32_t>();
     o.mirror_for_segmentation = r.get_int(0, 1, "mirror flag") == 1;
     model.kind = r.get_int(0, 1, "model kind") == 1 ? ModelKind::uv_map : ModelKind::photo;
+    if (model.kind == ModelKind::uv_map) {
+      const uint32_t seams = r.get_count(1u << 20, "seam");
+      r.need(size_t(seams) * 8 * sizeof(double));  // before allocating for them
+      model.seams.resize(seams, 8);
+      for (uint32_t i = 0; i < seams; ++i)
+        for (int d = 0; d < 8; ++d) {
+          const double value = r.get_finite("seam UV");
+          if (value < 0 || value > 1) r.fail("a seam UV outside [0, 1]");
+          model.seams(i, d) = value;
+        }
+    }
     r.finish();
     if (section_count != 4 + prototype_count) r.fail("section count does not match the prototype count");
     model.prototypes.resize(prototype_count);

@@ -506,6 +506,9 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
     cell_feather_.push_back(indicator);
   }
   for (cv::Mat& map : cell_feather_) map /= total;
+  if (m.kind == ModelKind::uv_map && m.seams.rows() > 0)
+    stitcher_ = std::make_shared<const SeamStitcher>(
+        m.seams, m.face_mask, std::max(1.5, 0.5 * m.image_size.width / double(m.grid)));
 }
 
 Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const SynthesisOptions& options) const {
@@ -648,6 +651,7 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
     if (colour) merge_luma_chroma(full[0], work.chroma, out);
     else if (C == 1) full[0].copyTo(out);
     else cv::merge(full, out);
+    if (stitcher_) stitcher_->stitch(out);
     return;
   }
   // Resampled once, straight from the planes (in place when `out` is preallocated), each band of the warp

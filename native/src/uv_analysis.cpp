@@ -99,6 +99,7 @@ Model analyze_uv_maps(const UvPrototypeSet& set, const AnalysisOptions& options,
   const cv::Mat cells = face_cells(model.face_mask, model.grid, 0.0);
   model.segmentation = segment_face(cell_motions, cells, model.neutral_points, model.image_size, options.segmentation);
   extend_regions_to_all_cells(model.segmentation.cell_labels);
+  model.seams = set.seams;
   if (progress) progress(1.0, "done");
   return model;
 }

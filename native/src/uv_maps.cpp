@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
 #include <string>
 
@@ -157,6 +158,146 @@ void push_pull_fill(cv::Mat& map, const cv::Mat& coverage) {
   }
   // Covered texels keep their exact values (weight 1 gave v' = v there already, up to rounding).
   above.copyTo(map, coverage == 0);
+}
+
+}  // namespace facesynth
+
+namespace facesynth {
+
+Eigen::MatrixXd uv_seams(const Eigen::MatrixX2d& corner_uvs, const Eigen::VectorXi& corner_vertices) {
+  if (corner_uvs.rows() % 3 != 0 || corner_vertices.size() != corner_uvs.rows())
+    throw InvalidArgument("uv_seams: corner_uvs (" + std::to_string(corner_uvs.rows()) + " rows) and corner_vertices (" +
+                          std::to_string(corner_vertices.size()) + ") need one row per corner, 3 per triangle");
+  if (!corner_uvs.allFinite()) throw InvalidArgument("uv_seams: non-finite UVs");
+  // Each edge (lower vertex, higher vertex) -> the first triangle's corners at its two ends.
+  std::map<std::pair<int, int>, std::pair<Eigen::Index, Eigen::Index>> first_side;
+  std::set<std::pair<int, int>> paired;
+  std::vector<Eigen::Matrix<double, 1, 8>> rows;
+  const auto apart = [&](Eigen::Index a, Eigen::Index b) { return (corner_uvs.row(a) - corner_uvs.row(b)).norm() > 1e-6; };
+  for (Eigen::Index t = 0; t < corner_uvs.rows() / 3; ++t)
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Index c0 = 3 * t + k, c1 = 3 * t + (k + 1) % 3;
+      if (corner_vertices[c0] > corner_vertices[c1]) std::swap(c0, c1);
+      const std::pair<int, int> key(corner_vertices[c0], corner_vertices[c1]);
+      if (key.first == key.second) continue;  // a degenerate triangle's edge
+      const auto [found, inserted] = first_side.emplace(key, std::make_pair(c0, c1));
+      if (inserted || !paired.insert(key).second) continue;
+      const auto [a0, a1] = found->second;
+      if (!apart(a0, c0) && !apart(a1, c1)) continue;  // one UV layout across the edge: no seam
+      Eigen::Matrix<double, 1, 8> row;
+      row << corner_uvs.row(a0), corner_uvs.row(a1), corner_uvs.row(c0), corner_uvs.row(c1);
+      rows.push_back(row);
+    }
+  Eigen::MatrixXd seams(Eigen::Index(rows.size()), 8);
+  for (size_t i = 0; i < rows.size(); ++i) seams.row(Eigen::Index(i)) = rows[i];
+  return seams;
+}
+
+namespace {
+
+// The component of the covered texel nearest to `p` within a texel (0: none).
+int island_at(const cv::Mat& islands, cv::Point2f p) {
+  int best = 0;
+  double nearest = 2.0;
+  for (int y = int(std::floor(p.y)) - 1; y <= int(std::ceil(p.y)) + 1; ++y)
+    for (int x = int(std::floor(p.x)) - 1; x <= int(std::ceil(p.x)) + 1; ++x) {
+      if (x < 0 || y < 0 || x >= islands.cols || y >= islands.rows || islands.at<int>(y, x) == 0) continue;
+      const double d = std::hypot(x - p.x, y - p.y);
+      if (d < nearest) nearest = d, best = islands.at<int>(y, x);
+    }
+  return best;
+}
+
+// Visits the texels within `radius` of `p` that lie on `island` or uncovered, with the kernel's weight.
+template <typename Visit>
+void for_each_in_reach(const cv::Mat& islands, cv::Point2f p, int island, double radius, Visit&& visit) {
+  const int x0 = std::max(0, int(std::floor(p.x - radius))), x1 = std::min(islands.cols - 1, int(std::ceil(p.x + radius)));
+  const int y0 = std::max(0, int(std::floor(p.y - radius))), y1 = std::min(islands.rows - 1, int(std::ceil(p.y + radius)));
+  for (int y = y0; y <= y1; ++y)
+    for (int x = x0; x <= x1; ++x) {
+      const int here = islands.at<int>(y, x);
+      if (here != 0 && here != island) continue;
+      const double d = std::hypot(x - p.x, y - p.y);
+      if (d >= radius) continue;
+      const double k = (1 - d / radius) * (1 - d / radius);
+      visit(y, x, float(k));
+    }
+}
+
+}  // namespace
+
+SeamStitcher::SeamStitcher(const Eigen::MatrixXd& seams, const cv::Mat& coverage, double radius) : radius_(radius) {
+  if (seams.size() > 0 && seams.cols() != 8) throw InvalidArgument("SeamStitcher: seams must be S by 8");
+  if (coverage.empty() || coverage.type() != CV_8UC1) throw InvalidArgument("SeamStitcher: coverage must be H by W CV_8U");
+  if (!(radius >= 1)) throw InvalidArgument("SeamStitcher: radius must be >= 1 texel");
+  cv::connectedComponents(coverage, islands_, 4, CV_32S);
+  const double W = coverage.cols, H = coverage.rows;
+  const auto texel = [&](double u, double v) { return cv::Point2f(float(u * W - 0.5), float((1 - v) * H - 0.5)); };
+  for (Eigen::Index i = 0; i < seams.rows(); ++i) {
+    const cv::Point2f a0 = texel(seams(i, 0), seams(i, 1)), a1 = texel(seams(i, 2), seams(i, 3));
+    const cv::Point2f b0 = texel(seams(i, 4), seams(i, 5)), b1 = texel(seams(i, 6), seams(i, 7));
+    const int steps = std::max(1, int(std::ceil(std::max(cv::norm(a1 - a0), cv::norm(b1 - b0)))));
+    // Ends are shared with the neighbouring seam edges: each edge takes its start, the last also its end.
+    for (int k = 0; k <= steps; ++k) {
+      const float t = float(k) / float(steps);
+      Sample sample{a0 + t * (a1 - a0), b0 + t * (b1 - b0), 0, 0};
+      sample.island_a = island_at(islands_, sample.a), sample.island_b = island_at(islands_, sample.b);
+      if (sample.island_a != 0 && sample.island_b != 0) samples_.push_back(sample);
+    }
+  }
+  cv::Mat total = cv::Mat::zeros(coverage.size(), CV_32F);
+  for (const Sample& sample : samples_)
+    for (const auto& [p, island] : {std::pair(sample.a, sample.island_a), std::pair(sample.b, sample.island_b)})
+      for_each_in_reach(islands_, p, island, radius_, [&](int y, int x, float k) { total.at<float>(y, x) += k; });
+  // The kernel's sum on a seam (the median at the samples' texels): below it the correction fades out.
+  std::vector<float> on_seam;
+  for (const Sample& sample : samples_)
+    for (const cv::Point2f p : {sample.a, sample.b}) {
+      const int x = std::clamp(int(std::lround(p.x)), 0, coverage.cols - 1), y = std::clamp(int(std::lround(p.y)), 0, coverage.rows - 1);
+      on_seam.push_back(total.at<float>(y, x));
+    }
+  float line = 1;
+  if (!on_seam.empty()) {
+    std::nth_element(on_seam.begin(), on_seam.begin() + long(on_seam.size() / 2), on_seam.end());
+    line = std::max(1e-6f, on_seam[on_seam.size() / 2]);
+  }
+  scale_ = 1.0 / cv::max(total, line);
+}
+
+void SeamStitcher::stitch(cv::Mat& map) const {
+  if (samples_.empty()) return;
+  if (map.size() != islands_.size() || map.depth() != CV_32F || map.channels() > 4)
+    throw InvalidArgument("SeamStitcher: the map must be the coverage's size, CV_32F, 1 to 4 channels");
+  const int C = map.channels();
+  const auto read = [&](cv::Point2f p, float* out) {  // bilinear, edge texels extended
+    const float x = std::clamp(p.x, 0.f, float(map.cols - 1)), y = std::clamp(p.y, 0.f, float(map.rows - 1));
+    const int x0 = int(x), y0 = int(y), x1 = std::min(x0 + 1, map.cols - 1), y1 = std::min(y0 + 1, map.rows - 1);
+    const float fx = x - float(x0), fy = y - float(y0);
+    const float* r0 = map.ptr<float>(y0);
+    const float* r1 = map.ptr<float>(y1);
+    for (int c = 0; c < C; ++c)
+      out[c] = (1 - fy) * ((1 - fx) * r0[x0 * C + c] + fx * r0[x1 * C + c]) + fy * ((1 - fx) * r1[x0 * C + c] + fx * r1[x1 * C + c]);
+  };
+  cv::Mat correction = cv::Mat::zeros(map.size(), map.type());
+  float a[4], b[4];
+  for (const Sample& sample : samples_) {
+    read(sample.a, a), read(sample.b, b);
+    for (int side = 0; side < 2; ++side) {
+      const cv::Point2f p = side == 0 ? sample.a : sample.b;
+      const int island = side == 0 ? sample.island_a : sample.island_b;
+      for_each_in_reach(islands_, p, island, radius_, [&](int y, int x, float k) {
+        float* to = correction.ptr<float>(y) + x * C;
+        for (int c = 0; c < C; ++c) to[c] += k * 0.5f * (side == 0 ? b[c] - a[c] : a[c] - b[c]);
+      });
+    }
+  }
+  for (int y = 0; y < map.rows; ++y) {
+    float* row = map.ptr<float>(y);
+    const float* add = correction.ptr<float>(y);
+    const float* scale = scale_.ptr<float>(y);
+    for (int x = 0; x < map.cols; ++x)
+      for (int c = 0; c < C; ++c) row[x * C + c] += add[x * C + c] * scale[x];
+  }
 }
 
 }  // namespace facesynth

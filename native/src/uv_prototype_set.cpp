@@ -27,7 +27,7 @@ nlohmann::json read_json(const fs::path& path) {
 
 // An N by D matrix from a JSON array of N arrays of D numbers.
 Eigen::MatrixXd matrix_from(const nlohmann::json& rows, int D, const fs::path& source, const std::string& key) {
-  if (!rows.is_array()) throw FileError(source, "\"" + key + "\" must be an array of [" + std::string(D == 2 ? "u, v" : "x, y, z") + "]");
+  if (!rows.is_array()) throw FileError(source, "\"" + key + "\" must be an array of [" + std::string(D == 2 ? "u, v" : D == 3 ? "x, y, z" : "u_a0, v_a0, u_a1, v_a1, u_b0, v_b0, u_b1, v_b1") + "]");
   Eigen::MatrixXd out(Eigen::Index(rows.size()), D);
   for (size_t i = 0; i < rows.size(); ++i) {
     const nlohmann::json& row = rows[i];
@@ -112,6 +112,10 @@ void validate_uv_prototype_set(const UvPrototypeSet& set, const std::string& whe
   if (!set.feature_vertices.empty() && Eigen::Index(set.feature_vertices.size()) != N)
     throw InvalidArgument(where + ": " + std::to_string(set.feature_vertices.size()) + " feature vertices for " +
                           std::to_string(N) + " feature points");
+  if (set.seams.size() > 0 &&
+      (set.seams.cols() != 8 || !set.seams.allFinite() || set.seams.minCoeff() < 0 || set.seams.maxCoeff() > 1))
+    throw InvalidArgument(where + ": seams must be S by 8 UVs in [0, 1] (two segments per seam edge), got " +
+                          std::to_string(set.seams.rows()) + " by " + std::to_string(set.seams.cols()));
   if (!set.point_names.empty() && Eigen::Index(set.point_names.size()) != N)
     throw InvalidArgument(where + ": " + std::to_string(set.point_names.size()) + " point names for " +
                           std::to_string(N) + " feature points");
@@ -149,6 +153,7 @@ UvPrototypeSet load_uv_prototype_set(const fs::path& folder) {
   } catch (const nlohmann::json::exception&) {
     throw FileError(source, "\"feature_vertices\" must be integers and \"point_names\" strings");
   }
+  if (json.contains("seams")) set.seams = matrix_from(json["seams"], 8, source, "seams");
   for (const std::string& name : set.names) {
     const ImageFile file = read_image(folder / (name + ".exr"));
     if (file.source_depth != CV_32F) throw FileError(folder / (name + ".exr"), "a UV map must be a float image");
@@ -178,6 +183,7 @@ void save_uv_prototype_set(const UvPrototypeSet& set, const fs::path& folder) {
   json["positions"] = positions;
   if (!set.feature_vertices.empty()) json["feature_vertices"] = set.feature_vertices;
   if (!set.point_names.empty()) json["point_names"] = set.point_names;
+  if (set.seams.size() > 0) json["seams"] = json_from(set.seams);
   write_file_atomically(json_path(folder), json.dump(1) + "\n");
 }
 

@@ -104,6 +104,8 @@ inline UvPrototypeSet procedural_set(const std::vector<Expression>& expressions,
     set.positions.push_back(feature_positions(e));
   }
   set.neutral_index = 0;
+  set.seams.resize(1, 8);  // s = 0.5: the left island's right border and the right island's left border
+  set.seams << 0.47, 0.0, 0.47, 1.0, 0.53, 0.0, 0.53, 1.0;
   return set;
 }
 

@@ -163,6 +163,56 @@ TEST(UvAnalysisSeam, ABulgeAcrossTheSeamShowsNoStep) {
   }
 }
 
+TEST(UvAnalysisSeam, BothSidesOfTheSeamAgreeInEveryPose) {
+  // The left bulges' and the right bulges' regions meet at the seam, whose two sides lie 15 texels apart in
+  // the map: each side is synthesized with its own region's weights (which differ in a pose between a left
+  // and a right expression, and even at a prototype's own points, eq. 10's ridge) and tiles, so without
+  // stitching a step shows on the mesh along the seam (seen in Cycles renders of the Blender rig). Read at
+  // the seam's UVs on either side, as a renderer reads a seam vertex (the surface has one offset there).
+  // Smooth bulges (no ripples), so what is measured is synthesis, not the sampling of fine detail.
+  std::vector<testing::Expression> smooth = training_expressions();
+  for (testing::Expression& e : smooth)
+    for (testing::Bulge& b : e.bulges) b.ripple_depth = 0;
+  UvPrototypeSet with_seams = procedural_set(smooth, kSize), without_seams = with_seams;
+  without_seams.seams.resize(0, 8);
+  AnalysisOptions options = test_options();
+  options.segmentation.grid = 64;  // the gutter about 4 cells wide
+  const auto stitched = std::make_shared<const Model>(analyze_uv_maps(with_seams, options));
+  const auto parted = std::make_shared<const Model>(analyze_uv_maps(without_seams, options));
+  ASSERT_EQ(stitched->seams.rows(), 1);
+  const auto positions = [&](const char* name) {
+    for (size_t i = 0; i < with_seams.names.size(); ++i)
+      if (with_seams.names[i] == name) return with_seams.positions[i];
+    throw std::logic_error(name);
+  };
+  const auto seam_step = [&](const std::shared_ptr<const Model>& model, const Eigen::MatrixXd& points) {
+    cv::Mat out;
+    Synthesizer(model).synthesize(points, recommended_synthesis_options(*model), out);
+    double step = 0;
+    for (int i = 0; i < kSize; ++i) {
+      cv::Mat a, b;
+      cv::getRectSubPix(out, cv::Size(1, 1), cv::Point2f(float(0.47 * kSize - 0.5), float(i)), a);
+      cv::getRectSubPix(out, cv::Size(1, 1), cv::Point2f(float(0.53 * kSize - 0.5), float(i)), b);
+      step = std::max(step, cv::norm(a.at<cv::Vec3f>(0) - b.at<cv::Vec3f>(0)));
+    }
+    return step;
+  };
+  const std::vector<std::pair<std::string, Eigen::MatrixXd>> poses = {
+      {"left_strong's own", positions("left_strong")},
+      {"neutral's own", positions("neutral")},
+      {"between left_strong and right_strong", 0.5 * (positions("left_strong") + positions("right_strong"))},
+      {"between left_weak and right_strong", 0.5 * (positions("left_weak") + positions("right_strong"))}};
+  for (const auto& [name, points] : poses) {
+    const double with_stitch = seam_step(stitched, points), without_stitch = seam_step(parted, points);
+    std::cout << name << ": largest step at the seam " << with_stitch << " stitched, " << without_stitch
+              << " without (bulge height " << testing::kScale << ")\n";
+    // Measured: a tenth of the step or less (3e-4 at left_strong's own points, where the map's slope across
+    // the seam is steepest; 1e-5 to 7e-5 elsewhere).
+    EXPECT_LT(with_stitch, 0.15 * without_stitch) << name;
+    EXPECT_LT(with_stitch, 0.008 * testing::kScale) << name;
+  }
+}
+
 TEST_F(UvAnalysis, RoundTripsThroughTheModelFile) {
   testing::TemporaryFolder folder;
   save_model(*model_, folder.path() / "uv.fsm");
@@ -170,6 +220,8 @@ TEST_F(UvAnalysis, RoundTripsThroughTheModelFile) {
   EXPECT_EQ(back.kind, ModelKind::uv_map);
   ASSERT_EQ(back.prototypes.size(), model_->prototypes.size());
   EXPECT_EQ(back.prototypes[3].positions, model_->prototypes[3].positions);
+  ASSERT_EQ(back.seams.rows(), 1);
+  EXPECT_EQ(back.seams, model_->seams);
   EXPECT_EQ(back.prototypes[3].layers.size(), model_->prototypes[3].layers.size());
   const Synthesizer a(model_), b(std::make_shared<const Model>(back));
   cv::Mat x, y;

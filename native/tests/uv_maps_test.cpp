@@ -95,6 +95,49 @@ TEST(RasterizeUv, RefusesBadInput) {
   EXPECT_THROW(rasterize_uv(uvs, values, {8, 8}, map, coverage, overlaps), InvalidArgument);
 }
 
+TEST(UvSeams, FindsTheEdgesWhereTheLayoutIsCutAndOnlyThose) {
+  // Two quads side by side (vertices 0-1-4-3 and 1-2-5-4), two triangles each: the quads' inner diagonals
+  // share UVs, the edge 1-4 between the quads is cut (each quad is its own island) in the first layout only.
+  Eigen::VectorXi vertices(12);
+  vertices << 0, 1, 4, 0, 4, 3, 1, 2, 5, 1, 5, 4;
+  Eigen::MatrixX2d joined(12, 2), cut(12, 2);
+  joined << 0, 0, 0.5, 0, 0.5, 1, 0, 0, 0.5, 1, 0, 1, 0.5, 0, 1, 0, 1, 1, 0.5, 0, 1, 1, 0.5, 1;
+  cut = joined;
+  cut.bottomRows(6).col(0).array() = cut.bottomRows(6).col(0).array() * 0.4 + 0.6;  // the right quad moved
+  EXPECT_EQ(uv_seams(joined, vertices).rows(), 0);
+  const Eigen::MatrixXd seams = uv_seams(cut, vertices);
+  ASSERT_EQ(seams.rows(), 1);
+  // Vertex 1 first on both sides: (0.5, 0) in the left quad, (0.8, 0) in the moved right one.
+  Eigen::Matrix<double, 1, 8> expected;
+  expected << 0.5, 0, 0.5, 1, 0.8, 0, 0.8, 1;
+  EXPECT_TRUE(seams.row(0).isApprox(expected, 1e-12)) << seams;
+  EXPECT_THROW(uv_seams(cut, vertices.head(9)), InvalidArgument);
+}
+
+TEST(SeamStitcher, MeetsTheTwoSidesHalfwayAndLeavesTexelsBeyondItsRadiusAlone) {
+  // Two islands, columns 0-19 and 40-63 of a 64 by 64 map; the seam is the left island's right border
+  // (u = 20/64) and the right island's left border (u = 40/64), top to bottom. The left holds 1, the right 3.
+  cv::Mat coverage = cv::Mat::zeros(64, 64, CV_8U);
+  coverage.colRange(0, 20).setTo(255), coverage.colRange(40, 64).setTo(255);
+  cv::Mat map(64, 64, CV_32FC1, cv::Scalar(0));
+  map.colRange(0, 21).setTo(1), map.colRange(39, 64).setTo(3);  // a texel of gutter filled on each side
+  Eigen::MatrixXd seams(1, 8);
+  seams << 20 / 64.0, 0, 20 / 64.0, 1, 40 / 64.0, 0, 40 / 64.0, 1;
+  const cv::Mat before = map.clone();
+  SeamStitcher(seams, coverage, 4).stitch(map);
+  for (int y = 8; y < 56; ++y) {  // away from the seam's ends
+    const float left = 0.5f * (map.at<float>(y, 19) + map.at<float>(y, 20));
+    const float right = 0.5f * (map.at<float>(y, 39) + map.at<float>(y, 40));
+    EXPECT_NEAR(left, 2.0f, 0.05f) << y;
+    EXPECT_NEAR(right, 2.0f, 0.05f) << y;
+    EXPECT_EQ(map.at<float>(y, 14), before.at<float>(y, 14));  // beyond the radius
+    EXPECT_GT(map.at<float>(y, 17), map.at<float>(y, 16));      // fading in towards the seam
+  }
+  EXPECT_THROW(SeamStitcher(seams, coverage, 0.5), InvalidArgument);
+  cv::Mat small(32, 32, CV_32FC1, cv::Scalar(0));
+  EXPECT_THROW(SeamStitcher(seams, coverage, 4).stitch(small), InvalidArgument);
+}
+
 TEST(PushPullFill, FillsGapsSmoothlyWithinTheCoveredRangeAndKeepsCoveredTexels) {
   cv::Mat map(40, 60, CV_32FC1, cv::Scalar(0)), coverage(40, 60, CV_8U, cv::Scalar(0));
   map(cv::Rect(0, 0, 20, 40)).setTo(1.0f);

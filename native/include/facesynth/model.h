@@ -75,6 +75,9 @@ struct Model {
   cv::Mat face_mask;         // H by W CV_8U
   Segmentation segmentation;
   std::vector<ModelPrototype> prototypes;
+  // UV maps: the layout's seams, S by 8 (uv_maps.h uv_seams; may be empty): synthesis stitches the two
+  // sides of each (uv_maps.h SeamStitcher).
+  Eigen::MatrixXd seams;
   long long prototype_bytes = 0;  // Σ H_i W_i C of the prototype images as 8-bit: the memory yardstick
   AnalysisOptions options;        // what the analysis ran with
 

@@ -22,8 +22,8 @@
 namespace facesynth {
 
 // 2: colour as luminance layers and half-size chroma; 3: the model's kind (photo or UV map) and, for UV maps,
-// per-component layers and the feature vertices' 3-D positions.
-constexpr unsigned kModelFormatVersion = 3;
+// per-component layers and the feature vertices' 3-D positions; 4: UV maps' seams.
+constexpr unsigned kModelFormatVersion = 4;
 constexpr int kMaxPrototypes = 4096;
 
 // Writes `model` atomically (temporary file beside `path`, then rename). FileError on failure.

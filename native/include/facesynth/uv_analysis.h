@@ -12,6 +12,9 @@
 //     cells join their nearest region (4-neighbour growth), so the gutter is synthesized with the weights of
 //     the island beside it and texture filtering across an island border reads a continuation, not a seam.
 //     The coverage mask is the model's face_mask: which texels are real;
+//   - the set's seams (uv_seams) are kept in the model: each synthesized map is stitched along them
+//     (SeamStitcher), since the two sides of a seam lie apart in the map and each is synthesized with its
+//     own region's weights and tiles, while on the mesh they are one line;
 //   - a 3-channel map is a vector: its components keep their own layers, and the σ statistics of eq. 11-12
 //     are those of the vector's length (√ Σ_c σ_c²), so one choice of prototype carries all three.
 #pragma once

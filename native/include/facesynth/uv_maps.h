@@ -29,6 +29,42 @@ namespace facesynth {
 void rasterize_uv(const Eigen::MatrixX2d& corner_uvs, const Eigen::MatrixXd& corner_values, cv::Size size, cv::Mat& map,
                   cv::Mat& coverage, std::vector<std::pair<int, int>>& overlaps);
 
+// The mesh's UV seams: every edge two triangles share whose ends have different UVs in the two (the layout
+// cut there), as the pair of UV segments it maps to.
+//   corner_uvs:      3F by 2, as for rasterize_uv;
+//   corner_vertices: 3F, the mesh vertex of each corner (what makes corners of different triangles one point).
+// Out: S by 8, one row per seam edge, [u_a0 v_a0 u_a1 v_a1 u_b0 v_b0 u_b1 v_b1]: the edge's segment in the
+// first triangle's UVs (a0 -> a1) and in the second's (b0 -> b1), a0 and b0 the same vertex. UVs closer than
+// 1e-6 count as one. An edge of three or more triangles (non-manifold) pairs its first two.
+Eigen::MatrixXd uv_seams(const Eigen::MatrixX2d& corner_uvs, const Eigen::VectorXi& corner_vertices);
+
+// Stitches a map along a layout's seams: the two sides of a seam are one line on the mesh but lie apart in
+// the map, so anything made per region or per cell (synthesis) can leave them unequal and a step shows on the
+// mesh. Each seam is sampled every texel along the longer of its two images; at each sample the two sides'
+// bilinear reads a and b are moved to their mean, a by (b - a) / 2 and b by (a - b) / 2, and the correction
+// spreads into the texels within `radius` of the sample on the same island (4-connected component of the
+// coverage) or the gutter beside it, by a kernel (1 - d / radius)², normalised so it is whole on the seam
+// and fades to nothing at `radius`: the map stays continuous.
+class SeamStitcher {
+ public:
+  //   seams:    S by 8 (uv_seams; may be empty);
+  //   coverage: H by W CV_8U, non-zero where a triangle lies (rasterize_uv);
+  //   radius:   texels, >= 1.
+  SeamStitcher(const Eigen::MatrixXd& seams, const cv::Mat& coverage, double radius);
+  // map: H by W by C CV_32F (the coverage's size), in place.
+  void stitch(cv::Mat& map) const;
+
+ private:
+  struct Sample {
+    cv::Point2f a, b;  // texel coordinates (x right, y down; texel centres at integers)
+    int island_a, island_b;
+  };
+  std::vector<Sample> samples_;
+  cv::Mat islands_;  // H by W CV_32S: the coverage's components (1, 2, ...), 0 uncovered
+  cv::Mat scale_;    // H by W CV_32F: 1 / max(kernel sum, its value on a seam)
+  double radius_;
+};
+
 // Fills the texels where `coverage` is 0 by push-pull (Gortler et al. 1996): the map is averaged down a
 // pyramid of halvings, each coarser texel the coverage-weighted mean of its 2 by 2 children, until every
 // texel of the coarsest level has some coverage; then, back up, each uncovered texel takes the bilinear

@@ -8,7 +8,11 @@
 //                         "positions": {"<stem>": [[x, y, z], ...], ...},   N by 3 per prototype: the feature
 //                                                               vertices' positions in the mesh's local frame
 //                         "feature_vertices": [i, ...],         optional: their vertex indices (for tools)
-//                         "point_names": ["...", ...] }         optional: N names
+//                         "point_names": ["...", ...],          optional: N names
+//                         "seams": [[u_a0, v_a0, u_a1, v_a1, u_b0, v_b0, u_b1, v_b1], ...] }
+//                                                               optional: the layout's seams (uv_maps.h
+//                                                               uv_seams), so synthesis keeps the two sides
+//                                                               of each one alike
 //     <stem>.exr        one per key of "positions": H by W float, 1 channel (a height) or 3 (an XYZ vector,
 //                       e.g. the expression's offset from the neutral in the mesh's local frame)
 //     coverage.png      H by W 8-bit: non-zero where a UV triangle covers the texel (uv_maps.h rasterize_uv)
@@ -39,6 +43,7 @@ struct UvPrototypeSet {
   Eigen::MatrixXd feature_uv;            // N by 2
   std::vector<int> feature_vertices;     // N or empty
   std::vector<std::string> point_names;  // N or empty
+  Eigen::MatrixXd seams;                 // S by 8 (uv_maps.h uv_seams) or empty
   size_t neutral_index = 0;
 };
 
@@ -47,8 +52,8 @@ bool is_uv_prototype_set(const std::filesystem::path& folder);
 
 // Throws InvalidArgument naming `where` unless the set is consistent: at least kMinUvPrototypes prototypes
 // and kMinUvFeaturePoints feature points, maps of one size and channel count (1 or 3) with finite values, a
-// coverage mask of that size covering something, N by 3 finite positions per prototype, UVs in [0, 1], and
-// unique names.
+// coverage mask of that size covering something, N by 3 finite positions per prototype, UVs in [0, 1] (feature
+// points and seams), and unique names.
 void validate_uv_prototype_set(const UvPrototypeSet& set, const std::string& where);
 
 // Reads a set written by save_uv_prototype_set (or by hand). FileError (missing files, bad JSON) or

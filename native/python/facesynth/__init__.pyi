@@ -112,6 +112,7 @@ def align(
 def rasterize_uv(
     corner_uvs: npt.ArrayLike, corner_values: npt.ArrayLike, width: int, height: int
 ) -> Tuple[npt.NDArray[np.float32], npt.NDArray[np.uint8], List[Tuple[int, int]]]: ...
+def uv_seams(corner_uvs: npt.ArrayLike, corner_vertices: npt.ArrayLike) -> npt.NDArray[np.float64]: ...
 def push_pull_fill(map: npt.ArrayLike, coverage: npt.ArrayLike) -> npt.NDArray[np.float32]: ...
 def write_uv_prototype_set(
     folder: _Path,
@@ -124,4 +125,5 @@ def write_uv_prototype_set(
     *,
     feature_vertices: Sequence[int] = ...,
     point_names: Sequence[str] = ...,
+    seams: Optional[npt.ArrayLike] = None,
 ) -> None: ...
