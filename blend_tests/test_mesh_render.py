@@ -21,7 +21,7 @@ bpy.ops.wm.save_userpref()  # the profile a farm worker starts with: the add-on 
 empty_scene()
 scene = bpy.context.scene
 face, s, t, base = face_scene()
-check(bpy.ops.facesynth.setup_mesh(resolution=256) == {"FINISHED"}, "setup_mesh failed")
+check(bpy.ops.facesynth.setup_mesh(resolution=256, subdivision_levels=1) == {"FINISHED"}, "setup_mesh failed")
 settings = scene.facesynth
 
 # Seen from the front (-Y) under a grazing light, so bulges and ripples shade.

@@ -90,7 +90,7 @@ check(bpy.context.scene.facesynth.point_count == 0, "a failed set-up left a rig"
 face, s, t = grid_mesh("Face")
 base = with_keys(face, s, t, list(EXPRESSIONS))
 select_only(face)
-check(bpy.ops.facesynth.setup_mesh(resolution=256) == {"FINISHED"}, "setup_mesh failed")
+check(bpy.ops.facesynth.setup_mesh(resolution=256, subdivision_levels=1) == {"FINISHED"}, "setup_mesh failed")
 scene = bpy.context.scene
 settings = scene.facesynth
 check(settings.rig_kind == "MESH" and settings.mesh == face, "scene.facesynth.mesh is not the rigged mesh")

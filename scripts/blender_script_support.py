@@ -1,5 +1,5 @@
 """Shared by the scripts that run inside background Blender (demo_blender.py, compare_warp_modes.py,
-addon_latency.py): the add-on installed from its zip into the running profile and enabled."""
+addon_latency.py, mesh_latency.py): the add-on installed from its zip into the running profile and enabled."""
 import pathlib
 import sys
 

@@ -170,17 +170,17 @@ def analyse(context, obj, resolution, project_uv=False, progress=None):
     return absolute, stored, chosen
 
 
-def _subdivision_levels(vertex_count, resolution):
-    """Simple subdivisions until the mesh has about one vertex per 4 by 4 texels of the map (at most 3)."""
-    levels = 0
-    while levels < 3 and vertex_count * 4 ** levels < (resolution / 4) ** 2:
-        levels += 1
-    return levels
+def subdivision_levels(vertex_count, resolution):
+    """Simple subdivisions (0 to 3) that bring the mesh nearest (by ratio) to one vertex per 4 by 4 texels of
+    the map: denser costs the Displace modifier time on every frame (Blender evaluates about a million
+    vertices a second here) for detail the map cannot hold."""
+    target = (resolution / 4) ** 2
+    return min(range(4), key=lambda levels: abs(np.log(vertex_count * 4 ** levels / target)))
 
 
-def build(context, obj, model, stored_model_path, chosen):
-    """The 3D rig on `obj`: the synthesized map's image and texture, Subdivision (where the mesh is coarser
-    than the map) and Displace modifiers, and the empties at the feature vertices."""
+def build(context, obj, model, stored_model_path, chosen, levels=-1):
+    """The 3D rig on `obj`: the synthesized map's image and texture, Subdivision (`levels` simple
+    subdivisions; -1: subdivision_levels) and Displace modifiers, and the empties at the feature vertices."""
     scene = context.scene
     settings = scene.facesynth
     if rig.has_rig(scene):
@@ -202,7 +202,8 @@ def build(context, obj, model, stored_model_path, chosen):
     for name in (MODIFIER_DISPLACE, MODIFIER_SUBDIVISION):
         if obj.modifiers.get(name) is not None:
             obj.modifiers.remove(obj.modifiers[name])
-    levels = _subdivision_levels(len(obj.data.vertices), width)
+    if levels < 0:
+        levels = subdivision_levels(len(obj.data.vertices), width)
     if levels:
         subdivision = obj.modifiers.new(MODIFIER_SUBDIVISION, "SUBSURF")
         subdivision.subdivision_type = "SIMPLE"  # keeps the neutral's shape: the map carries every offset

@@ -423,6 +423,9 @@ class FACESYNTH_OT_setup_mesh(bpy.types.Operator):
                             description="Width and height of the displacement map, in texels")
     project_uv: BoolProperty(name="Project UVs", default=False,
                              description="Give the mesh a front-projection UV map first (scans without UVs)")
+    subdivision_levels: IntProperty(name="Subdivisions", default=-1, min=-1, max=4,
+                                    description="Simple subdivisions before the Displace modifier (-1: automatic, "
+                                                "about one vertex per 4 by 4 texels of the map)")
 
     @classmethod
     def poll(cls, context):
@@ -443,7 +446,7 @@ class FACESYNTH_OT_setup_mesh(bpy.types.Operator):
         absolute, stored, chosen = mesh_rig.analyse(context, obj, self.resolution, self.project_uv,
                                                                   progress)
         model = native.core.Model.load(absolute)
-        mesh_rig.build(context, obj, model, stored, chosen)
+        mesh_rig.build(context, obj, model, stored, chosen, self.subdivision_levels)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
         self.report({"INFO"}, f"FaceSynth: rigged '{obj.name}' with {len(chosen)} feature vertices and "

@@ -278,25 +278,26 @@ void SeamStitcher::stitch(cv::Mat& map) const {
     for (int c = 0; c < C; ++c)
       out[c] = (1 - fy) * ((1 - fx) * r0[x0 * C + c] + fx * r0[x1 * C + c]) + fy * ((1 - fx) * r1[x0 * C + c] + fx * r1[x1 * C + c]);
   };
-  cv::Mat correction = cv::Mat::zeros(map.size(), map.type());
+  // Every sample's move first (from the map as synthesized), then the corrections added in place: no
+  // map-sized buffer per call (a live rig stitches every frame).
+  std::vector<float> moves(samples_.size() * size_t(C));
   float a[4], b[4];
-  for (const Sample& sample : samples_) {
-    read(sample.a, a), read(sample.b, b);
-    for (int side = 0; side < 2; ++side) {
-      const cv::Point2f p = side == 0 ? sample.a : sample.b;
-      const int island = side == 0 ? sample.island_a : sample.island_b;
-      for_each_in_reach(islands_, p, island, radius_, [&](int y, int x, float k) {
-        float* to = correction.ptr<float>(y) + x * C;
-        for (int c = 0; c < C; ++c) to[c] += k * 0.5f * (side == 0 ? b[c] - a[c] : a[c] - b[c]);
-      });
-    }
+  for (size_t k = 0; k < samples_.size(); ++k) {
+    read(samples_[k].a, a), read(samples_[k].b, b);
+    for (int c = 0; c < C; ++c) moves[k * size_t(C) + size_t(c)] = 0.5f * (b[c] - a[c]);
   }
-  for (int y = 0; y < map.rows; ++y) {
-    float* row = map.ptr<float>(y);
-    const float* add = correction.ptr<float>(y);
-    const float* scale = scale_.ptr<float>(y);
-    for (int x = 0; x < map.cols; ++x)
-      for (int c = 0; c < C; ++c) row[x * C + c] += add[x * C + c] * scale[x];
+  for (size_t k = 0; k < samples_.size(); ++k) {
+    const float* move = &moves[k * size_t(C)];
+    for (int side = 0; side < 2; ++side) {
+      const Sample& sample = samples_[k];
+      const float sign = side == 0 ? 1.f : -1.f;
+      for_each_in_reach(islands_, side == 0 ? sample.a : sample.b, side == 0 ? sample.island_a : sample.island_b,
+                        radius_, [&](int y, int x, float weight) {
+                          float* to = map.ptr<float>(y) + x * C;
+                          const float w = sign * weight * scale_.at<float>(y, x);
+                          for (int c = 0; c < C; ++c) to[c] += w * move[c];
+                        });
+    }
   }
 }
 

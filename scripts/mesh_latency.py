@@ -1,0 +1,96 @@
+"""Latency of the add-on's 3D rig, run by scripts/bench-mesh-latency inside background Blender: from moving a
+feature-vertex empty until the displaced mesh holds the new frame (the depsgraph handler's synthesis of the
+vector map, foreach_set into the float image, the mesh tagged, then the Subdivision and Displace modifiers
+evaluated), median of many moves, on the procedural mesh of scripts/procedural_mesh.py (48 by 48 quads, four
+expressions) at each map size. Also the parts: synthesis alone (seam stitching included), the copy into
+Blender's image, and the modifiers' evaluation."""
+import os
+import pathlib
+import statistics
+import sys
+import time
+
+import bpy
+import numpy as np
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+from blender_script_support import empty_scene, install_addon  # noqa: E402
+from procedural_mesh import face_scene  # noqa: E402
+
+arguments = sys.argv[sys.argv.index("--") + 1:]
+zip_path = pathlib.Path(arguments[0])
+sizes = [int(s) for s in arguments[1].split(",")] if len(arguments) > 1 else [512, 1024]
+moves = int(os.environ.get("FACESYNTH_LATENCY_MOVES", "41"))
+addon = install_addon(zip_path)
+
+
+def median_ms(samples):
+    return 1e3 * statistics.median(samples)
+
+
+def evaluated_vertex(obj, index):
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    mesh = obj.evaluated_get(depsgraph).data
+    return tuple(mesh.vertices[index].co), len(mesh.vertices)
+
+
+results = []
+for size in sizes:
+    bpy.ops.wm.read_homefile(use_empty=True)
+    empty_scene()
+    face, s, t, base = face_scene()
+    start = time.perf_counter()
+    bpy.ops.facesynth.setup_mesh(resolution=size)
+    setup_seconds = time.perf_counter() - start
+    scene = bpy.context.scene
+    settings = scene.facesynth
+    model = addon.runtime.load_model(settings)
+    empties = addon.rig.point_empties(settings)
+    moved = empties[len(empties) // 2]
+    rest = tuple(moved.location)
+    watched = moved["facesynth_vertex"]  # the same index in the subdivided mesh: Subdivision keeps the originals first
+    move_times, changed = [], 0
+    for i in range(moves):  # a drag: the empty moves out of the skin a little more each event
+        before = evaluated_vertex(face, watched)[0]  # (evaluated_depsgraph_get updates: read before the move)
+        moved.location.y = rest[1] - 0.002 * (1 + i % 10)
+        begin = time.perf_counter()
+        bpy.context.view_layer.update()  # the handler: synthesis, image, mesh tagged
+        bpy.context.view_layer.update()  # the modifiers read the new map
+        after, vertex_count = evaluated_vertex(face, watched)
+        move_times.append(time.perf_counter() - begin)
+        changed += after != before
+    points = addon.rig.read_points(scene)
+    out = np.empty((size, size, 4), np.float32)
+
+    def timed(function, repeats=15):
+        samples = []
+        for _ in range(repeats):
+            begin = time.perf_counter()
+            function()
+            samples.append(time.perf_counter() - begin)
+        return median_ms(samples)
+
+    synthesis = timed(lambda: model.synthesize(points, out=out, layout="blender"))
+    hwc = np.empty((size, size, 3), np.float32)
+    synthesis_hwc = timed(lambda: model.synthesize(points, out=hwc))
+    copy = timed(lambda: (settings.image.pixels.foreach_set(out.ravel()), settings.image.update()))
+
+    def modifiers():
+        face.update_tag()
+        bpy.context.view_layer.update()
+
+    settings.live_update = False
+    evaluation = timed(modifiers)
+    settings.live_update = True
+    results.append((size, median_ms(move_times), synthesis, synthesis_hwc, copy, evaluation, vertex_count, setup_seconds,
+                    changed))
+    print(f"{size}²: move -> displaced mesh median {median_ms(move_times):.1f} ms ({changed}/{moves} moves changed "
+          f"the watched vertex)", flush=True)
+
+print("\n| map | move -> displaced mesh (median) | synthesis into Blender's layout | synthesis (H, W, 3) | "
+      "foreach_set + update | "
+      "modifiers (Subdivision + Displace) | evaluated vertices | Set Up from Mesh |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+for size, move, synthesis, synthesis_hwc, copy, evaluation, vertex_count, setup, _ in results:
+    print(f"| {size}² | {move:.1f} ms | {synthesis:.1f} ms | {synthesis_hwc:.1f} ms | {copy:.1f} ms | {evaluation:.1f} ms | {vertex_count} | "
+          f"{setup:.1f} s |")
