@@ -57,16 +57,14 @@ for frame, pose in ((1, "left_strong"), (3, "right_strong")):
 scene.frame_set(3)
 live = render("live_0003")
 
-# The truth: the shape key itself, the rig's modifiers off.
-modifiers = list(face.modifiers)
-for modifier in modifiers:
-    modifier.show_render = False
+# The truth: the shape key itself, through the same (simple) subdivision, the Displace modifier off.
+displace = face.modifiers["FaceSynth Displace"]
+displace.show_render = False
 face.data.shape_keys.key_blocks["right_strong"].value = 1.0
 truth = render("truth_right_strong")
 face.data.shape_keys.key_blocks["right_strong"].value = 0.0
 neutral = render("neutral")
-for modifier in modifiers:
-    modifier.show_render = True
+displace.show_render = True
 print(f"frame 3 (right_strong's pose) vs its shape key: mean {difference(live, truth):.4f}; the neutral vs the "
       f"shape key: {difference(neutral, truth):.4f}")
 check(difference(live, truth) < 0.25 * difference(neutral, truth), "the pose does not render like its shape key")

@@ -111,7 +111,10 @@ co, _, _ = evaluated_vertices(face)
 face.modifiers["FaceSynth Displace"].show_viewport = False
 rest, rest_uv, rest_loops = evaluated_vertices(face)
 face.modifiers["FaceSynth Displace"].show_viewport = True
-check(np.abs(co - rest).max() < 2e-2 * DEPTH, f"the neutral pose moves the mesh by {np.abs(co - rest).max()}")
+# Exactly: the region weights' ties go to the neutral (region_weights.h), so no expression that acts
+# elsewhere leaks its tails in.
+print(f"neutral pose: the mesh moves by {np.abs(co - rest).max():.2e} at most")
+check(np.abs(co - rest).max() < 1e-6, f"the neutral pose moves the mesh by {np.abs(co - rest).max()}")
 
 for pose in ("right_strong", "left_strong"):
     check(bpy.ops.facesynth.apply_pose(prototype=pose) == {"FINISHED"}, f"apply_pose {pose} failed")

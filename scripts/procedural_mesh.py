@@ -35,6 +35,7 @@ def grid_mesh(name, quads=48, with_uv=True, overlap=False):
              for j in range(quads) for i in range(quads)]
     mesh = bpy.data.meshes.new(name)
     mesh.from_pydata(co.tolist(), [], faces)
+    mesh.polygons.foreach_set("use_smooth", [True] * len(mesh.polygons))  # skin: smooth shading
     if with_uv:
         layer = mesh.uv_layers.new(name="UVMap")
         for polygon in mesh.polygons:

@@ -8,6 +8,7 @@ Feature vertices: the vertex group `FaceSynth points` when the mesh has one; oth
 vertices chosen among those the expressions move most (at least MOVING_FRACTION of the largest motion),
 spread by farthest-point sampling on the neutral, starting from the vertex that moves most."""
 import pathlib
+import shutil
 import tempfile
 
 import bpy
@@ -154,20 +155,24 @@ def prototype_set(context, obj, resolution, folder, project_uv=False):
     return chosen
 
 
-def analyse(context, obj, resolution, project_uv=False, progress=None):
-    """The mesh's model: (absolute model path, the path to store, feature vertices, encoding range). The set
-    is written to a temporary folder, keyed like photo sets (cache.py), so an unchanged mesh is not analysed
-    again."""
-    with tempfile.TemporaryDirectory(prefix="facesynth-uv-") as temporary:
-        folder = pathlib.Path(temporary) / (bpy.path.clean_name(obj.name) or "mesh")
-        chosen = prototype_set(context, obj, resolution, folder, project_uv)
-        options = dict(kind="uv_map", resolution=resolution)
-        absolute, stored = cache.model_path(folder, options, native.core.__version__)
-        if not absolute.is_file():
-            absolute.parent.mkdir(parents=True, exist_ok=True)
-            model = native.core.Model.analyze(folder, progress=progress)
-            model.save(absolute)
-    return absolute, stored, chosen
+class PrototypeSet:
+    """The mesh's expressions written as a UV prototype set into a temporary folder (main thread: it reads
+    Blender's data), keyed like photo sets (cache.py) so an unchanged mesh is not analysed again; `remove()`
+    deletes the folder once the model is made."""
+
+    def __init__(self, context, obj, resolution, project_uv=False):
+        self.temporary = pathlib.Path(tempfile.mkdtemp(prefix="facesynth-uv-"))
+        try:
+            self.folder = self.temporary / (bpy.path.clean_name(obj.name) or "mesh")
+            self.chosen = prototype_set(context, obj, resolution, self.folder, project_uv)
+            self.model_path, self.stored_path = cache.model_path(
+                self.folder, dict(kind="uv_map", resolution=resolution), native.core.__version__)
+        except BaseException:
+            self.remove()
+            raise
+
+    def remove(self):
+        shutil.rmtree(self.temporary, ignore_errors=True)
 
 
 def subdivision_levels(vertex_count, resolution):

@@ -69,7 +69,111 @@ def _rig_ready(cls, context):
     return True
 
 
-class FACESYNTH_OT_setup(bpy.types.Operator):
+def _load_or_analyse(path, folder, progress, **options):
+    """The cached model at `path` when there is one, else a new analysis of `folder` (saved atomically)."""
+    if path.is_file():
+        try:
+            return native.core.Model.load(path)
+        except OSError as error:  # a damaged cache file: analyse again
+            print(f"FaceSynth: {error}; analysing again")
+    model = native.core.Model.analyze(folder, progress=progress, **options)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    model.save(path)
+    return model
+
+
+class _AnalysingOperator:
+    """A set-up operator: `_prepare` (main thread: reads the scene, returns a name for messages), `_analyse`
+    (the long part, in a worker thread in the UI: the module releases the GIL), `_finish` (main thread:
+    builds the rig), `_release` (always, at the end). In scripts and background mode all run in place,
+    printing progress; in the UI progress shows in the panel and the status bar, and Esc cancels."""
+
+    def _release(self):
+        pass
+
+    @_reporting
+    def execute(self, context):
+        """In place (scripts, background mode), printing progress."""
+        name = self._prepare(context)
+        last = [None]
+
+        def progress(fraction, stage):
+            if stage != last[0]:
+                last[0] = stage
+                print(f"FaceSynth: analysing {name}: {100 * fraction:3.0f}% {stage}", flush=True)
+
+        try:
+            self._finish(context, self._analyse(progress))
+        finally:
+            self._release()
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if bpy.app.background:
+            return self.execute(context)
+        global progress_of_setup
+        try:
+            self._name = self._prepare(context)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        self._state = progress_of_setup = _Analysis()
+
+        def work():
+            try:
+                self._state.model = self._analyse(self._state.progress)
+            except Exception as exception:
+                self._state.error = exception
+
+        self._thread = threading.Thread(target=work, name="facesynth-setup", daemon=True)
+        self._thread.start()
+        window_manager = context.window_manager
+        self._timer = window_manager.event_timer_add(0.1, window=context.window)
+        window_manager.progress_begin(0, 100)
+        window_manager.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _end(self, context):
+        global progress_of_setup
+        progress_of_setup = None
+        self._release()
+        window_manager = context.window_manager
+        window_manager.event_timer_remove(self._timer)
+        window_manager.progress_end()
+        context.workspace.status_text_set(None)
+        for area in context.screen.areas:
+            area.tag_redraw()
+
+    def modal(self, context, event):
+        state = self._state
+        if event.type == "ESC" and event.value == "PRESS":
+            state.cancel = True
+        if event.type != "TIMER":
+            return {"RUNNING_MODAL"}
+        if self._thread.is_alive():
+            context.window_manager.progress_update(int(100 * state.fraction))
+            context.workspace.status_text_set(
+                f"FaceSynth: analysing {self._name}: {100 * state.fraction:.0f}% {state.stage} (Esc cancels)")
+            for area in context.screen.areas:
+                if area.type == "VIEW_3D":
+                    area.tag_redraw()
+            return {"RUNNING_MODAL"}
+        self._end(context)
+        if isinstance(state.error, Cancelled):
+            self.report({"WARNING"}, "FaceSynth: set up cancelled")
+            return {"CANCELLED"}
+        if state.error is not None:
+            self.report({"ERROR"}, str(state.error))
+            return {"CANCELLED"}
+        try:
+            self._finish(context, state.model)
+        except Exception as exception:
+            self.report({"ERROR"}, str(exception))
+            return {"CANCELLED"}
+        return {"FINISHED"}
+
+
+class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
     """Analyse a prototype folder (or reuse its cached model) and build the rig: image plane, feature point empties, camera"""
     bl_idname = "facesynth.setup"
     bl_label = "Set up"
@@ -99,112 +203,23 @@ class FACESYNTH_OT_setup(bpy.types.Operator):
             raise RuntimeError(f"{folder}: no such folder")
         return folder
 
-    def _start(self, context):
-        folder = self._folder(context)
-        path, stored = cache.model_path(folder, _analysis_options(self), native.core.__version__)
-        return folder, path, stored
+    def _prepare(self, context):
+        self._folder_path = self._folder(context)
+        self._path, self._stored = cache.model_path(self._folder_path, _analysis_options(self),
+                                                    native.core.__version__)
+        return self._folder_path.name
 
-    def _finish(self, context, folder, stored, model):
-        rig.build(context, model, stored, folder)
+    def _analyse(self, progress):
+        return _load_or_analyse(self._path, self._folder_path, progress, **_analysis_options(self))
+
+    def _finish(self, context, model):
+        rig.build(context, model, self._stored, self._folder_path)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
         if not bpy.app.background:
-            rig.frame_in_viewports(context)
+            rig.frame_in_viewports(context, context.scene.facesynth.plane)
         self.report({"INFO"}, f"FaceSynth: {len(model.prototype_names)} prototypes, "
                               f"{model.shape[1]}x{model.shape[0]}, {len(model.region_points)} regions")
-
-    def _analyse(self, folder, path, progress):
-        """The cached model when the folder and options are unchanged, else a new analysis (saved atomically)."""
-        if path.is_file():
-            try:
-                return native.core.Model.load(path)
-            except OSError as error:  # a damaged cache file: analyse again
-                print(f"FaceSynth: {error}; analysing again")
-        model = native.core.Model.analyze(folder, progress=progress, **_analysis_options(self))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        model.save(path)
-        return model
-
-    @_reporting
-    def execute(self, context):
-        """In place (scripts, background mode), printing progress."""
-        folder, path, stored = self._start(context)
-        last = [None]
-
-        def progress(fraction, stage):
-            if stage != last[0]:
-                last[0] = stage
-                print(f"FaceSynth: analysing {folder.name}: {100 * fraction:3.0f}% {stage}", flush=True)
-
-        self._finish(context, folder, stored, self._analyse(folder, path, progress))
-        return {"FINISHED"}
-
-    def invoke(self, context, event):
-        """In the UI: analysis in a worker thread (the module releases the GIL), progress in the panel and the
-        status bar, Esc cancels."""
-        if bpy.app.background:
-            return self.execute(context)
-        global progress_of_setup
-        try:
-            self._job = self._start(context)
-        except Exception as exception:
-            self.report({"ERROR"}, str(exception))
-            return {"CANCELLED"}
-        self._state = progress_of_setup = _Analysis()
-        folder, path, _ = self._job
-
-        def work():
-            try:
-                self._state.model = self._analyse(folder, path, self._state.progress)
-            except Exception as exception:
-                self._state.error = exception
-
-        self._thread = threading.Thread(target=work, name="facesynth-setup", daemon=True)
-        self._thread.start()
-        window_manager = context.window_manager
-        self._timer = window_manager.event_timer_add(0.1, window=context.window)
-        window_manager.progress_begin(0, 100)
-        window_manager.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
-
-    def _end(self, context):
-        global progress_of_setup
-        progress_of_setup = None
-        window_manager = context.window_manager
-        window_manager.event_timer_remove(self._timer)
-        window_manager.progress_end()
-        context.workspace.status_text_set(None)
-        for area in context.screen.areas:
-            area.tag_redraw()
-
-    def modal(self, context, event):
-        state = self._state
-        if event.type == "ESC" and event.value == "PRESS":
-            state.cancel = True
-        if event.type != "TIMER":
-            return {"RUNNING_MODAL"}
-        if self._thread.is_alive():
-            context.window_manager.progress_update(int(100 * state.fraction))
-            context.workspace.status_text_set(
-                f"FaceSynth: analysing {self._job[0].name}: {100 * state.fraction:.0f}% {state.stage} (Esc cancels)")
-            for area in context.screen.areas:
-                if area.type == "VIEW_3D":
-                    area.tag_redraw()
-            return {"RUNNING_MODAL"}
-        self._end(context)
-        if isinstance(state.error, Cancelled):
-            self.report({"WARNING"}, "FaceSynth: set up cancelled")
-            return {"CANCELLED"}
-        if state.error is not None:
-            self.report({"ERROR"}, str(state.error))
-            return {"CANCELLED"}
-        try:
-            folder, _, stored = self._job
-            self._finish(context, folder, stored, state.model)
-        except Exception as exception:
-            self.report({"ERROR"}, str(exception))
-            return {"CANCELLED"}
-        return {"FINISHED"}
 
 
 class FACESYNTH_OT_update(bpy.types.Operator):
@@ -412,7 +427,7 @@ class FACESYNTH_OT_use_live(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class FACESYNTH_OT_setup_mesh(bpy.types.Operator):
+class FACESYNTH_OT_setup_mesh(_AnalysingOperator, bpy.types.Operator):
     """Rig the active mesh: its shape keys (or the other selected meshes of the same topology) become vector
     displacement maps, a Displace modifier shows the synthesized map, and empties sit at the feature vertices"""
     bl_idname = "facesynth.setup_mesh"
@@ -431,27 +446,36 @@ class FACESYNTH_OT_setup_mesh(bpy.types.Operator):
     def poll(cls, context):
         if not _native_ready(cls, context):
             return False
-        if context.active_object is None or context.active_object.type != "MESH":
+        obj = context.active_object
+        if obj is None or obj.type != "MESH":
             cls.poll_message_set("Select the neutral mesh (active) first")
+            return False
+        if obj == context.scene.facesynth.plane:
+            cls.poll_message_set("The active object is the photo rig's image plane: select a mesh to rig")
             return False
         return True
 
-    @_reporting
-    def execute(self, context):
-        obj = context.active_object
+    def _prepare(self, context):
+        self._mesh = context.active_object
+        self._set = mesh_rig.PrototypeSet(context, self._mesh, self.resolution, self.project_uv)
+        return self._mesh.name
 
-        def progress(fraction, stage):
-            print(f"FaceSynth: {int(100 * fraction):3d}% {stage}", flush=True)
+    def _analyse(self, progress):
+        return _load_or_analyse(self._set.model_path, self._set.folder, progress)
 
-        absolute, stored, chosen = mesh_rig.analyse(context, obj, self.resolution, self.project_uv,
-                                                                  progress)
-        model = native.core.Model.load(absolute)
-        mesh_rig.build(context, obj, model, stored, chosen, self.subdivision_levels)
+    def _release(self):
+        if getattr(self, "_set", None) is not None:
+            self._set.remove()
+
+    def _finish(self, context, model):
+        obj = self._mesh
+        mesh_rig.build(context, obj, model, self._set.stored_path, self._set.chosen, self.subdivision_levels)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
-        self.report({"INFO"}, f"FaceSynth: rigged '{obj.name}' with {len(chosen)} feature vertices and "
+        if not bpy.app.background:
+            rig.frame_in_viewports(context, obj, texture=False)
+        self.report({"INFO"}, f"FaceSynth: rigged '{obj.name}' with {len(self._set.chosen)} feature vertices and "
                               f"{len(model.prototype_names)} expressions")
-        return {"FINISHED"}
 
 
 class FACESYNTH_OT_bake_shape_key(bpy.types.Operator):

@@ -320,32 +320,33 @@ def build(context, model, stored_model_path, directory):
     return plane, empties
 
 
-def frame_in_viewports(context):
-    """In the UI: each 3D viewport shows the new rig from the front, framed as View Selected does, with the
-    texture visible (Solid, flat light, texture colour), no parent lines, and the sidebar on the FaceSynth tab."""
-    settings = context.scene.facesynth
+def frame_in_viewports(context, target, texture=True):
+    """In the UI: each 3D viewport shows the new rig's `target` (the plane, or the mesh) from the front,
+    framed as View Selected does, in Solid shading — the photo plane with flat light and texture colour, a
+    mesh with the studio light its relief needs — no parent lines, and the sidebar on the FaceSynth tab."""
     for obj in context.view_layer.objects:
         obj.select_set(False)
-    settings.plane.select_set(True)
-    context.view_layer.objects.active = settings.plane
+    target.select_set(True)
+    context.view_layer.objects.active = target
     smooth_view = context.preferences.view.smooth_view
     context.preferences.view.smooth_view = 0  # framed at once, not animated over the next redraws
     try:
-        _frame(context)
+        _frame(context, texture)
     finally:
         context.preferences.view.smooth_view = smooth_view
-    settings.plane.select_set(False)  # a selected plane draws an orange outline over the photo's edge
+    if texture:
+        target.select_set(False)  # a selected plane draws an orange outline over the photo's edge
 
 
-def _frame(context):
+def _frame(context, texture):
     for window in context.window_manager.windows:
         for area in window.screen.areas:
             if area.type != "VIEW_3D":
                 continue
             space = area.spaces.active
             space.shading.type = "SOLID"
-            space.shading.light = "FLAT"
-            space.shading.color_type = "TEXTURE"
+            space.shading.light = "FLAT" if texture else "STUDIO"
+            space.shading.color_type = "TEXTURE" if texture else "MATERIAL"
             space.overlay.show_relationship_lines = False
             space.show_region_ui = True
             region = next((r for r in area.regions if r.type == "WINDOW"), None)

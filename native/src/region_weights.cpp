@@ -94,6 +94,7 @@ Eigen::MatrixXd region_weights(const Eigen::MatrixXd& new_points, const std::vec
   const Eigen::Index m = static_cast<Eigen::Index>(prototype_points.size());
   if (m < 1) throw InvalidArgument("region weights: no prototypes");
   if (!new_points.allFinite()) throw InvalidArgument("region weights: feature points are not all finite");
+  if (options.anchor >= m) throw InvalidArgument("region weights: the anchor prototype is out of range");
   const Eigen::Index D = new_points.cols();
   for (const Eigen::MatrixXd& p : prototype_points)
     if (p.rows() != new_points.rows() || p.cols() != D)
@@ -118,11 +119,13 @@ Eigen::MatrixXd region_weights(const Eigen::MatrixXd& new_points, const std::vec
     const Eigen::VectorXd mean = A.rowwise().mean();
     A.colwise() -= mean;
     b -= mean;
-    // ‖b − Aw‖² + λ‖w‖² = wᵀ(AᵀA + λI)w − 2 bᵀA w + const.
+    // ‖b − Aw‖² + λ‖w − e_a‖² = wᵀ(AᵀA + λI)w − 2 (bᵀA + λ e_aᵀ) w + const.
     Eigen::MatrixXd Q = A.transpose() * A;
     const double lambda = options.ridge * std::max(Q.trace() / double(m), 1e-12);
     Q.diagonal().array() += lambda;
-    weights.row(Eigen::Index(r)) = simplex_qp(2 * Q, 2 * A.transpose() * b).transpose();
+    Eigen::VectorXd c = A.transpose() * b;
+    if (options.anchor >= 0) c(options.anchor) += lambda;
+    weights.row(Eigen::Index(r)) = simplex_qp(2 * Q, 2 * c).transpose();
   }
   return weights;
 }

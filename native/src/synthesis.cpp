@@ -526,9 +526,12 @@ Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const Synthe
   std::vector<Eigen::MatrixXd> prototype_points;
   Eigen::MatrixXd w;
   if (m.kind == ModelKind::uv_map) {
-    // The mesh's local frame: no head motion to remove.
+    // The mesh's local frame: no head motion to remove. Ties go to the neutral: a mesh's expressions often
+    // act on one part of the face only, and leave the rest where the neutral has it.
     for (const ModelPrototype& p : m.prototypes) prototype_points.push_back(p.positions);
-    w = region_weights(points, prototype_points, m.segmentation.region_points, options.weights);
+    RegionWeightOptions weight_options = options.weights;
+    if (weight_options.anchor < 0) weight_options.anchor = m.neutral_index;
+    w = region_weights(points, prototype_points, m.segmentation.region_points, weight_options);
   } else {
     const Points given = points;
     const Points head_free = apply_similarity(fit_similarity(given, m.neutral_points), given);

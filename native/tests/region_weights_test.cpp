@@ -100,6 +100,28 @@ TEST(RegionWeights, AreUniqueAndContinuousWhenUnderdetermined) {
   }
 }
 
+TEST(RegionWeights, AnAnchorTakesTheTiesAndComesBackExactlyAtItsOwnPoints) {
+  // Three prototypes, one region whose two points only prototype 2 moves: 0 and 1 are equivalent there (a
+  // mesh's expression acting elsewhere). At those points λ‖w‖² splits the weight between 0 and 1; anchored
+  // at 0, the weight is 0's alone, and prototype 2's own points still give prototype 2.
+  Points still(2, 2), moved(2, 2);
+  still << 0, 0, 10, 0;
+  moved << 0, 3, 10, 3;
+  const std::vector<Points> sets = {still, still, moved};
+  const std::vector<std::vector<int>> regions = {{0, 1}};
+  const Eigen::MatrixXd spread = region_weights(still, sets, regions);
+  EXPECT_NEAR(spread(0, 0), 0.5, 1e-3);
+  EXPECT_NEAR(spread(0, 1), 0.5, 1e-3);
+  RegionWeightOptions anchored;
+  anchored.anchor = 0;
+  const Eigen::MatrixXd exact = region_weights(still, sets, regions, anchored);
+  EXPECT_NEAR(exact(0, 0), 1.0, 1e-9);
+  EXPECT_NEAR(exact(0, 2), 0.0, 1e-9);
+  EXPECT_GT(region_weights(moved, sets, regions, anchored)(0, 2), 0.99);
+  anchored.anchor = 3;
+  EXPECT_THROW(region_weights(still, sets, regions, anchored), InvalidArgument);
+}
+
 TEST(RegionWeights, RefuseMismatchedPoints) {
   Points neutral(3, 2);
   neutral << 0, 0, 1, 0, 0, 1;

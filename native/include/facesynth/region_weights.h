@@ -13,6 +13,11 @@
 // point by δ moves the weights by O(δ), so a scrubbed timeline never flickers. It prefers spreading weight
 // over near-equivalent prototypes to picking one of them arbitrarily.
 //
+// With an anchor prototype a (options.anchor, e.g. the neutral) the ridge is λ ‖w − e_a‖² instead: the same
+// uniqueness and continuity, but ties go to the anchor, so the anchor's own points give exactly w = e_a
+// (zero residual and zero ridge), whereas λ‖w‖² spreads weight onto every prototype that does not move the
+// region's points (a mesh's expressions that act elsewhere: UV maps set the neutral as the anchor).
+//
 // Solver: an exact primal active-set method (the equality-constrained KKT system on the support, with
 // blocking steps and the most violated multiplier added), which terminates in finitely many steps at KKT
 // tolerance 1e-10 — the paper's SQP reduces to this on a quadratic objective.
@@ -35,6 +40,7 @@ double simplex_qp_kkt_violation(const Eigen::MatrixXd& Q, const Eigen::VectorXd&
 
 struct RegionWeightOptions {
   double ridge = 1e-3;  // ε above
+  int anchor = -1;      // the prototype the ridge pulls towards (a above), or -1: λ‖w‖²
 };
 
 // Weights of every region: for region r, w^r (m) solves eq. (10) on region_points[r].

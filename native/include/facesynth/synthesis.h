@@ -5,7 +5,8 @@
 //      with floor `weight_floor` (0.02): the regulariser that makes eq. 10 unique leaves many weights of a
 //      percent or less, each costing a full pass over a prototype's layers when blending; the soft
 //      threshold (unlike a hard one) keeps the weights continuous in the points (the floor is capped at
-//      half the region's largest weight, so that one always survives).
+//      half the region's largest weight, so that one always survives). UV maps anchor the ridge at the
+//      neutral (RegionWeightOptions::anchor), so ties go to the neutral.
 //   3. Lowest band (the lowpass layer, model.h): blended per pixel with W_i(x) = Σ_R f_R(x) w_i^R, where f_R
 //      are the region maps feathered by a Gaussian of `feather_cells` cells and normalised to sum to one,
 //      so region borders never show (eq. 9). Regions are unions of grid cells, so f_R is computed per cell
