@@ -66,6 +66,12 @@ bare, s, t = grid_mesh("NoUV", with_uv=False)
 with_keys(bare, s, t, list(EXPRESSIONS))
 select_only(bare)
 fails("has no UV map")
+for layout in ("FRONT", "UNWRAP"):  # a layout made first: the rig works (a small map: this is about the UVs)
+    check(bpy.ops.facesynth.setup_mesh(resolution=128, uv_layout=layout) == {"FINISHED"}, f"uv_layout {layout}")
+    check(bare.data.uv_layers.active.name == {"FRONT": "FaceSynth Front", "UNWRAP": "FaceSynth Unwrap"}[layout],
+          f"uv_layout {layout}: not the active UV map")
+    check(bpy.context.scene.facesynth.mesh == bare and bpy.ops.facesynth.apply_pose(prototype="left_strong") ==
+          {"FINISHED"}, f"uv_layout {layout}: no working rig")
 folded, s, t = grid_mesh("Folded", overlap=True)
 with_keys(folded, s, t, list(EXPRESSIONS))
 select_only(folded)
@@ -84,13 +90,14 @@ with_keys(grouped, s, t, list(EXPRESSIONS))
 grouped.vertex_groups.new(name="FaceSynth points").add([0, 1], 1.0, "REPLACE")
 select_only(grouped)
 fails("has 2 vertices; feature points need at least 4")
-check(bpy.context.scene.facesynth.point_count == 0, "a failed set-up left a rig")
+check(bpy.context.scene.facesynth.mesh == bare, "a failed set-up replaced the rig")
 
 # --- the rig ---------------------------------------------------------------------------------------------------
 face, s, t = grid_mesh("Face")
 base = with_keys(face, s, t, list(EXPRESSIONS))
 select_only(face)
 check(bpy.ops.facesynth.setup_mesh(resolution=256, subdivision_levels=1) == {"FINISHED"}, "setup_mesh failed")
+check(not [m for m in bare.modifiers if m.name.startswith("FaceSynth")], "the replaced rig's modifiers stayed on its mesh")
 scene = bpy.context.scene
 settings = scene.facesynth
 check(settings.rig_kind == "MESH" and settings.mesh == face, "scene.facesynth.mesh is not the rigged mesh")

@@ -76,6 +76,37 @@ def project_front_uv(obj):
     return layer
 
 
+def unwrap_uv(context, obj):
+    """An angle-based unwrap (Blender's UV > Unwrap, no seams needed) of the whole mesh: a face scan is a
+    disc with holes, which this flattens without folds, where a front projection folds wherever the
+    surface turns away (under the nose and chin, the cheeks' sides). Other selected objects are left alone."""
+    mesh = obj.data
+    layer = mesh.uv_layers.get("FaceSynth Unwrap") or mesh.uv_layers.new(name="FaceSynth Unwrap")
+    mesh.uv_layers.active = layer
+    selected = [o for o in context.view_layer.objects if o.select_get()]
+    active = context.view_layer.objects.active
+    try:
+        for other in selected:
+            other.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        bpy.ops.object.mode_set(mode="EDIT")
+        bpy.ops.mesh.select_all(action="SELECT")
+        bpy.ops.uv.unwrap(method="ANGLE_BASED", margin=0.01)
+        bpy.ops.object.mode_set(mode="OBJECT")
+    finally:
+        obj.select_set(False)
+        for other in selected:
+            other.select_set(True)
+        context.view_layer.objects.active = active
+    return layer
+
+
+UV_LAYOUTS = [("MESH", "Mesh's UVs", "The mesh's active UV map"),
+              ("FRONT", "Front projection", "Seen from -Y (X right, Z up), fitted to the UV square: flat surfaces"),
+              ("UNWRAP", "Unwrap", "Angle-based unwrap of the whole mesh: scans without UVs")]
+
+
 def _triangles(mesh):
     """(corner loops (T, 3), their vertices (T, 3), polygon of each triangle (T,))."""
     mesh.calc_loop_triangles()
@@ -114,14 +145,17 @@ def feature_vertices(obj, offsets, neutral):
     return sorted(chosen)
 
 
-def prototype_set(context, obj, resolution, folder, project_uv=False):
-    """Writes the mesh's expressions as a UV prototype set into `folder`; returns the feature vertices."""
+def prototype_set(context, obj, resolution, folder, uv_layout="MESH"):
+    """Writes the mesh's expressions as a UV prototype set into `folder` (UVs: UV_LAYOUTS); returns the
+    feature vertices."""
     mesh = obj.data
-    if project_uv:
+    if uv_layout == "FRONT":
         project_front_uv(obj)
+    elif uv_layout == "UNWRAP":
+        unwrap_uv(context, obj)
     if mesh.uv_layers.active is None:
-        raise RuntimeError(f"'{obj.name}' has no UV map: unwrap it, or set up with project_uv=True for a "
-                           "front projection")
+        raise RuntimeError(f"'{obj.name}' has no UV map: unwrap it, or set up with uv_layout='UNWRAP' (or "
+                           "'FRONT' for a front projection)")
     found = expressions(context, obj)
     names = [name for name, _ in found]
     neutral = found[0][1]
@@ -139,7 +173,9 @@ def prototype_set(context, obj, resolution, folder, project_uv=False):
             faces = sorted({int(polygons[t]) for pair in overlaps[:20] for t in pair})
             raise RuntimeError(f"'{obj.name}': the UV map '{mesh.uv_layers.active.name}' overlaps itself (faces "
                                f"{', '.join(map(str, faces[:12]))}{' ...' if len(faces) > 12 else ''}); one texel "
-                               "cannot hold two offsets: unwrap without overlaps")
+                               "cannot hold two offsets: " + ("the front projection folds where the surface turns "
+                               "away; set up with uv_layout='UNWRAP'" if uv_layout == "FRONT" else
+                               "unwrap without overlaps, or set up with uv_layout='UNWRAP'"))
         maps.append(np.ascontiguousarray(offset_map))
     chosen = feature_vertices(obj, offsets, neutral)
     first_loop = {}
@@ -160,11 +196,11 @@ class PrototypeSet:
     Blender's data), keyed like photo sets (cache.py) so an unchanged mesh is not analysed again; `remove()`
     deletes the folder once the model is made."""
 
-    def __init__(self, context, obj, resolution, project_uv=False):
+    def __init__(self, context, obj, resolution, uv_layout="MESH"):
         self.temporary = pathlib.Path(tempfile.mkdtemp(prefix="facesynth-uv-"))
         try:
             self.folder = self.temporary / (bpy.path.clean_name(obj.name) or "mesh")
-            self.chosen = prototype_set(context, obj, resolution, self.folder, project_uv)
+            self.chosen = prototype_set(context, obj, resolution, self.folder, uv_layout)
             self.model_path, self.stored_path = cache.model_path(
                 self.folder, dict(kind="uv_map", resolution=resolution), native.core.__version__)
         except BaseException:
@@ -181,6 +217,12 @@ def subdivision_levels(vertex_count, resolution):
     vertices a second here) for detail the map cannot hold."""
     target = (resolution / 4) ** 2
     return min(range(4), key=lambda levels: abs(np.log(vertex_count * 4 ** levels / target)))
+
+
+def remove_modifiers(obj):
+    for name in (MODIFIER_DISPLACE, MODIFIER_SUBDIVISION):
+        if obj.modifiers.get(name) is not None:
+            obj.modifiers.remove(obj.modifiers[name])
 
 
 def build(context, obj, model, stored_model_path, chosen, levels=-1):
@@ -204,9 +246,7 @@ def build(context, obj, model, stored_model_path, chosen, levels=-1):
     texture.filter_type = "BOX"
     texture.filter_size = 0.1
     texture.use_clamp = False  # the map holds signed offsets: a clamped texture drops the inward half
-    for name in (MODIFIER_DISPLACE, MODIFIER_SUBDIVISION):
-        if obj.modifiers.get(name) is not None:
-            obj.modifiers.remove(obj.modifiers[name])
+    remove_modifiers(obj)
     if levels < 0:
         levels = subdivision_levels(len(obj.data.vertices), width)
     if levels:

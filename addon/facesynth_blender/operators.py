@@ -4,7 +4,7 @@ import pathlib
 import threading
 
 import bpy
-from bpy.props import BoolProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from . import bake, cache, mesh_rig, native, rig, runtime
 
@@ -436,8 +436,8 @@ class FACESYNTH_OT_setup_mesh(_AnalysingOperator, bpy.types.Operator):
 
     resolution: IntProperty(name="Map size", default=1024, min=64, max=8192,
                             description="Width and height of the displacement map, in texels")
-    project_uv: BoolProperty(name="Project UVs", default=False,
-                             description="Give the mesh a front-projection UV map first (scans without UVs)")
+    uv_layout: EnumProperty(name="UVs", items=mesh_rig.UV_LAYOUTS, default="MESH",
+                            description="The UV layout the maps live in: the mesh's own, or one made first")
     subdivision_levels: IntProperty(name="Subdivisions", default=-1, min=-1, max=4,
                                     description="Simple subdivisions before the Displace modifier (-1: automatic, "
                                                 "about one vertex per 4 by 4 texels of the map)")
@@ -457,7 +457,7 @@ class FACESYNTH_OT_setup_mesh(_AnalysingOperator, bpy.types.Operator):
 
     def _prepare(self, context):
         self._mesh = context.active_object
-        self._set = mesh_rig.PrototypeSet(context, self._mesh, self.resolution, self.project_uv)
+        self._set = mesh_rig.PrototypeSet(context, self._mesh, self.resolution, self.uv_layout)
         return self._mesh.name
 
     def _analyse(self, progress):

@@ -210,8 +210,12 @@ def set_regions_overlay(settings, visible):
 
 
 def remove(scene):
-    """Deletes the scene's rig (before a new Set up replaces it)."""
+    """Deletes the scene's rig (before a new Set up replaces it); a mesh rig's mesh stays, without the
+    rig's modifiers."""
+    from . import mesh_rig  # (mesh_rig builds on this module)
     settings = scene.facesynth
+    if settings.rig_kind == "MESH" and settings.mesh is not None:
+        mesh_rig.remove_modifiers(settings.mesh)
     for obj in [settings.camera, settings.plane] + list(settings.points.objects if settings.points else []):
         if obj is not None:
             bpy.data.objects.remove(obj)
