@@ -1,10 +1,13 @@
-"""Shared by the scripts that run inside background Blender (demo_blender.py, compare_warp_modes.py,
-addon_latency.py, mesh_latency.py): the add-on installed from its zip into the running profile and enabled."""
+"""Shared by the scripts that run inside background Blender (demo_blender.py, demo_mesh_blender.py,
+compare_warp_modes.py, addon_latency.py, mesh_latency.py, evaluate_meshes.py): the add-on installed from its zip
+into the running profile and enabled, and meshes of one topology imported from a folder."""
 import pathlib
 import sys
 
 import addon_utils
 import bpy
+import numpy as np
+from mathutils import Matrix
 
 
 def install_addon(zip_path):
@@ -30,3 +33,60 @@ def start():
     addon = install_addon(zip_path)
     empty_scene()
     return addon, out
+
+
+def axes_matrix(text):
+    """'-y,z,-x' -> the rotation taking a file's axes to Blender's X (right), Y (away from the viewer), Z (up)."""
+    rows = []
+    for item in text.split(","):
+        name = item.strip().lstrip("+-")
+        if name not in ("x", "y", "z"):
+            raise SystemExit(f"--axes {text}: each of the three items is x, y or z with an optional sign")
+        row = [0.0, 0.0, 0.0, 0.0]
+        row["xyz".index(name)] = -1.0 if item.strip().startswith("-") else 1.0
+        rows.append(row)
+    if len(rows) != 3:
+        raise SystemExit(f"--axes {text}: three items, for Blender's X, Y and Z")
+    matrix = Matrix(rows + [[0.0, 0.0, 0.0, 1.0]])
+    if abs(matrix.to_3x3().determinant() - 1) > 1e-9:
+        raise SystemExit(f"--axes {text}: not a rotation (a mirror or a repeated axis)")
+    return matrix
+
+
+def import_meshes(folder, minimum):
+    """Every PLY and OBJ file in `folder` as an object named by its stem: {stem: object}."""
+    paths = sorted(p for p in pathlib.Path(folder).iterdir() if p.suffix.lower() in (".ply", ".obj"))
+    if len(paths) < minimum:
+        raise SystemExit(f"{folder}: needs at least {minimum} meshes (.ply, .obj), found {len(paths)}")
+    objects = {}
+    for path in paths:
+        before = set(bpy.data.objects)
+        if path.suffix.lower() == ".ply":
+            bpy.ops.import_mesh.ply(filepath=str(path))
+        else:
+            bpy.ops.wm.obj_import(filepath=str(path), forward_axis="Y", up_axis="Z")
+        (obj,) = set(bpy.data.objects) - before
+        obj.name = path.stem
+        objects[path.stem] = obj
+    return objects
+
+
+def orient_meshes(objects, neutral_name, axes, folder):
+    """Checks one topology, turns every mesh by `axes` (axes_matrix) and centres all on the neutral's mean,
+    smooth-shaded; only the neutral renders. Returns the neutral object."""
+    if neutral_name not in objects:
+        raise SystemExit(f"{folder}: no neutral mesh '{neutral_name}' (have: {', '.join(objects)})")
+    neutral = objects[neutral_name]
+    counts = {name: len(o.data.vertices) for name, o in objects.items()}
+    if len(set(counts.values())) != 1:
+        raise SystemExit(f"{folder}: the meshes' vertex counts differ ({counts}): they need one topology")
+    for obj in objects.values():
+        obj.data.transform(axes_matrix(axes))
+    co = np.empty(len(neutral.data.vertices) * 3)
+    neutral.data.vertices.foreach_get("co", co)
+    centre = co.reshape(-1, 3).mean(axis=0)
+    for obj in objects.values():
+        obj.data.transform(Matrix.Translation(tuple(-centre)))
+        obj.data.polygons.foreach_set("use_smooth", [True] * len(obj.data.polygons))
+        obj.hide_render = obj is not neutral
+    return neutral

@@ -12,10 +12,9 @@ import sys
 
 import bpy
 import numpy as np
-from mathutils import Matrix
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blender_script_support import empty_scene, install_addon  # noqa: E402
+from blender_script_support import empty_scene, import_meshes, install_addon, orient_meshes  # noqa: E402
 
 parser = argparse.ArgumentParser(prog="evaluate-meshes")
 parser.add_argument("zip")
@@ -30,37 +29,6 @@ addon = install_addon(pathlib.Path(arguments.zip))
 core = addon.native.core
 out = arguments.out
 out.mkdir(parents=True, exist_ok=True)
-
-
-def axes_matrix(text):
-    rows = []
-    for item in text.split(","):
-        sign = -1.0 if item.strip().startswith("-") else 1.0
-        row = [0.0, 0.0, 0.0, 0.0]
-        row["xyz".index(item.strip().lstrip("+-"))] = sign
-        rows.append(row)
-    rows.append([0.0, 0.0, 0.0, 1.0])
-    matrix = Matrix(rows)
-    if abs(matrix.to_3x3().determinant() - 1) > 1e-9:
-        raise SystemExit(f"--axes {text}: not a rotation (a mirror or a repeated axis)")
-    return matrix
-
-
-def import_meshes(folder):
-    scans = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".ply", ".obj"))
-    if len(scans) < 4:
-        raise SystemExit(f"{folder}: leave-one-out needs the neutral and at least 3 expressions, found {len(scans)}")
-    objects = {}
-    for path in scans:
-        before = set(bpy.data.objects)
-        if path.suffix.lower() == ".ply":
-            bpy.ops.import_mesh.ply(filepath=str(path))
-        else:
-            bpy.ops.wm.obj_import(filepath=str(path), forward_axis="Y", up_axis="Z")
-        (obj,) = set(bpy.data.objects) - before
-        obj.name = path.stem
-        objects[path.stem] = obj
-    return objects
 
 
 def coordinates(mesh):
@@ -81,21 +49,8 @@ def smoothed(values, edges, count, iterations=10):
 
 
 empty_scene()
-objects = import_meshes(arguments.folder)
-if arguments.neutral not in objects:
-    raise SystemExit(f"{arguments.folder}: no neutral scan '{arguments.neutral}' (have: {', '.join(objects)})")
-neutral = objects[arguments.neutral]
-counts = {name: len(o.data.vertices) for name, o in objects.items()}
-if len(set(counts.values())) != 1:
-    raise SystemExit(f"{arguments.folder}: the scans' vertex counts differ ({counts}): they need one topology")
-transform = axes_matrix(arguments.axes)
-for obj in objects.values():
-    obj.data.transform(transform)
-centre = coordinates(neutral.data).mean(axis=0)
-for obj in objects.values():
-    obj.data.transform(Matrix.Translation(tuple(-centre)))
-    obj.data.polygons.foreach_set("use_smooth", [True] * len(obj.data.polygons))
-    obj.hide_render = obj is not neutral
+objects = import_meshes(arguments.folder, minimum=4)
+neutral = orient_meshes(objects, arguments.neutral, arguments.axes, arguments.folder)
 rest = coordinates(neutral.data)
 edges = np.array([e.vertices[:] for e in neutral.data.edges])
 extent = float(np.ptp(rest, axis=0).max())
