@@ -85,3 +85,54 @@ def read_png(path):
     """8-bit PNG pixels (H, W, C) in [0, 1], read by the native module (no Blender colour management)."""
     import facesynth
     return facesynth.read_image(path)
+
+
+# --- for ui_test_*.py: Blender's real UI under Xvfb, driven from a timer -------------------------------------
+
+def ui_view3d():
+    """(window, the largest 3D viewport area, its WINDOW region)."""
+    import bpy
+    window = bpy.context.window_manager.windows[0]
+    area = max((a for a in window.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
+    return window, area, next(r for r in area.regions if r.type == "WINDOW")
+
+
+def ui_screenshot(folder, name):
+    """A screenshot of the window saved as folder/name.png; returns the 3D viewport's part of it (H, W, C)."""
+    import bpy
+    window, area, region = ui_view3d()
+    path = pathlib.Path(folder) / f"{name}.png"
+    with bpy.context.temp_override(window=window, area=area, region=region):
+        bpy.ops.screen.screenshot(filepath=str(path))
+    shot = read_png(path)
+    height = shot.shape[0]  # Blender's y runs bottom to top
+    return shot[height - area.y - area.height:height - area.y, area.x:area.x + area.width]
+
+
+def ui_show_facesynth_tab(window, area):
+    """Turns the sidebar to the FaceSynth tab as a user would, Ctrl+Wheel over it (Blender 3.4 has no API for
+    the sidebar's tab; 4.x: Region.active_panel_category)."""
+    sidebar = next(r for r in area.regions if r.type == "UI")
+    for _ in range(3):  # Item -> Tool -> View -> FaceSynth
+        window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=sidebar.x + sidebar.width // 2,
+                              y=sidebar.y + sidebar.height // 2, ctrl=True)
+
+
+def ui_run(run_step, first_interval=2.0):
+    """Runs `run_step` from a timer until it returns None; a failure prints its traceback and exits 1 (a
+    failure raised inside a timer does not reach --python-exit-code), the end exits 0."""
+    import bpy
+    import traceback
+
+    def step():
+        try:
+            interval = run_step()
+        except Exception:
+            traceback.print_exc()
+            print("UI TEST FAILED")
+            os._exit(1)
+        if interval is None:
+            os._exit(0)
+        return interval
+
+    bpy.app.timers.register(step, first_interval=first_interval)

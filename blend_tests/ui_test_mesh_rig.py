@@ -7,14 +7,14 @@ import os
 import pathlib
 import sys
 import tempfile
-import traceback
 
 import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 sys.path.insert(0, str(pathlib.Path(__file__).parent.parent / "scripts"))
-from blend_support import check, empty_scene, install_addon, read_png  # noqa: E402
+from blend_support import (check, empty_scene, install_addon, ui_run, ui_screenshot,  # noqa: E402
+                           ui_show_facesynth_tab, ui_view3d)
 from procedural_mesh import face_scene  # noqa: E402
 
 shots = pathlib.Path(os.environ.get("FACESYNTH_SCREENSHOTS") or os.environ["FACESYNTH_TEST_DIR"])
@@ -25,43 +25,13 @@ face, _, _, _ = face_scene()
 state = {"step": "setup", "waited": 0.0}
 
 
-def view3d():
-    window = bpy.context.window_manager.windows[0]
-    area = max((a for a in window.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
-    return window, area, next(r for r in area.regions if r.type == "WINDOW")
-
-
-def screenshot(name):
-    window, area, region = view3d()
-    path = shots / f"{name}.png"
-    with bpy.context.temp_override(window=window, area=area, region=region):
-        bpy.ops.screen.screenshot(filepath=str(path))
-    shot = read_png(path)
-    height = shot.shape[0]
-    return shot[height - area.y - area.height:height - area.y, area.x:area.x + area.width]
-
-
 def leftover_sets():
     return sorted(pathlib.Path(tempfile.gettempdir()).glob("facesynth-uv-*"))
 
 
-def finish(code):
-    if code:
-        print("UI TEST FAILED")
-    os._exit(code)  # --python-exit-code does not see a failure raised inside a timer
-
-
-def step():
-    try:
-        return run_step()
-    except Exception:
-        traceback.print_exc()
-        finish(1)
-
-
 def run_step():
     settings = bpy.context.scene.facesynth
-    window, area, region = view3d()
+    window, area, region = ui_view3d()
     if state["step"] == "setup":
         with bpy.context.temp_override(window=window, area=area, region=region):
             result = bpy.ops.facesynth.setup_mesh("INVOKE_DEFAULT", resolution=512)
@@ -82,14 +52,11 @@ def run_step():
         state["step"] = "tab"
         return 1.0
     if state["step"] == "tab":
-        sidebar = next(r for r in area.regions if r.type == "UI")
-        for _ in range(3):  # Item -> Tool -> View -> FaceSynth (3.4 has no API for the sidebar's tab)
-            window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=sidebar.x + sidebar.width // 2,
-                                  y=sidebar.y + sidebar.height // 2, ctrl=True)
+        ui_show_facesynth_tab(window, area)
         state["step"] = "look"
         return 1.5
     if state["step"] == "look":
-        state["first"] = screenshot("mesh_viewport")
+        state["first"] = ui_screenshot(shots, "mesh_viewport")
         check(state["first"].std() > 0.02, "the viewport screenshot is blank")
         with bpy.context.temp_override(window=window, area=area, region=region):
             check(bpy.ops.facesynth.apply_pose(prototype="right_strong") == {"FINISHED"}, "pose from the panel")
@@ -100,7 +67,7 @@ def run_step():
             state["waited"] += 0.2
             check(state["waited"] < 60, "the moved frame was not applied within a minute")
             return 0.2
-        second = screenshot("mesh_viewport_pose")
+        second = ui_screenshot(shots, "mesh_viewport_pose")
         changed = (np.abs(second - state["first"]).mean(axis=2) > 0.02).mean()
         print(f"the right_strong pose changed {100 * changed:.2f} % of the viewport's pixels")
         check(changed > 0.002, "the viewport did not change with the pose")
@@ -125,8 +92,8 @@ def run_step():
               "a cancelled Set Up from Mesh changed the rig")
         check(not leftover_sets(), f"a cancelled set-up left its prototype set: {leftover_sets()}")
         print(f"Esc cancelled the mesh analysis after {state['waited']:.1f} s")
-        finish(0)
-    return None
+        return None  # done
+    raise AssertionError(f"unknown step {state['step']}")
 
 
-bpy.app.timers.register(step, first_interval=2.0)
+ui_run(run_step)

@@ -6,13 +6,13 @@ test's folder)."""
 import os
 import pathlib
 import sys
-import traceback
 
 import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blend_support import check, empty_scene, install_addon, read_png  # noqa: E402
+from blend_support import (check, empty_scene, install_addon, ui_run, ui_screenshot,  # noqa: E402
+                           ui_show_facesynth_tab, ui_view3d)
 
 shots = pathlib.Path(os.environ.get("FACESYNTH_SCREENSHOTS") or os.environ["FACESYNTH_TEST_DIR"])
 shots.mkdir(parents=True, exist_ok=True)
@@ -32,43 +32,9 @@ def counted_draw(self, context):
 bpy.types.VIEW3D_PT_facesynth.draw = counted_draw
 
 
-def view3d():
-    window = bpy.context.window_manager.windows[0]
-    area = max((a for a in window.screen.areas if a.type == "VIEW_3D"), key=lambda a: a.width * a.height)
-    return window, area, next(r for r in area.regions if r.type == "WINDOW")
-
-
-def screenshot(name):
-    window, area, region = view3d()
-    path = shots / f"{name}.png"
-    with bpy.context.temp_override(window=window, area=area, region=region):
-        bpy.ops.screen.screenshot(filepath=str(path))
-    return read_png(path)
-
-
-def crop(shot, area):
-    """The 3D viewport area of a full-window screenshot (Blender's y runs bottom to top)."""
-    height = shot.shape[0]
-    return shot[height - area.y - area.height:height - area.y, area.x:area.x + area.width]
-
-
-def finish(code):
-    if code:
-        print("UI TEST FAILED")
-    os._exit(code)  # --python-exit-code does not see a failure raised inside a timer
-
-
-def step():
-    try:
-        return run_step()
-    except Exception:
-        traceback.print_exc()
-        finish(1)
-
-
 def run_step():
     settings = bpy.context.scene.facesynth
-    window, area, region = view3d()
+    window, area, region = ui_view3d()
     if state["step"] == "setup":
         with bpy.context.temp_override(window=window, area=area, region=region):
             result = bpy.ops.facesynth.setup("INVOKE_DEFAULT", use_sample=True)
@@ -86,13 +52,8 @@ def run_step():
         state["step"] = "tab"
         return 1.5
     if state["step"] == "tab":
-        # Blender 3.4 has no API for the sidebar's tab (4.x: Region.active_panel_category, which Set up uses):
-        # the test turns to the FaceSynth tab as a user would, with Ctrl+Wheel over the sidebar.
-        sidebar = next(r for r in area.regions if r.type == "UI")
         state["drawn"] = 0
-        for _ in range(3):  # Item -> Tool -> View -> FaceSynth
-            window.event_simulate(type="WHEELDOWNMOUSE", value="PRESS", x=sidebar.x + sidebar.width // 2,
-                                  y=sidebar.y + sidebar.height // 2, ctrl=True)
+        ui_show_facesynth_tab(window, area)
         state["step"] = "look"
         return 1.5
     if state["step"] == "look":
@@ -100,8 +61,7 @@ def run_step():
         space = area.spaces.active
         check(space.shading.type == "SOLID" and space.shading.color_type == "TEXTURE", "texture not shown")
         check(space.show_region_ui and not space.overlay.show_relationship_lines, "sidebar closed / parent lines")
-        first = screenshot("viewport")
-        state["first"] = crop(first, area)
+        state["first"] = ui_screenshot(shots, "viewport")
         check(state["first"].std() > 0.05, "the viewport screenshot is blank")
         empties = addon.rig.point_empties(settings)
         step_size = settings.plane.dimensions.y / settings.height
@@ -118,7 +78,7 @@ def run_step():
             return 0.2
         if state.pop("was_busy", False):
             return 1.0  # a redraw after the timer applied the frame
-        second = crop(screenshot("viewport_moved"), area)
+        second = ui_screenshot(shots, "viewport_moved")
         change = np.abs(second - state["first"]).mean(axis=2)
         changed = (change > 0.02).mean()
         print(f"moving two empties changed {100 * changed:.2f} % of the viewport's pixels")
@@ -147,7 +107,7 @@ def run_step():
         pixels = np.empty(expected.size, np.float32)
         settings.image.pixels.foreach_get(pixels)
         check(np.abs(pixels - expected).max() < 1e-6, "the worker's frame was not applied to the image")
-        shot = crop(screenshot("viewport_async"), area)
+        shot = ui_screenshot(shots, "viewport_async")
         changed = (np.abs(shot - state["before_async"]).mean(axis=2) > 0.02).mean()
         print(f"a frame made by the worker changed {100 * changed:.2f} % of the viewport's pixels")
         check(changed > 0.002, "the viewport did not show the worker's frame")
@@ -157,7 +117,7 @@ def run_step():
         state["step"] = "posed"
         return 1.5
     if state["step"] == "posed":
-        screenshot("viewport_pose")  # the README's first picture
+        ui_screenshot(shots, "viewport_pose")  # the README's first picture
         # Esc cancels a running Set up (another grid: the cache does not have it) and leaves the rig alone.
         state["model_path"] = settings.model_path
         with bpy.context.temp_override(window=window, area=area, region=region):
@@ -201,8 +161,8 @@ def run_step():
         for f in files:
             check(addon.native.core.read_image(f).shape == (settings.height, settings.width, 3), f"{f} incomplete")
         print(f"Esc cancelled the bake after {len(files)} complete frames")
-        finish(0)
-    return None
+        return None  # done
+    raise AssertionError(f"unknown step {state['step']}")
 
 
-bpy.app.timers.register(step, first_interval=2.0)
+ui_run(run_step)

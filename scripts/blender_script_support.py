@@ -35,6 +35,21 @@ def start():
     return addon, out
 
 
+def animate_poses(scene, poses, out, step=12):
+    """Keyframes the rig's empties through `poses` (one every `step` frames at 24 fps), sets Cycles up for
+    frames in out/frames (8 samples, no denoiser: Debian's Blender has no OpenImageDenoise) and saves the file."""
+    for i, pose in enumerate(poses):
+        scene.frame_set(1 + step * i)
+        bpy.ops.facesynth.apply_pose(prototype=pose, keyframe=True)
+    scene.frame_start, scene.frame_end = 1, 1 + step * (len(poses) - 1)
+    scene.render.fps = 24
+    scene.render.engine = "CYCLES"
+    scene.cycles.samples, scene.cycles.use_denoising = 8, False
+    scene.render.image_settings.file_format = "PNG"
+    scene.render.filepath = str(out / "frames" / "frame_####")
+    bpy.ops.wm.save_mainfile()
+
+
 def axes_matrix(text):
     """'-y,z,-x' -> the rotation taking a file's axes to Blender's X (right), Y (away from the viewer), Z (up)."""
     rows = []

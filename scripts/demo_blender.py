@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blender_script_support import start  # noqa: E402
+from blender_script_support import animate_poses, start  # noqa: E402
 
 addon, out = start()
 core = addon.native.core
@@ -21,16 +21,7 @@ settings = scene.facesynth
 poses = ["franck_01829", "franck_02045", "franck_03979", "franck_02683", "franck_04000", "franck_04117",
          "franck_01829"]
 step = 12
-for i, pose in enumerate(poses):
-    scene.frame_set(1 + step * i)
-    bpy.ops.facesynth.apply_pose(prototype=pose, keyframe=True)
-scene.frame_start, scene.frame_end = 1, 1 + step * (len(poses) - 1)
-scene.render.fps = 24
-scene.render.engine = "CYCLES"
-scene.cycles.samples, scene.cycles.use_denoising = 8, False
-scene.render.image_settings.file_format = "PNG"
-scene.render.filepath = str(out / "frames" / "frame_####")
-bpy.ops.wm.save_mainfile()
+animate_poses(scene, poses, out, step)
 print(f"== rendering frames {scene.frame_start}-{scene.frame_end} with Cycles -> {out / 'frames'}", flush=True)
 bpy.ops.render.render(animation=True)
 

@@ -13,7 +13,7 @@ import numpy as np
 from mathutils import Vector
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blender_script_support import import_meshes, orient_meshes, start  # noqa: E402
+from blender_script_support import animate_poses, import_meshes, orient_meshes, start  # noqa: E402
 from procedural_mesh import face_scene  # noqa: E402
 
 addon, out = start()
@@ -56,18 +56,9 @@ scene.collection.objects.link(sun)
 
 poses = [settings.neutral] + [p.name for p in settings.poses if p.name != settings.neutral] + [settings.neutral]
 step = 12
-for i, pose in enumerate(poses):
-    scene.frame_set(1 + step * i)
-    bpy.ops.facesynth.apply_pose(prototype=pose, keyframe=True)
-scene.frame_start, scene.frame_end = 1, 1 + step * (len(poses) - 1)
-scene.render.fps = 24
-scene.render.engine = "CYCLES"
-scene.cycles.samples, scene.cycles.use_denoising = 8, False
 scene.render.resolution_x = scene.render.resolution_y = 360
-scene.view_settings.view_transform = "Standard"
-scene.render.image_settings.file_format = "PNG"
-scene.render.filepath = str(out / "frames" / "frame_####")
-bpy.ops.wm.save_mainfile()
+scene.view_settings.view_transform = "Standard"  # grey shading, not a photo: no Filmic
+animate_poses(scene, poses, out, step)
 print(f"== rendering the poses {', '.join(poses)}: frames {scene.frame_start}-{scene.frame_end} -> {out / 'frames'}",
       flush=True)
 bpy.ops.render.render(animation=True)
