@@ -2,6 +2,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(dlib REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 2 REQUIRED CONFIG)
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
@@ -45,7 +46,7 @@ target_link_libraries(facesynth_core
 
 # --- the command-line tool -------------------------------------------------------------------------------------
 add_executable(facesynth cli/main.cpp)
-target_link_libraries(facesynth PRIVATE facesynth_core nlohmann_json::nlohmann_json)
+target_link_libraries(facesynth PRIVATE facesynth_core nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(facesynth PRIVATE -Wall -Wextra)
 
 if(FACESYNTH_BUILD_PYTHON)

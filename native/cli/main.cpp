@@ -17,8 +17,13 @@
 #include <facesynth/uv_analysis.h>
 #include <facesynth/uv_prototype_set.h>
 
+#include <CLI/CLI.hpp>
+
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <limits>
+#include <sstream>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -35,124 +40,101 @@ using namespace facesynth;
 
 namespace {
 
-constexpr const char* kUsage = R"(usage: facesynth <command> [options]
-
-commands:
-  landmarks IMAGE... [-o DIR | --in-place] [--shape-predictor FILE]
-      dlib 68-point detection; writes <stem>.pts into DIR, beside each image with --in-place,
-      or prints the .pts text to stdout.
-  align PROTOTYPE_DIR -o DIR [--neutral STEM] [--no-equalize]
-      aligns every prototype to the neutral face; writes DIR/aligned/<stem>.png, DIR/motion/<stem>.png
-      (motion field: hue = direction, brightness = magnitude), DIR/face_mask.png, DIR/<stem>.pts and
-      DIR/montage.png (rows: the prototypes, aligned to the neutral, their motion).
-  analyze PROTOTYPE_DIR -o MODEL [--neutral STEM] [--regions auto|N] [--grid G] [--levels L]
-          [--orientations K] [--json]
-      the offline stage: alignment, segmentation, pyramid layers and statistics, saved as MODEL.
-      A UV prototype set (prototypes.json with "kind": "uv_map": maps in a mesh's UV space, see
-      native/include/facesynth/uv_prototype_set.h) is analysed without alignment (uv_analysis.h).
-  synthesize MODEL --points TARGET.pts -o OUT [--method multilayer|blendshape] [DETAIL OPTIONS]
-          [--bits 8|16|32] [--no-post-warp] [--json]
-      the expression at TARGET's points (image coordinates), in the neutral's size (a UV model: TARGET is
-      a JSON array of the feature vertices' [x, y, z] and OUT the map; its detail defaults are
-      --blended-levels 1 --restored-levels 1); OUT's format from its
-      extension: .png (8-bit; 16-bit for 16-bit or float prototypes), .tif (16-bit; float for float
-      prototypes), .exr (float); --bits overrides.
-  evaluate PROTOTYPE_DIR -o REPORT_DIR [--neutral STEM] [DETAIL OPTIONS] [--json]
-      leave-one-out: each non-neutral prototype synthesised from the others by both methods; writes
-      report.json, report.md, report.html (offline: table, charts, montages), <stem>.png montages and figures.png.
-    DETAIL OPTIONS (synthesis.h; defaults shown): [--threshold 0.65] [--candidate-weight 0]
-          [--selection-smoothing 2] [--blended-levels 3] [--restored-levels 2] [--restore-limit 2]
-          [--rim-fraction 0.07 (photos; float maps 0)]
-      --blended-levels 0 --restored-levels 0: the paper's tile choice at every level (default: mid levels
-      blended and energy-restored); --rim-fraction 0: no face rim taken from the neutral.
-  info MODEL [--regions-image OUT.png] [--json]
-      sizes, prototypes, regions and memory of a model; optionally its region map over the neutral.
-  pyramid IMAGE -o DIR [--levels L] [--orientations K]
-      steerable pyramid of IMAGE's luminance; writes every band (contrast-stretched) and the
-      reconstruction error.
-  version
-)";
-
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// Minimal argument reader: positionals, `--flag`, and `--option VALUE` / `-o VALUE`.
-struct Arguments {
-  std::vector<std::string> positional;
-  std::map<std::string, std::string> options;
-  std::vector<std::string> flags;
+// --- the command line (CLI11): options bound to these, checked as they are read -------------------------------
 
-  Arguments(int argc, char** argv, int first, const std::vector<std::string>& valued,
-            const std::vector<std::string>& boolean) {
-    for (int i = first; i < argc; ++i) {
-      const std::string word = argv[i];
-      if (word.size() > 1 && word[0] == '-') {
-        if (std::find(valued.begin(), valued.end(), word) != valued.end()) {
-          if (i + 1 >= argc) throw UsageError(word + " needs a value");
-          options[word] = argv[++i];
-        } else if (std::find(boolean.begin(), boolean.end(), word) != boolean.end()) {
-          flags.push_back(word);
-        } else {
-          throw UsageError("unknown option " + word);
-        }
-      } else {
-        positional.push_back(word);
-      }
-    }
-  }
-  bool has(const std::string& flag) const { return std::find(flags.begin(), flags.end(), flag) != flags.end(); }
-  std::optional<std::string> get(const std::string& option) const {
-    auto found = options.find(option);
-    return found == options.end() ? std::nullopt : std::optional<std::string>(found->second);
-  }
-  int get_int(const std::string& option, int fallback) const {
-    return get_number(option, fallback, "a whole number", [](const std::string& t, size_t* used) { return std::stoi(t, used); });
-  }
-  double get_double(const std::string& option, double fallback) const {
-    return get_number(option, fallback, "a number", [](const std::string& t, size_t* used) { return std::stod(t, used); });
-  }
+std::string number_text(double value) {
+  std::ostringstream text;
+  text << value;
+  return text.str();
+}
 
- private:
-  // Parses the whole value of `option` with `parse` (std::stoi / std::stod); a usage error otherwise.
-  template <typename T, typename Parse>
-  T get_number(const std::string& option, T fallback, const char* kind, Parse parse) const {
-    const auto text = get(option);
-    if (!text) return fallback;
-    try {
-      size_t used = 0;
-      const T value = parse(*text, &used);
-      if (used != text->size()) throw std::invalid_argument("trailing text");
-      return value;
-    } catch (const std::exception&) {
-      throw UsageError(option + " takes " + kind + ", got '" + *text + "'");
-    }
+// A value in [low, high] (high infinite: at least low), stated in the user's terms when it is not.
+CLI::Validator in_range(double low, double high = std::numeric_limits<double>::infinity()) {
+  const std::string limit = std::isinf(high) ? ">= " + number_text(low)
+                                             : "in [" + number_text(low) + ", " + number_text(high) + "]";
+  return CLI::Validator(
+      [=](std::string& text) -> std::string {
+        double value = 0;
+        if (!CLI::detail::lexical_cast(text, value) || !std::isfinite(value)) return "takes a number, got '" + text + "'";
+        if (value < low || value > high) return "must be " + limit + ", got " + text;
+        return "";
+      },
+      limit);
+}
+
+// The detail-synthesis options synthesize and evaluate share (synthesis.h); unset: the model kind's default.
+struct DetailOptions {
+  std::optional<double> threshold, candidate_weight, restore_limit, rim_fraction;
+  std::optional<int> selection_smoothing, blended_levels, restored_levels;
+
+  void add_to(CLI::App& command) {
+    const SynthesisOptions defaults;
+    command.add_option("--threshold", threshold, "Maximum-effect enhancement τ: a region whose dominant prototype "
+                       "weighs more takes its detail (default " + number_text(defaults.threshold) + ")")
+        ->check(in_range(0, 1))->group("Detail options (synthesis.h)");
+    command.add_option("--candidate-weight", candidate_weight, "Weight of the candidates' own region weights in the "
+                       "σ match (default " + number_text(defaults.candidate_weight) + ")")
+        ->check(in_range(0))->group("Detail options (synthesis.h)");
+    command.add_option("--selection-smoothing", selection_smoothing, "Cells around each cell whose σ distances are "
+                       "averaged (default " + std::to_string(defaults.selection_smoothing) + ")")
+        ->check(in_range(0, 16))->group("Detail options (synthesis.h)");
+    command.add_option("--blended-levels", blended_levels, "Coarsest levels blended by the region weights, not picked "
+                       "(default " + std::to_string(defaults.blended_levels) + " for photos, 1 for UV maps; 0 with "
+                       "--restored-levels 0: the paper's tile choice at every level)")
+        ->check(in_range(0, 16))->group("Detail options (synthesis.h)");
+    command.add_option("--restored-levels", restored_levels, "Blended levels whose energy is restored (default " +
+                       std::to_string(defaults.restored_levels) + " for photos, 1 for UV maps)")
+        ->check(in_range(0, 16))->group("Detail options (synthesis.h)");
+    command.add_option("--restore-limit", restore_limit, "Largest energy gain of a restored level (default " +
+                       number_text(defaults.restore_limit) + ")")
+        ->check(in_range(1))->group("Detail options (synthesis.h)");
+    command.add_option("--rim-fraction", rim_fraction, "The face's rim taken from the neutral, of the face's size "
+                       "(default " + number_text(kPhotoRimFraction) + " for photos, 0 for float maps; 0: no rim)")
+        ->check(in_range(0, 0.5))->group("Detail options (synthesis.h)");
+  }
+  void apply(SynthesisOptions& options) const {
+    if (threshold) options.threshold = *threshold;
+    if (candidate_weight) options.candidate_weight = *candidate_weight;
+    if (selection_smoothing) options.selection_smoothing = *selection_smoothing;
+    if (blended_levels) options.blended_levels = *blended_levels;
+    if (restored_levels) options.restored_levels = *restored_levels;
+    if (restore_limit) options.restore_limit = *restore_limit;
   }
 };
 
-fs::path output_folder(const Arguments& args) {
-  const auto out = args.get("-o");
-  if (!out) throw UsageError("-o DIR is required");
-  fs::create_directories(*out);
-  return *out;
+// Every command's options, as read.
+struct CommandLine {
+  std::vector<std::string> inputs;  // the positional arguments
+  std::optional<std::string> out, neutral, shape_predictor, points, regions_image, bits;
+  std::string regions = "auto", method = "multilayer";
+  std::optional<int> grid, levels, orientations;
+  bool in_place = false, no_equalize = false, no_post_warp = false, json = false;
+  DetailOptions detail;
+};
+
+fs::path output_folder(const CommandLine& args) {
+  fs::create_directories(*args.out);
+  return *args.out;
 }
 
-int run_landmarks(const Arguments& args) {
-  if (args.positional.empty()) throw UsageError("landmarks needs at least one IMAGE");
-  const auto out = args.get("-o");
-  if (out && args.has("--in-place")) throw UsageError("-o and --in-place exclude each other");
+int run_landmarks(const CommandLine& args) {
+  const auto& out = args.out;
   if (out) fs::create_directories(*out);
-  const LandmarkDetector detector(args.get("--shape-predictor").value_or(default_shape_predictor_path().string()));
-  for (const fs::path image_path : args.positional) {
+  const LandmarkDetector detector(args.shape_predictor.value_or(default_shape_predictor_path().string()));
+  for (const fs::path image_path : args.inputs) {
     const Points points = detector.detect(read_image(image_path).pixels, image_path.string());
     fs::path target = image_path;
     target.replace_extension(".pts");
     if (out) target = fs::path(*out) / target.filename();
-    if (out || args.has("--in-place")) {
+    if (out || args.in_place) {
       write_pts(target, points);
       std::cerr << image_path.string() << " -> " << target.string() << "\n";
     } else {
-      if (args.positional.size() > 1) std::cout << "# " << image_path.string() << "\n";
+      if (args.inputs.size() > 1) std::cout << "# " << image_path.string() << "\n";
       std::cout << format_pts(points);
     }
   }
@@ -198,15 +180,14 @@ cv::Mat montage(const std::vector<std::vector<cv::Mat>>& rows) {
   return result;
 }
 
-int run_align(const Arguments& args) {
-  if (args.positional.size() != 1) throw UsageError("align needs exactly one PROTOTYPE_DIR");
+int run_align(const CommandLine& args) {
   const fs::path out = output_folder(args);
   PrototypeSetOptions options;
-  options.neutral = args.get("--neutral");
-  const PrototypeSet set = load_prototype_set(args.positional[0], options);
+  options.neutral = args.neutral;
+  const PrototypeSet set = load_prototype_set(args.inputs[0], options);
   const Prototype& neutral = set.neutral();
   AlignmentOptions alignment;
-  alignment.equalize_colours = !args.has("--no-equalize");
+  alignment.equalize_colours = !args.no_equalize;
   fs::create_directories(out / "aligned");
   fs::create_directories(out / "motion");
   const double face_size = neutral.points.col(0).maxCoeff() - neutral.points.col(0).minCoeff();
@@ -240,11 +221,10 @@ cv::Mat stretched(const cv::Mat& band) {
   return shown;
 }
 
-int run_pyramid(const Arguments& args) {
-  if (args.positional.size() != 1) throw UsageError("pyramid needs exactly one IMAGE");
-  const int levels = args.get_int("--levels", 3), orientations = args.get_int("--orientations", 4);
+int run_pyramid(const CommandLine& args) {
+  const int levels = args.levels.value_or(3), orientations = args.orientations.value_or(4);
   const fs::path out = output_folder(args);
-  const cv::Mat gray = luminance(read_image(args.positional[0]).pixels);
+  const cv::Mat gray = luminance(read_image(args.inputs[0]).pixels);
   const SteerablePyramid pyramid(gray, levels, orientations);
   const PyramidLayout& layout = pyramid.layout();
   for (int k = 0; k < layout.orientations; ++k)
@@ -320,58 +300,35 @@ void print_summary(const nlohmann::json& summary, bool json) {
             << summary["memory_ratio"].get<double>() << " x the 8-bit prototype bytes\n";
 }
 
-int run_analyze(const Arguments& args) {
-  if (args.positional.size() != 1) throw UsageError("analyze needs exactly one PROTOTYPE_DIR");
-  const auto out = args.get("-o");
-  if (!out) throw UsageError("-o MODEL is required");
+int run_analyze(const CommandLine& args) {
+  const auto& out = args.out;
   AnalysisOptions options;
-  options.levels = args.get_int("--levels", options.levels);
-  options.orientations = args.get_int("--orientations", options.orientations);
-  options.segmentation.grid = args.get_int("--grid", options.segmentation.grid);
-  const std::string regions = args.get("--regions").value_or("auto");
-  if (regions != "auto") options.segmentation.regions = args.get_int("--regions", 0);
+  options.levels = args.levels.value_or(options.levels);
+  options.orientations = args.orientations.value_or(options.orientations);
+  options.segmentation.grid = args.grid.value_or(options.segmentation.grid);
+  if (args.regions != "auto") options.segmentation.regions = std::stoi(args.regions);  // checked when read
   PrototypeSetOptions set_options;
-  set_options.neutral = args.get("--neutral");
+  set_options.neutral = args.neutral;
   check_destination(*out);  // before minutes of analysis, not after
   // A folder whose prototypes.json says "kind": "uv_map" holds maps in a mesh's UV space (uv_prototype_set.h).
-  const Model model = is_uv_prototype_set(args.positional[0])
-                          ? analyze_uv_maps(load_uv_prototype_set(args.positional[0]), options, progress_printer())
-                          : analyze(load_prototype_set(args.positional[0], set_options), options, progress_printer());
+  const Model model = is_uv_prototype_set(args.inputs[0])
+                          ? analyze_uv_maps(load_uv_prototype_set(args.inputs[0]), options, progress_printer())
+                          : analyze(load_prototype_set(args.inputs[0], set_options), options, progress_printer());
   save_model(model, *out);
-  print_summary(model_summary(model), args.has("--json"));
+  print_summary(model_summary(model), args.json);
   return 0;
 }
 
 // The sample depth for OUT: --bits when given, else the finest the format holds up to the prototypes' own
 // (EXR float; TIFF float for float prototypes, else 16-bit; PNG 16-bit for 16-bit or float prototypes).
-int output_depth(const fs::path& target, int source_depth, const Arguments& args) {
+int output_depth(const fs::path& target, int source_depth, const CommandLine& args) {
   std::string extension = target.extension().string();
   std::transform(extension.begin(), extension.end(), extension.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  if (args.get("--bits")) {
-    const int bits = args.get_int("--bits", 8);
-    if (bits != 8 && bits != 16 && bits != 32) throw UsageError("--bits is 8, 16 or 32");
-    return bits == 8 ? CV_8U : bits == 16 ? CV_16U : CV_32F;
-  }
+  if (args.bits) return *args.bits == "8" ? CV_8U : *args.bits == "16" ? CV_16U : CV_32F;  // checked when read
   if (extension == ".exr") return CV_32F;
   if (extension == ".tif" || extension == ".tiff") return source_depth == CV_32F ? CV_32F : CV_16U;
   if (extension == ".png") return source_depth == CV_8U ? CV_8U : CV_16U;
   return CV_8U;
-}
-
-// The detail-synthesis options synthesize and evaluate share (synthesis.h).
-void read_detail_options(const Arguments& args, SynthesisOptions& options) {
-  options.threshold = args.get_double("--threshold", options.threshold);
-  options.candidate_weight = args.get_double("--candidate-weight", options.candidate_weight);
-  options.selection_smoothing = args.get_int("--selection-smoothing", options.selection_smoothing);
-  options.blended_levels = args.get_int("--blended-levels", options.blended_levels);
-  options.restored_levels = args.get_int("--restored-levels", options.restored_levels);
-  options.restore_limit = args.get_double("--restore-limit", options.restore_limit);
-}
-
-// --rim-fraction: the synthesizer's face rim (synthesis.h, step 3); unset: its default for the model.
-std::optional<double> read_rim_fraction(const Arguments& args) {
-  if (!args.get("--rim-fraction")) return std::nullopt;
-  return args.get_double("--rim-fraction", kPhotoRimFraction);
 }
 
 // A UV model's target: a JSON array of N [x, y, z] (the feature vertices' positions, the mesh's local frame).
@@ -393,32 +350,28 @@ Eigen::MatrixXd read_positions_json(const fs::path& path) {
   return points;
 }
 
-int run_synthesize(const Arguments& args) {
-  if (args.positional.size() != 1) throw UsageError("synthesize needs exactly one MODEL");
-  const auto points_path = args.get("--points");
-  const auto out = args.get("-o");
-  if (!points_path || !out) throw UsageError("--points TARGET.pts and -o OUT are required");
-  const std::string method = args.get("--method").value_or("multilayer");
-  if (method != "multilayer" && method != "blendshape")
-    throw UsageError("--method is multilayer or blendshape, got '" + method + "'");
+int run_synthesize(const CommandLine& args) {
+  const auto& points_path = args.points;
+  const auto& out = args.out;
+  const std::string& method = args.method;
   check_destination(*out);
-  const auto model = std::make_shared<const Model>(load_model(args.positional[0]));
+  const auto model = std::make_shared<const Model>(load_model(args.inputs[0]));
   SynthesisOptions options = recommended_synthesis_options(*model);  // the detail defaults of the model's kind
   if (method == "blendshape") options.method = SynthesisMethod::blendshape;
-  read_detail_options(args, options);
-  options.post_warp = !args.has("--no-post-warp");
+  args.detail.apply(options);
+  options.post_warp = !args.no_post_warp;
   // Photos: an iBUG .pts; UV maps: a JSON array of the feature vertices' [x, y, z].
   const Eigen::MatrixXd points =
       model->kind == ModelKind::uv_map ? read_positions_json(*points_path) : Eigen::MatrixXd(read_pts(*points_path));
   if (points.rows() != model->neutral_points.rows())
     throw InvalidArgument(*points_path + ": has " + std::to_string(points.rows()) + " points, the model has " +
                           std::to_string(model->neutral_points.rows()));
-  const Synthesizer synthesizer(model, kDefaultFeatherCells, read_rim_fraction(args));
+  const Synthesizer synthesizer(model, kDefaultFeatherCells, args.detail.rim_fraction);
   cv::Mat image;
   synthesizer.synthesize(points, options, image);
   const fs::path target(*out);
   write_image(target, image, output_depth(target, model->source_depth, args));
-  if (args.has("--json")) {
+  if (args.json) {
     const Eigen::MatrixXd w = synthesizer.weights(points, options);
     nlohmann::json weights = nlohmann::json::array();
     for (Eigen::Index r = 0; r < w.rows(); ++r) {
@@ -432,65 +385,227 @@ int run_synthesize(const Arguments& args) {
   return 0;
 }
 
-int run_evaluate(const Arguments& args) {
-  if (args.positional.size() != 1) throw UsageError("evaluate needs exactly one PROTOTYPE_DIR");
-  const auto out = args.get("-o");
-  if (!out) throw UsageError("-o REPORT_DIR is required");
+int run_evaluate(const CommandLine& args) {
+  const auto& out = args.out;
   PrototypeSetOptions set_options;
-  set_options.neutral = args.get("--neutral");
-  const PrototypeSet set = load_prototype_set(args.positional[0], set_options);
+  set_options.neutral = args.neutral;
+  const PrototypeSet set = load_prototype_set(args.inputs[0], set_options);
   EvaluationOptions options;
-  read_detail_options(args, options.synthesis);
-  options.rim_fraction = read_rim_fraction(args);
+  args.detail.apply(options.synthesis);
+  options.rim_fraction = args.detail.rim_fraction;
   const auto results = evaluate_leave_one_out(set, options, progress_printer());
   write_evaluation_report(results, *out);
-  if (args.has("--json")) std::cout << read_file(fs::path(*out) / "report.json", 1 << 24);
+  if (args.json) std::cout << read_file(fs::path(*out) / "report.json", 1 << 24);
   else std::cout << read_file(fs::path(*out) / "report.md", 1 << 24);
   return 0;
 }
 
-int run_info(const Arguments& args) {
-  if (args.positional.size() != 1) throw UsageError("info needs exactly one MODEL");
-  const Model model = load_model(args.positional[0]);
-  if (const auto image = args.get("--regions-image")) {
+int run_info(const CommandLine& args) {
+  const Model model = load_model(args.inputs[0]);
+  if (const auto& image = args.regions_image) {
     cv::Mat neutral;
     model.neutral_image.convertTo(neutral, CV_32F);
     write_image(*image, region_map_image(model.segmentation, neutral));
   }
-  print_summary(model_summary(model), args.has("--json"));
+  print_summary(model_summary(model), args.json);
   return 0;
 }
 
-int main(int argc, char** argv) {
-  if (argc < 2 || std::string(argv[1]) == "-h" || std::string(argv[1]) == "--help") {
-    std::cout << kUsage;
-    return argc < 2 ? 2 : 0;
+namespace {
+
+// The closest of `names` to `word` (edit distance), when it is close enough to be what was meant.
+std::optional<std::string> closest(const std::string& word, const std::vector<std::string>& names) {
+  std::optional<std::string> best;
+  size_t best_distance = std::max<size_t>(2, word.size() / 3) + 1;
+  for (const std::string& name : names) {
+    std::vector<size_t> row(name.size() + 1);
+    for (size_t j = 0; j <= name.size(); ++j) row[j] = j;
+    for (size_t i = 1; i <= word.size(); ++i) {
+      size_t diagonal = row[0];
+      row[0] = i;
+      for (size_t j = 1; j <= name.size(); ++j) {
+        const size_t above = row[j];
+        row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (word[i - 1] == name[j - 1] ? 0 : 1)});
+        diagonal = above;
+      }
+    }
+    if (row[name.size()] < best_distance) best_distance = row[name.size()], best = name;
   }
-  const std::string command = argv[1];
+  return best;
+}
+
+std::vector<std::string> option_names(const CLI::App& command) {
+  std::vector<std::string> names;
+  for (const CLI::Option* option : command.get_options()) {
+    for (const std::string& name : option->get_lnames()) names.push_back("--" + name);
+    for (const std::string& name : option->get_snames()) names.push_back("-" + name);
+  }
+  return names;
+}
+
+// A word the command has no place for, in the user's terms: an unknown option and the closest valid one, or
+// a surplus argument.
+std::string unexpected(const CLI::App& command, const std::string& word) {
+  const std::string name = command.get_name();
+  if (word.size() > 1 && word[0] == '-') {
+    const auto near = closest(word.substr(0, word.find('=')), option_names(command));
+    return "unknown option " + word + " for " + name + (near ? " (did you mean " + *near + "?)" : "") +
+           "; see 'facesynth " + name + " --help'";
+  }
+  return "unexpected argument '" + word + "' for " + name + "; see 'facesynth " + name + " --help'";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CommandLine args;
+  CLI::App app("facesynth: detail-preserving facial expression synthesis from a few example photos (the paper's "
+               "multi-layer method), and from maps in a mesh's UV space.",
+               "facesynth");
+  app.require_subcommand(1, 1);
+  app.set_version_flag("--version", std::string("facesynth ") + FACESYNTH_VERSION, "Print the version and exit");
+  app.footer("'facesynth COMMAND --help' shows a command's options. Exit codes: 0 success, 2 usage error, 1 any "
+             "other error (one line on stderr naming the file and the problem).");
+  const auto command = [&](const char* name, const char* summary, const char* details) {
+    CLI::App* sub = app.add_subcommand(name, summary);
+    sub->footer(details);
+    sub->allow_extras();  // reported by `unexpected`, with the closest option
+    return sub;
+  };
+  std::string one;  // the positional of the commands that take one (copied into args.inputs)
+  const auto one_input = [&](CLI::App* sub, const char* name, const char* what) {
+    sub->add_option(name, one, what)->required();  // a surplus one stays in remaining(): reported below
+  };
+  const auto neutral = [&](CLI::App* sub) {
+    sub->add_option("--neutral", args.neutral, "The neutral prototype's stem (default: the first in sorted order)");
+  };
+  const auto json = [&](CLI::App* sub, const char* what) { sub->add_flag("--json", args.json, what); };
+
+  CLI::App* landmarks = command("landmarks", "dlib 68-point feature points of face images",
+                                "Writes <stem>.pts into DIR, beside each image with --in-place, or prints the .pts "
+                                "text to stdout.");
+  landmarks->add_option("IMAGE", args.inputs, "Images with one face each")->required();
+  CLI::Option* landmarks_out = landmarks->add_option("-o", args.out, "Folder for the .pts files");
+  landmarks->add_flag("--in-place", args.in_place, "Write each .pts beside its image")->excludes(landmarks_out);
+  landmarks->add_option("--shape-predictor", args.shape_predictor,
+                        "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
+
+  CLI::App* align = command("align", "align every prototype to the neutral face (feature-based warp)",
+                            "Writes DIR/aligned/<stem>.png, DIR/motion/<stem>.png (motion field: hue = direction, "
+                            "brightness = magnitude), DIR/face_mask.png, DIR/<stem>.pts and DIR/montage.png (rows: "
+                            "the prototypes, aligned to the neutral, their motion).");
+  one_input(align, "PROTOTYPE_DIR", "A folder of photos of one face with their .pts files");
+  align->add_option("-o", args.out, "Output folder")->required();
+  neutral(align);
+  align->add_flag("--no-equalize", args.no_equalize, "Keep each prototype's colours (no equalisation to the neutral)");
+
+  CLI::App* analyze = command("analyze", "the offline stage: prototype set -> model file",
+                              "Alignment, segmentation, pyramid layers and statistics, saved as MODEL. A UV prototype "
+                              "set (prototypes.json with \"kind\": \"uv_map\": maps in a mesh's UV space, "
+                              "native/include/facesynth/uv_prototype_set.h) is analysed without alignment "
+                              "(uv_analysis.h).");
+  one_input(analyze, "PROTOTYPE_DIR", "A prototype set: photos with .pts files, or a UV prototype set");
+  analyze->add_option("-o", args.out, "The model file to write")->required();
+  neutral(analyze);
+  analyze->add_option("--regions", args.regions, "Region count, or auto (normalized cuts' criterion)")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            if (text == "auto") return "";
+            int count = 0;
+            return CLI::detail::lexical_cast(text, count) && count >= 1 ? "" : "is auto or a count >= 1, got '" + text + "'";
+          },
+          "auto|N"));
+  analyze->add_option("--grid", args.grid, "Segmentation grid, cells per side (default 64)")->check(in_range(2, 1024));
+  analyze->add_option("--levels", args.levels, "Steerable pyramid levels (default 3)")->check(in_range(1, 16));
+  analyze->add_option("--orientations", args.orientations, "Orientations per level (default 4)")->check(in_range(1, 16));
+  json(analyze, "Print the model's summary as JSON");
+
+  CLI::App* synthesize = command("synthesize", "the expression at new feature points, from a model",
+                                 "The expression at TARGET's points (image coordinates), in the neutral's size; for a "
+                                 "UV model TARGET is a JSON array of the feature vertices' [x, y, z] and OUT the map. "
+                                 "OUT's format from its extension: .png (8-bit; 16-bit for 16-bit or float "
+                                 "prototypes), .tif (16-bit; float for float prototypes), .exr (float); --bits "
+                                 "overrides.");
+  one_input(synthesize, "MODEL", "A model file (analyze)");
+  synthesize->add_option("--points", args.points, "TARGET.pts (photos) or TARGET.json (UV maps)")->required();
+  synthesize->add_option("-o", args.out, "The image (or map) to write")->required();
+  synthesize->add_option("--method", args.method, "multilayer (the paper's) or blendshape")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"multilayer", "blendshape"}));
+  args.detail.add_to(*synthesize);
+  synthesize->add_option("--bits", args.bits, "Sample depth: 8, 16 or 32 (float)")->check(CLI::IsMember({"8", "16", "32"}));
+  synthesize->add_flag("--no-post-warp", args.no_post_warp, "Keep the neutral's geometry (no warp to the points)");
+  json(synthesize, "Print the output and the region weights as JSON");
+
+  CLI::App* evaluate = command("evaluate", "leave-one-out evaluation of both methods on a prototype set",
+                               "Each non-neutral prototype synthesised from the others by both methods; writes "
+                               "report.json, report.md, report.html (offline: table, charts, montages), <stem>.png "
+                               "montages and figures.png.");
+  one_input(evaluate, "PROTOTYPE_DIR", "A prototype set of at least 3 photos");
+  evaluate->add_option("-o", args.out, "The report folder")->required();
+  neutral(evaluate);
+  args.detail.add_to(*evaluate);
+  json(evaluate, "Print report.json instead of report.md");
+
+  CLI::App* info = command("info", "sizes, prototypes, regions and memory of a model",
+                           "Optionally writes the model's region map over the neutral.");
+  one_input(info, "MODEL", "A model file (analyze)");
+  info->add_option("--regions-image", args.regions_image, "OUT.png: the region map over the neutral");
+  json(info, "Print the summary as JSON");
+
+  CLI::App* pyramid = command("pyramid", "steerable pyramid of an image's luminance",
+                              "Writes every band (contrast-stretched), the lowpass and prints the reconstruction error.");
+  one_input(pyramid, "IMAGE", "An image");
+  pyramid->add_option("-o", args.out, "Output folder")->required();
+  pyramid->add_option("--levels", args.levels, "Levels (default 3)")->check(in_range(1, 16));
+  pyramid->add_option("--orientations", args.orientations, "Orientations per level (default 4)")->check(in_range(1, 16));
+
+  CLI::App* version = command("version", "print the version", "Also: facesynth --version.");
+
+  std::vector<std::string> names;
+  for (const CLI::App* sub : app.get_subcommands({})) names.push_back(sub->get_name());
+  if (argc >= 2 && argv[1][0] != '-' && std::find(names.begin(), names.end(), argv[1]) == names.end()) {
+    const auto near = closest(argv[1], names);
+    std::cerr << "facesynth: unknown command '" << argv[1] << "'" << (near ? " (did you mean " + *near + "?)" : "")
+              << "; see 'facesynth --help'\n";
+    return 2;
+  }
   try {
-    if (command == "landmarks") return run_landmarks(Arguments(argc, argv, 2, {"-o", "--shape-predictor"}, {"--in-place"}));
-    if (command == "align") return run_align(Arguments(argc, argv, 2, {"-o", "--neutral"}, {"--no-equalize"}));
-    if (command == "analyze")
-      return run_analyze(Arguments(argc, argv, 2, {"-o", "--neutral", "--regions", "--grid", "--levels", "--orientations"},
-                                   {"--json"}));
-    if (command == "synthesize")
-      return run_synthesize(Arguments(argc, argv, 2, {"-o", "--points", "--method", "--threshold", "--candidate-weight", "--bits",
-                                                      "--selection-smoothing", "--blended-levels", "--restored-levels", "--restore-limit",
-                                                      "--rim-fraction"},
-                                      {"--no-post-warp", "--json"}));
-    if (command == "evaluate")
-      return run_evaluate(Arguments(argc, argv, 2, {"-o", "--neutral", "--threshold", "--candidate-weight", "--blended-levels",
-                                                    "--selection-smoothing", "--restored-levels", "--restore-limit", "--rim-fraction"},
-                                      {"--json"}));
-    if (command == "info") return run_info(Arguments(argc, argv, 2, {"--regions-image"}, {"--json"}));
-    if (command == "pyramid") return run_pyramid(Arguments(argc, argv, 2, {"-o", "--levels", "--orientations"}, {}));
-    if (command == "version" || command == "--version") {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& request) {
+    return app.exit(request);
+  } catch (const CLI::CallForAllHelp& request) {
+    return app.exit(request);
+  } catch (const CLI::CallForVersion& request) {
+    return app.exit(request);
+  } catch (const CLI::ParseError& error) {
+    std::string message = error.what();
+    if (message == "A subcommand is required") message = "a command is required";
+    std::cerr << "facesynth: " << message << "; see 'facesynth " << (argc >= 2 && argv[1][0] != '-' ? std::string(argv[1]) + " " : "")
+              << "--help'\n";
+    return 2;
+  }
+  try {
+    for (CLI::App* sub : app.get_subcommands()) {
+      const std::vector<std::string> extra = sub->remaining();
+      if (!extra.empty()) throw UsageError(unexpected(*sub, extra.front()));
+    }
+    if (!one.empty()) args.inputs = {one};
+    if (*landmarks) return run_landmarks(args);
+    if (*align) return run_align(args);
+    if (*analyze) return run_analyze(args);
+    if (*synthesize) return run_synthesize(args);
+    if (*evaluate) return run_evaluate(args);
+    if (*info) return run_info(args);
+    if (*pyramid) return run_pyramid(args);
+    if (*version) {
       std::cout << "facesynth " << FACESYNTH_VERSION << "\n";
       return 0;
     }
-    throw UsageError("unknown command '" + command + "'");
+    throw UsageError("a command is required");
   } catch (const UsageError& error) {
-    std::cerr << "facesynth: " << error.what() << "\n" << kUsage;
+    std::cerr << "facesynth: " << error.what() << "\n";
     return 2;
   } catch (const std::exception& error) {
     std::cerr << "facesynth: " << error.what() << "\n";

@@ -24,6 +24,29 @@ def test_usage_errors_exit_2():
     assert run("pyramid", "x.png", "-o", "/tmp/x", "--levels", "three").returncode == 2
 
 
+def test_every_command_has_its_own_help_and_usage_errors_say_what_was_wrong():
+    overview = run("--help")
+    assert overview.returncode == 0
+    for command in ("landmarks", "align", "analyze", "synthesize", "evaluate", "info", "pyramid", "version"):
+        assert f"  {command} " in overview.stdout, command  # one line each
+        for flag in ("--help", "-h"):
+            help_text = run(command, flag)
+            assert help_text.returncode == 0 and f"Usage: facesynth {command}" in help_text.stdout, (command, flag)
+    synthesize = run("synthesize", "--help").stdout
+    assert "{multilayer,blendshape}=multilayer" in synthesize  # allowed values and the default
+    assert "--threshold FLOAT:in [0, 1]" in synthesize and "(default 0.65)" in synthesize
+    unknown = run("synthesize", "m.fsm", "--points", "t.pts", "-o", "x.png", "--thresold", "0.5")
+    assert unknown.returncode == 2 and "unknown option --thresold" in unknown.stderr
+    assert "did you mean --threshold?" in unknown.stderr
+    out_of_range = run("synthesize", "m.fsm", "--points", "t.pts", "-o", "x.png", "--threshold", "1.5")
+    assert out_of_range.returncode == 2 and "--threshold: must be in [0, 1], got 1.5" in out_of_range.stderr
+    missing = run("synthesize", "m.fsm", "-o", "x.png")
+    assert missing.returncode == 2 and "--points is required" in missing.stderr
+    assert "did you mean synthesize?" in run("synthesise", "m.fsm").stderr
+    surplus = run("align", "a", "b", "-o", "x")
+    assert surplus.returncode == 2 and "unexpected argument 'b' for align" in surplus.stderr
+
+
 def test_other_errors_exit_1_with_one_line_naming_the_file(tmp_path):
     result = run("landmarks", tmp_path / "missing.jpg")
     assert result.returncode == 1
@@ -134,10 +157,11 @@ def test_synthesize_both_methods_and_formats(sample_faces, tmp_path):
     assert result.returncode == 0, result.stderr
     rimless, rimmed = facesynth.read_image(tmp_path / "rimless.exr"), facesynth.read_image(tmp_path / "ml.exr")
     assert np.abs(rimless - rimmed).max() > 0.01
-    for option, value, message in [("--rim-fraction", "0.9", "rim_fraction must be in [0, 0.5]"),
-                                   ("--restore-limit", "0.5", "restore_limit must be a finite gain >= 1")]:
+    # Out of range: a usage error stating the range, before any work.
+    for option, value, message in [("--rim-fraction", "0.9", "--rim-fraction: must be in [0, 0.5], got 0.9"),
+                                   ("--restore-limit", "0.5", "--restore-limit: must be >= 1, got 0.5")]:
         result = run("synthesize", tmp_path / "face.fsm", "--points", target, "-o", tmp_path / "x.png", option, value)
-        assert result.returncode == 1 and message in result.stderr, result.stderr
+        assert result.returncode == 2 and message in result.stderr, result.stderr
         assert not (tmp_path / "x.png").exists()
     wrong = tmp_path / "wrong.pts"
     wrong.write_text("version: 1\nn_points: 3\n{\n1 2\n3 4\n5 7\n}\n")
