@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <iterator>
 #include <fstream>
 #include <istream>
 #include <limits>
@@ -310,10 +311,16 @@ Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& pat
     throw FileError(path, "model format version " + std::to_string(version) + " is newer than this facesynth (" +
                               std::to_string(kModelFormatVersion) + "); upgrade facesynth");
   if (version == 0) head.fail("format version 0");
-  if (version < kModelFormatVersion)
+  if (version < kModelFormatVersion) {
+    // What each version added (model_file.h), so the message says what the old file lacks.
+    static const char* const kAdded[] = {"", "", "colour kept as luminance and half-size chroma",
+                                         "the model's kind and UV maps' feature-vertex positions", "UV maps' seams"};
+    static_assert(std::size(kAdded) == kModelFormatVersion + 1, "a format version without its note");
+    std::string added;
+    for (unsigned v = version + 1; v <= kModelFormatVersion; ++v) added += std::string(added.empty() ? "" : "; ") + kAdded[v];
     throw FileError(path, "model format version " + std::to_string(version) + " predates this facesynth's (" +
-                              std::to_string(kModelFormatVersion) + ": colour kept as luminance and half-size " +
-                              "chroma); analyse the prototypes again");
+                              std::to_string(kModelFormatVersion) + ": " + added + "); analyse the prototypes again");
+  }
   if (head.get<uint32_t>() != kHeaderBytes) head.fail("unexpected header size");
   const uint64_t section_count = head.get<uint64_t>();
   const uint64_t file_size = head.get<uint64_t>();
