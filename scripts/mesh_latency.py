@@ -1,9 +1,9 @@
 """Latency of the add-on's 3D rig, run by scripts/bench-mesh-latency inside background Blender: from moving a
 feature-vertex empty until the displaced mesh holds the new frame (the depsgraph handler's synthesis of the
-vector map, foreach_set into the float image, the mesh tagged, then the Subdivision and Displace modifiers
-evaluated), median of many moves, on the procedural mesh of scripts/procedural_mesh.py (48 by 48 quads, four
-expressions) at each map size. Also the parts: synthesis alone (seam stitching included), the copy into
-Blender's image, and the modifiers' evaluation."""
+vector map, foreach_set into the float image, the mesh tagged, then the Displace modifier evaluated), median
+of many moves, on the procedural mesh of scripts/procedural_mesh.py (48 by 48 quads, four expressions) at each
+map size, with Set Up from Mesh's defaults (no subdivision). Also the parts: synthesis alone (gutter padding
+and seam stitching included), the copy into Blender's image, and the modifier's evaluation."""
 import os
 import pathlib
 import statistics
@@ -28,10 +28,11 @@ def median_ms(samples):
     return 1e3 * statistics.median(samples)
 
 
-def evaluated_vertex(obj, index):
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    mesh = obj.evaluated_get(depsgraph).data
-    return tuple(mesh.vertices[index].co), len(mesh.vertices)
+def evaluated_vertices(obj):
+    mesh = obj.evaluated_get(bpy.context.evaluated_depsgraph_get()).data
+    co = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.vertices.foreach_get("co", co)
+    return co
 
 
 results = []
@@ -46,19 +47,24 @@ for size in sizes:
     settings = scene.facesynth
     model = addon.runtime.load_model(settings)
     empties = addon.rig.point_empties(settings)
-    moved = empties[len(empties) // 2]
-    rest = tuple(moved.location)
-    watched = moved["facesynth_vertex"]  # the same index in the subdivided mesh: Subdivision keeps the originals first
+    # The empty whose vertex an expression moves most, dragged along that expression's motion (against it,
+    # the weights stay on the neutral and nothing changes).
+    neutral = model.prototype_positions[model.prototype_names.index(model.neutral)]
+    motions = np.array([p - neutral for p in model.prototype_positions])  # m by N by 3
+    strongest, index = np.unravel_index(np.argmax(np.linalg.norm(motions, axis=2)), motions.shape[:2])
+    moved, direction = empties[int(index)], motions[strongest, index]
+    rest = np.array(moved.location)
     move_times, changed = [], 0
-    for i in range(moves):  # a drag: the empty moves out of the skin a little more each event
-        before = evaluated_vertex(face, watched)[0]  # (evaluated_depsgraph_get updates: read before the move)
-        moved.location.y = rest[1] - 0.002 * (1 + i % 10)
+    for i in range(moves):  # a drag: a little further each event
+        before = evaluated_vertices(face)  # (evaluated_depsgraph_get updates: read before the move)
+        moved.location = tuple(rest + direction * (0.1 + 0.08 * (i % 10)))
         begin = time.perf_counter()
         bpy.context.view_layer.update()  # the handler: synthesis, image, mesh tagged
-        bpy.context.view_layer.update()  # the modifiers read the new map
-        after, vertex_count = evaluated_vertex(face, watched)
+        bpy.context.view_layer.update()  # the modifier reads the new map
+        after = evaluated_vertices(face)
         move_times.append(time.perf_counter() - begin)
-        changed += after != before
+        changed += not np.array_equal(after, before)
+    vertex_count = len(after) // 3
     points = addon.rig.read_points(scene)
     out = np.empty((size, size, 4), np.float32)
 
@@ -85,11 +91,11 @@ for size in sizes:
     results.append((size, median_ms(move_times), synthesis, synthesis_hwc, copy, evaluation, vertex_count, setup_seconds,
                     changed))
     print(f"{size}²: move -> displaced mesh median {median_ms(move_times):.1f} ms ({changed}/{moves} moves changed "
-          f"the watched vertex)", flush=True)
+          f"the mesh)", flush=True)
 
 print("\n| map | move -> displaced mesh (median) | synthesis into Blender's layout | synthesis (H, W, 3) | "
       "foreach_set + update | "
-      "modifiers (Subdivision + Displace) | evaluated vertices | Set Up from Mesh |")
+      "modifiers (Displace) | evaluated vertices | Set Up from Mesh |")
 print("| --- | --- | --- | --- | --- | --- | --- | --- |")
 for size, move, synthesis, synthesis_hwc, copy, evaluation, vertex_count, setup, _ in results:
     print(f"| {size}² | {move:.1f} ms | {synthesis:.1f} ms | {synthesis_hwc:.1f} ms | {copy:.1f} ms | {evaluation:.1f} ms | {vertex_count} | "

@@ -211,23 +211,19 @@ class PrototypeSet:
         shutil.rmtree(self.temporary, ignore_errors=True)
 
 
-def subdivision_levels(vertex_count, resolution):
-    """Simple subdivisions (0 to 3) that bring the mesh nearest (by ratio) to one vertex per 4 by 4 texels of
-    the map: denser costs the Displace modifier time on every frame (Blender evaluates about a million
-    vertices a second here) for detail the map cannot hold."""
-    target = (resolution / 4) ** 2
-    return min(range(4), key=lambda levels: abs(np.log(vertex_count * 4 ** levels / target)))
-
-
 def remove_modifiers(obj):
     for name in (MODIFIER_DISPLACE, MODIFIER_SUBDIVISION):
         if obj.modifiers.get(name) is not None:
             obj.modifiers.remove(obj.modifiers[name])
 
 
-def build(context, obj, model, stored_model_path, chosen, levels=-1):
-    """The 3D rig on `obj`: the synthesized map's image and texture, Subdivision (`levels` simple
-    subdivisions; -1: subdivision_levels) and Displace modifiers, and the empties at the feature vertices."""
+def build(context, obj, model, stored_model_path, chosen, levels=0):
+    """The 3D rig on `obj`: the synthesized map's image and texture, a Subdivision modifier (`levels` simple
+    subdivisions, when > 0), the Displace modifier, and the empties at the feature vertices. No subdivision by
+    default: maps baked from the mesh's own shape keys hold each face's offsets interpolated linearly, so
+    subdividing adds no detail — simple subdivision shows the original faces as flat facets under smooth
+    shading (seen on a 7 k-vertex scan), Catmull-Clark shrinks the neutral — and costs the Displace modifier
+    its time on every frame. Levels are for maps that carry finer detail than the mesh."""
     scene = context.scene
     settings = scene.facesynth
     if rig.has_rig(scene):
@@ -247,8 +243,6 @@ def build(context, obj, model, stored_model_path, chosen, levels=-1):
     texture.filter_size = 0.1
     texture.use_clamp = False  # the map holds signed offsets: a clamped texture drops the inward half
     remove_modifiers(obj)
-    if levels < 0:
-        levels = subdivision_levels(len(obj.data.vertices), width)
     if levels:
         subdivision = obj.modifiers.new(MODIFIER_SUBDIVISION, "SUBSURF")
         subdivision.subdivision_type = "SIMPLE"  # keeps the neutral's shape: the map carries every offset

@@ -438,9 +438,10 @@ class FACESYNTH_OT_setup_mesh(_AnalysingOperator, bpy.types.Operator):
                             description="Width and height of the displacement map, in texels")
     uv_layout: EnumProperty(name="UVs", items=mesh_rig.UV_LAYOUTS, default="MESH",
                             description="The UV layout the maps live in: the mesh's own, or one made first")
-    subdivision_levels: IntProperty(name="Subdivisions", default=-1, min=-1, max=4,
-                                    description="Simple subdivisions before the Displace modifier (-1: automatic, "
-                                                "about one vertex per 4 by 4 texels of the map)")
+    subdivision_levels: IntProperty(name="Subdivisions", default=0, min=0, max=4,
+                                    description="Simple subdivisions before the Displace modifier (0: none: maps "
+                                                "baked from the mesh's shapes are linear within each face, so "
+                                                "subdividing adds facets, not detail)")
 
     @classmethod
     def poll(cls, context):

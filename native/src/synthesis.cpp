@@ -452,6 +452,10 @@ std::vector<float> cell_covariances(const Model& m, int g) {
   return covariance;
 }
 
+// A UV map's gutter padding (GutterPadding): a bilinear read on an island's border reaches one texel out;
+// three leave room for a renderer's filter footprint.
+constexpr int kGutterPaddingTexels = 3;
+
 }  // namespace
 
 Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cells, std::optional<double> rim)
@@ -506,6 +510,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
     cell_feather_.push_back(indicator);
   }
   for (cv::Mat& map : cell_feather_) map /= total;
+  if (m.kind == ModelKind::uv_map) padding_ = std::make_shared<const GutterPadding>(m.face_mask, kGutterPaddingTexels);
   if (m.kind == ModelKind::uv_map && m.seams.rows() > 0)
     stitcher_ = std::make_shared<const SeamStitcher>(
         m.seams, m.face_mask, std::max(1.5, 0.5 * m.image_size.width / double(m.grid)));
@@ -654,6 +659,7 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
     if (colour) merge_luma_chroma(full[0], work.chroma, out);
     else if (C == 1) full[0].copyTo(out);
     else cv::merge(full, out);
+    if (padding_) padding_->pad(out);  // first: the stitch reads the seams' borders as a renderer does
     if (stitcher_) stitcher_->stitch(out);
     return;
   }

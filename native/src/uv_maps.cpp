@@ -301,4 +301,35 @@ void SeamStitcher::stitch(cv::Mat& map) const {
   }
 }
 
+GutterPadding::GutterPadding(const cv::Mat& coverage, int margin) : size_(coverage.size()) {
+  if (coverage.empty() || coverage.type() != CV_8UC1) throw InvalidArgument("GutterPadding: coverage must be H by W CV_8U");
+  if (margin < 1) throw InvalidArgument("GutterPadding: margin must be >= 1 texel");
+  // distanceTransform measures the distance to the nearest zero pixel: zero where covered.
+  cv::Mat uncovered, distance, labels;
+  cv::compare(coverage, 0, uncovered, cv::CMP_EQ);
+  if (cv::countNonZero(uncovered) == int(uncovered.total()) || cv::countNonZero(uncovered) == 0) return;
+  cv::distanceTransform(uncovered, distance, labels, cv::DIST_L2, cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
+  std::vector<int> covered_at(size_t(cv::countNonZero(coverage)) + 1, -1);  // label -> covered texel
+  for (int k = 0; k < int(coverage.total()); ++k)
+    if (coverage.data[k]) {
+      const int label = labels.at<int>(k);
+      if (label >= 0 && size_t(label) < covered_at.size()) covered_at[size_t(label)] = k;
+    }
+  for (int k = 0; k < int(coverage.total()); ++k) {
+    if (coverage.data[k] || distance.at<float>(k) > float(margin)) continue;
+    const int label = labels.at<int>(k);
+    if (label >= 0 && size_t(label) < covered_at.size() && covered_at[size_t(label)] >= 0)
+      copies_.emplace_back(k, covered_at[size_t(label)]);
+  }
+}
+
+void GutterPadding::pad(cv::Mat& map) const {
+  if (map.size() != size_ || map.depth() != CV_32F || !map.isContinuous())
+    throw InvalidArgument("GutterPadding: the map must be the coverage's size, continuous CV_32F");
+  const int C = map.channels();
+  float* data = map.ptr<float>();
+  for (const auto& [to, from] : copies_)
+    for (int c = 0; c < C; ++c) data[size_t(to) * size_t(C) + size_t(c)] = data[size_t(from) * size_t(C) + size_t(c)];
+}
+
 }  // namespace facesynth

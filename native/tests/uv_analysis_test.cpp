@@ -213,6 +213,49 @@ TEST(UvAnalysisSeam, BothSidesOfTheSeamAgreeInEveryPose) {
   }
 }
 
+TEST(UvAnalysisBorder, AnIslandsBorderReadsItsOwnSideNotTheOtherSideOfAGap) {
+  // The two islands as the lips of a mouth (no seam: on the surface they are apart): an expression opens it,
+  // the left side out of the skin and the right side into it, strongest at the gap. A renderer reads a
+  // vertex on the border bilinearly, half a texel over it: that must be the border's own offset, not a blend
+  // with the other lip (the gutter's fill runs smoothly across the gap). Seen on a real scan's open smile as
+  // spikes along the lip.
+  using testing::Expression;
+  // Each lip moves with its own bulge only: the left island's texels and points from one expression, the
+  // right island's from the other (a surface would join them; lips are apart).
+  const auto lips = [](const char* name, double height) {
+    const Expression left{name, {{0.45, 0.5, height, 0.0, 0.0}}}, right{name, {{0.55, 0.5, -height, 0.0, 0.0}}};
+    UvPrototypeSet halves[2] = {procedural_set({left}, kSize), procedural_set({right}, kSize)};
+    cv::Mat map = halves[0].maps[0].clone();
+    halves[1].maps[0].colRange(kSize / 2, kSize).copyTo(map.colRange(kSize / 2, kSize));
+    Eigen::MatrixXd positions = halves[0].positions[0];
+    const std::vector<cv::Point2d> points = testing::feature_surface_points();
+    for (size_t k = 0; k < points.size(); ++k)
+      if (points[k].x >= 0.5) positions.row(Eigen::Index(k)) = halves[1].positions[0].row(Eigen::Index(k));
+    return std::make_pair(map, positions);
+  };
+  UvPrototypeSet set = procedural_set({{"neutral", {}}}, kSize);
+  for (const auto& [name, height] : {std::pair("open", 1.0), std::pair("ajar", 0.5)}) {
+    const auto [map, positions] = lips(name, height);
+    set.names.push_back(name), set.maps.push_back(map), set.positions.push_back(positions);
+  }
+  set.seams.resize(0, 8);
+  const auto model = std::make_shared<const Model>(analyze_uv_maps(set, test_options()));
+  cv::Mat out;
+  Synthesizer(model).synthesize(set.positions[1], recommended_synthesis_options(*model), out);
+  double worst = 0, largest = 0;
+  for (int i = kSize / 4; i < 3 * kSize / 4; ++i)
+    for (const auto& [border, inside] : {std::pair(0.47, int(0.47 * kSize) - 1), std::pair(0.53, int(0.53 * kSize) + 1)}) {
+      cv::Mat read;
+      cv::getRectSubPix(out, cv::Size(1, 1), cv::Point2f(float(border * kSize - 0.5), float(i)), read);
+      const cv::Vec3f own = set.maps[1].at<cv::Vec3f>(i, inside);  // the border texel's truth
+      worst = std::max(worst, double(cv::norm(read.at<cv::Vec3f>(0) - own)));
+      largest = std::max(largest, double(cv::norm(own)));
+    }
+  std::cout << "open mouth: a border read is " << worst << " from its own texel's offset (" << largest << ")\n";
+  EXPECT_GT(largest, 0.5 * testing::kScale);
+  EXPECT_LT(worst, 0.05 * largest);
+}
+
 TEST_F(UvAnalysis, RoundTripsThroughTheModelFile) {
   testing::TemporaryFolder folder;
   save_model(*model_, folder.path() / "uv.fsm");

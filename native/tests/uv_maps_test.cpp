@@ -114,6 +114,26 @@ TEST(UvSeams, FindsTheEdgesWhereTheLayoutIsCutAndOnlyThose) {
   EXPECT_THROW(uv_seams(cut, vertices.head(9)), InvalidArgument);
 }
 
+TEST(GutterPadding, ExtendsEachIslandsBorderIntoItsMarginAndLeavesTheRest) {
+  cv::Mat coverage = cv::Mat::zeros(16, 32, CV_8U);
+  coverage.colRange(0, 10).setTo(255), coverage.colRange(20, 32).setTo(255);
+  cv::Mat map(16, 32, CV_32FC2, cv::Scalar(-7, -7));
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 32; ++x)
+      if (coverage.at<uint8_t>(y, x)) map.at<cv::Vec2f>(y, x) = cv::Vec2f(float(x), float(y));
+  const cv::Mat before = map.clone();
+  GutterPadding(coverage, 3).pad(map);
+  for (int y = 0; y < 16; ++y) {
+    for (int x = 10; x < 13; ++x) EXPECT_EQ(map.at<cv::Vec2f>(y, x), cv::Vec2f(9, float(y))) << x;   // left border
+    for (int x = 17; x < 20; ++x) EXPECT_EQ(map.at<cv::Vec2f>(y, x), cv::Vec2f(20, float(y))) << x;  // right border
+    for (int x = 13; x < 17; ++x) EXPECT_EQ(map.at<cv::Vec2f>(y, x), cv::Vec2f(-7, -7)) << x;       // beyond 3
+  }
+  cv::Mat covered_after, covered_before;
+  map.colRange(0, 10).copyTo(covered_after), before.colRange(0, 10).copyTo(covered_before);
+  EXPECT_EQ(cv::norm(covered_after, covered_before, cv::NORM_INF), 0.0);
+  EXPECT_THROW(GutterPadding(coverage, 0), InvalidArgument);
+}
+
 TEST(SeamStitcher, MeetsTheTwoSidesHalfwayAndLeavesTexelsBeyondItsRadiusAlone) {
   // Two islands, columns 0-19 and 40-63 of a 64 by 64 map; the seam is the left island's right border
   // (u = 20/64) and the right island's left border (u = 40/64), top to bottom. The left holds 1, the right 3.

@@ -127,8 +127,9 @@ class Synthesizer {
 
   // The expression at `points` (as weights() takes them, the model's point layout): out is H by W by C
   // CV_32F (the neutral's size and channels). UV maps skip the post-warp (step 5): they are in the
-  // mesh's geometry already; instead they are stitched along the model's seams (uv_maps.h SeamStitcher,
-  // within half a grid cell of each seam, at least 1.5 texels). A preallocated `out` of that size and type is written in
+  // mesh's geometry already; instead their gutters are padded from the islands' borders (uv_maps.h
+  // GutterPadding, 3 texels) and they are stitched along the model's seams (SeamStitcher, within half a grid
+  // cell of each seam, at least 1.5 texels). A preallocated `out` of that size and type is written in
   // place. Thread-safe: any number of threads may synthesise from one Synthesizer. Each call also spreads
   // its own work over OpenCV's thread pool (cv::setNumThreads; bands of rows for the layer sums and the
   // collapse, the warp map and the resampling): one core gives the same result, only slower.
@@ -142,6 +143,7 @@ class Synthesizer {
   std::vector<cv::Mat> cell_feather_;             // [region + 1]: f_R per cell (last: outside the face), G by G CV_32F
   std::vector<std::vector<float>> covariance_;    // [layer][cell][packed i <= j]: smoothed cell covariances
                                                   // of the prototypes' luminance (levels only)
+  std::shared_ptr<const GutterPadding> padding_;  // UV maps, else null
   std::shared_ptr<const SeamStitcher> stitcher_;  // UV maps with seams, else null
 };
 

@@ -38,6 +38,23 @@ void rasterize_uv(const Eigen::MatrixX2d& corner_uvs, const Eigen::MatrixXd& cor
 // 1e-6 count as one. An edge of three or more triangles (non-manifold) pairs its first two.
 Eigen::MatrixXd uv_seams(const Eigen::MatrixX2d& corner_uvs, const Eigen::VectorXi& corner_vertices);
 
+// Pads a map's gutter: every uncovered texel within `margin` texels of a covered one takes the value of the
+// nearest covered texel (Euclidean distance transform), as texture bakers pad islands. A renderer reads a
+// vertex on an island's border bilinearly, half its footprint outside the island; the push-pull fill there
+// (made for the pyramid, smooth across the gutter) blends in the island's other side — across a mouth's hole,
+// the other lip — and pulls border vertices towards it. Synthesis pads each map after collapsing it.
+class GutterPadding {
+ public:
+  // coverage: H by W CV_8U, non-zero covered; margin: texels, >= 1.
+  GutterPadding(const cv::Mat& coverage, int margin);
+  // map: H by W by C CV_32F (the coverage's size), in place.
+  void pad(cv::Mat& map) const;
+
+ private:
+  cv::Size size_;
+  std::vector<std::pair<int, int>> copies_;  // (uncovered texel, its nearest covered texel), row-major indices
+};
+
 // Stitches a map along a layout's seams: the two sides of a seam are one line on the mesh but lie apart in
 // the map, so anything made per region or per cell (synthesis) can leave them unequal and a step shows on the
 // mesh. Each seam is sampled every texel along the longer of its two images; at each sample the two sides'
