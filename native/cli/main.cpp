@@ -112,7 +112,7 @@ struct CommandLine {
   std::optional<std::string> out, neutral, shape_predictor, points, regions_image, bits;
   std::string regions = "auto", method = "multilayer";
   std::optional<int> grid, levels, orientations;
-  bool in_place = false, no_equalize = false, no_post_warp = false, json = false;
+  bool in_place = false, no_equalize = false, no_post_warp = false, json = false, in_sample = false;
   DetailOptions detail;
 };
 
@@ -393,8 +393,9 @@ int run_evaluate(const CommandLine& args) {
   EvaluationOptions options;
   args.detail.apply(options.synthesis);
   options.rim_fraction = args.detail.rim_fraction;
-  const auto results = evaluate_leave_one_out(set, options, progress_printer());
-  write_evaluation_report(results, *out);
+  const auto results = args.in_sample ? evaluate_in_sample(set, options, progress_printer())
+                                      : evaluate_leave_one_out(set, options, progress_printer());
+  write_evaluation_report(results, *out, args.in_sample);
   if (args.json) std::cout << read_file(fs::path(*out) / "report.json", 1 << 24);
   else std::cout << read_file(fs::path(*out) / "report.md", 1 << 24);
   return 0;
@@ -538,13 +539,15 @@ int main(int argc, char** argv) {
   synthesize->add_flag("--no-post-warp", args.no_post_warp, "Keep the neutral's geometry (no warp to the points)");
   json(synthesize, "Print the output and the region weights as JSON");
 
-  CLI::App* evaluate = command("evaluate", "leave-one-out evaluation of both methods on a prototype set",
+  CLI::App* evaluate = command("evaluate", "leave-one-out (or in-sample) evaluation of both methods on a prototype set",
                                "Each non-neutral prototype synthesised from the others by both methods; writes "
                                "report.json, report.md, report.html (offline: table, charts, montages), <stem>.png "
                                "montages and figures.png.");
   one_input(evaluate, "PROTOTYPE_DIR", "A prototype set of at least 3 photos");
   evaluate->add_option("-o", args.out, "The report folder")->required();
   neutral(evaluate);
+  evaluate->add_flag("--in-sample", args.in_sample, "One model of the whole set, each prototype at its own points "
+                     "(what the model reproduces; ideally itself) instead of leave-one-out");
   args.detail.add_to(*evaluate);
   json(evaluate, "Print report.json instead of report.md");
 

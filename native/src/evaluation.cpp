@@ -68,14 +68,56 @@ ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Ma
   return s;
 }
 
+namespace {
+
+// `held` synthesised at its own points by both methods and scored against itself.
+HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, const Synthesizer& synthesizer,
+                              const EvaluationOptions& options) {
+  HeldOutResult result;
+  result.name = held.name;
+  // The output has the neutral's size; a held-out photo of another size is compared in that frame.
+  held.image.copyTo(result.truth);
+  if (result.truth.size() != neutral.image.size()) cv::resize(result.truth, result.truth, neutral.image.size());
+  const Points scaled = held.points.array().rowwise() *
+                        Eigen::Array<double, 1, 2>(double(neutral.image.cols) / held.image.cols,
+                                                   double(neutral.image.rows) / held.image.rows);
+  result.mask = face_mask(scaled, neutral.image.size());
+  // Match the truth's colours to the neutral's, as alignment matched the prototypes' — but float maps
+  // (displacements) are measurements, kept as they are by the analysis too, and scored on their own
+  // scale: SSIM's constants and PSNR's peak take the truth's range inside the face, not 1.
+  const bool measurements = result.measurements = held.source_depth == CV_32F;
+  double data_range = 1.0;
+  if (measurements) {
+    double low = 0, high = 0;
+    cv::minMaxLoc(luminance(result.truth), &low, &high, nullptr, nullptr, result.mask);
+    data_range = std::max(high - low, 1e-12);
+  } else {
+    match_histograms(neutral.image, skin_mask(neutral.points, neutral.image.size()),
+                     skin_mask(scaled, neutral.image.size()), result.truth);
+  }
+  SynthesisOptions multilayer = options.synthesis, blendshape = options.synthesis;
+  multilayer.method = SynthesisMethod::multilayer;
+  blendshape.method = SynthesisMethod::blendshape;
+  synthesizer.synthesize(scaled, multilayer, result.multilayer_image);
+  synthesizer.synthesize(scaled, blendshape, result.blendshape_image);
+  result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range);
+  result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range);
+  return result;
+}
+
+void require_three(const PrototypeSet& set, const char* what) {
+  if (set.prototypes.size() < 3)
+    throw InvalidArgument(std::string("evaluation: ") + what + " needs at least 3 prototypes, got " +
+                          std::to_string(set.prototypes.size()));
+}
+
+}  // namespace
+
 std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const EvaluationOptions& options,
                                                   const ProgressCallback& progress) {
-  if (set.prototypes.size() < 3)
-    throw InvalidArgument("evaluation: leave-one-out needs at least 3 prototypes, got " +
-                          std::to_string(set.prototypes.size()));
+  require_three(set, "leave-one-out");
   std::vector<HeldOutResult> results;
   const size_t folds = set.prototypes.size() - 1;
-  const Prototype& neutral = set.neutral();
   for (size_t t = 0, fold = 0; t < set.prototypes.size(); ++t) {
     if (t == set.neutral_index) continue;
     const Prototype& held = set.prototypes[t];
@@ -85,37 +127,25 @@ std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const
     if (rest.neutral_index > t) --rest.neutral_index;
     const auto model = std::make_shared<const Model>(analyze(rest, options.analysis));
     const Synthesizer synthesizer(model, kDefaultFeatherCells, options.rim_fraction);
-    HeldOutResult result;
-    result.name = held.name;
-    // The output has the neutral's size; a held-out photo of another size is compared in that frame.
-    held.image.copyTo(result.truth);
-    if (result.truth.size() != neutral.image.size()) cv::resize(result.truth, result.truth, neutral.image.size());
-    const Points scaled = held.points.array().rowwise() *
-                          Eigen::Array<double, 1, 2>(double(neutral.image.cols) / held.image.cols,
-                                                     double(neutral.image.rows) / held.image.rows);
-    result.mask = face_mask(scaled, neutral.image.size());
-    // Match the truth's colours to the neutral's, as alignment matched the prototypes' — but float maps
-    // (displacements) are measurements, kept as they are by the analysis too, and scored on their own
-    // scale: SSIM's constants and PSNR's peak take the truth's range inside the face, not 1.
-    const bool measurements = result.measurements = held.source_depth == CV_32F;
-    double data_range = 1.0;
-    if (measurements) {
-      double low = 0, high = 0;
-      cv::minMaxLoc(luminance(result.truth), &low, &high, nullptr, nullptr, result.mask);
-      data_range = std::max(high - low, 1e-12);
-    } else {
-      match_histograms(neutral.image, skin_mask(neutral.points, neutral.image.size()),
-                       skin_mask(scaled, neutral.image.size()), result.truth);
-    }
-    SynthesisOptions multilayer = options.synthesis, blendshape = options.synthesis;
-    multilayer.method = SynthesisMethod::multilayer;
-    blendshape.method = SynthesisMethod::blendshape;
-    synthesizer.synthesize(scaled, multilayer, result.multilayer_image);
-    synthesizer.synthesize(scaled, blendshape, result.blendshape_image);
-    result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range);
-    result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range);
-    results.push_back(std::move(result));
+    results.push_back(score_prototype(held, set.neutral(), synthesizer, options));
     ++fold;
+  }
+  if (progress) progress(1.0, "done");
+  return results;
+}
+
+std::vector<HeldOutResult> evaluate_in_sample(const PrototypeSet& set, const EvaluationOptions& options,
+                                              const ProgressCallback& progress) {
+  require_three(set, "the in-sample evaluation");
+  if (progress) progress(0.0, "analyse the whole set");
+  const auto model = std::make_shared<const Model>(analyze(set, options.analysis));
+  const Synthesizer synthesizer(model, kDefaultFeatherCells, options.rim_fraction);
+  std::vector<HeldOutResult> results;
+  for (size_t t = 0; t < set.prototypes.size(); ++t) {
+    if (t == set.neutral_index) continue;
+    if (progress) progress(0.5 + 0.5 * double(results.size()) / double(set.prototypes.size() - 1),
+                           "synthesise " + set.prototypes[t].name);
+    results.push_back(score_prototype(set.prototypes[t], set.neutral(), synthesizer, options));
   }
   if (progress) progress(1.0, "done");
   return results;
@@ -277,23 +307,28 @@ std::string html_escaped(const std::string& text) {
 // report.html: the table, the figures and every held-out frame's montage, as local files beside it (no
 // network, no scripts).
 std::string html_report(const std::vector<HeldOutResult>& results, const ImageScores& mean_multi,
-                        const ImageScores& mean_blend) {
+                        const ImageScores& mean_blend, bool in_sample) {
+  const std::string title = in_sample ? "facesynth in-sample evaluation" : "facesynth leave-one-out evaluation";
   std::ostringstream html;
   html << std::fixed << std::setprecision(3);
   html << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
-       << "<title>facesynth leave-one-out evaluation</title>\n<style>\n"
+       << "<title>" << title << "</title>\n<style>\n"
        << "body{font-family:sans-serif;margin:2em;max-width:1400px;color:#222}\n"
        << "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}\n"
        << "th{background:#f3f3f3}td.name,th.name{text-align:left}tr.mean td{font-weight:bold;background:#fafafa}\n"
        << "td.better,tr.mean td.better{background:#e1f0e1}figure{margin:1.5em 0}figcaption{color:#555;margin-top:.3em}\n"
        << "img{max-width:100%;border:1px solid #ddd}\n</style></head><body>\n"
-       << "<h1>facesynth leave-one-out evaluation</h1>\n"
-       << "<p>Each non-neutral prototype is held out and synthesised at its own feature points from the others, by "
-       << "blend shape and by facesynth's multi-layer method, then compared with the photo it never saw. SSIM and "
+       << "<h1>" << title << "</h1>\n"
+       << (in_sample ? "<p>Each non-neutral prototype is synthesised at its own feature points from a model of the "
+                       "whole set, by blend shape and by facesynth's multi-layer method, then compared with itself "
+                       "(ideally identical: what the model reproduces). SSIM and "
+                     : "<p>Each non-neutral prototype is held out and synthesised at its own feature points from the "
+                       "others, by blend shape and by facesynth's multi-layer method, then compared with the photo it "
+                       "never saw. SSIM and ")
        << "blurred SSIM: structural similarity (1 = identical); PSNR in dB; detail ratio: the synthesis's fine "
        << "detail over the truth's (1 = as much, below 1 = blurred); equivalent blur: the Gaussian &sigma; (px) "
        << "that blurs the truth to the same detail. The better value of each pair is shaded.</p>\n";
-  html << "<table>\n<tr><th class=\"name\">held out</th><th class=\"name\">method</th><th>SSIM</th>"
+  html << "<table>\n<tr><th class=\"name\">" << (in_sample ? "prototype" : "held out") << "</th><th class=\"name\">method</th><th>SSIM</th>"
        << "<th>blurred SSIM</th><th>PSNR</th><th>detail ratio</th><th>equivalent blur</th></tr>\n";
   const auto rows = [&](const std::string& name, const ImageScores& multi, const ImageScores& blend, bool mean) {
     // A value, shaded when it is the better of the pair: `merit` of each (higher is better).
@@ -328,14 +363,15 @@ std::string html_report(const std::vector<HeldOutResult>& results, const ImageSc
 
 }  // namespace
 
-void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs::path& folder) {
+void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs::path& folder, bool in_sample) {
   std::error_code error;
   fs::create_directories(folder, error);
   if (error) throw FileError(folder, "cannot create the report folder: " + error.message());
   nlohmann::json report = {{"prototypes", nlohmann::json::array()}};
   std::ostringstream table;
   table << std::fixed << std::setprecision(3)
-        << "| held out | method | SSIM | blurred SSIM | PSNR | detail ratio | equivalent blur |\n"
+        << "| " << (in_sample ? "prototype" : "held out") << " | method | SSIM | blurred SSIM | PSNR | detail ratio | "
+        << "equivalent blur |\n"
         << "| --- | --- | --- | --- | --- | --- | --- |\n";
   const auto row = [&](const std::string& name, const char* method, const ImageScores& s) {
     table << "| " << name << " | " << method << " | " << s.ssim << " | " << s.blurred_ssim << " | " << s.psnr
@@ -354,11 +390,15 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs
   row("**mean**", "blendshape", mean_blend);
   write_file_atomically(folder / "report.json", report.dump(2) + "\n");
   write_file_atomically(folder / "report.md",
-                        "# facesynth leave-one-out evaluation\n\nEach non-neutral prototype held out and synthesised "
-                        "at its own points from the others (see native/include/facesynth/evaluation.h for the "
-                        "figures' definitions).\n\n" + table.str());
+                        std::string(in_sample ? "# facesynth in-sample evaluation\n\nEach non-neutral prototype "
+                                                "synthesised at its own points from a model of the whole set: ideally "
+                                                "itself"
+                                              : "# facesynth leave-one-out evaluation\n\nEach non-neutral prototype "
+                                                "held out and synthesised at its own points from the others") +
+                            " (see native/include/facesynth/evaluation.h for the figures' definitions).\n\n" +
+                            table.str());
   write_image(folder / "figures.png", figures(results, mean_blend, mean_multi));
-  write_file_atomically(folder / "report.html", html_report(results, mean_multi, mean_blend));
+  write_file_atomically(folder / "report.html", html_report(results, mean_multi, mean_blend, in_sample));
 }
 
 }  // namespace facesynth

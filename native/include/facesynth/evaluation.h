@@ -58,6 +58,13 @@ std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const
 // value, full names, a legend) and report.html (the table with the better value of each pair shaded, the
 // figures and every montage, as local files beside it: a browser opens it with no network) into `folder`
 // (created if missing).
-void write_evaluation_report(const std::vector<HeldOutResult>& results, const std::filesystem::path& folder);
+void write_evaluation_report(const std::vector<HeldOutResult>& results, const std::filesystem::path& folder,
+                             bool in_sample = false);
+
+// In sample: one model of the whole set, each non-neutral prototype synthesised at its own points and scored
+// against itself (the same figures) — what a model reproduces; ideally itself (issue 17's round trip). Needs
+// at least 3 prototypes. write_evaluation_report(..., in_sample = true) titles the report so.
+std::vector<HeldOutResult> evaluate_in_sample(const PrototypeSet& set, const EvaluationOptions& options = {},
+                                              const ProgressCallback& progress = {});
 
 }  // namespace facesynth

@@ -224,3 +224,12 @@ def test_evaluate_writes_a_leave_one_out_report(sample_faces, tmp_path):
         shutil.copy(face, two)
     too_few = run("evaluate", two, "-o", tmp_path / "r2")
     assert too_few.returncode == 1 and "at least 3" in too_few.stderr
+    # In sample: one model of all three, each prototype at its own points — what the model reproduces, so
+    # closer to the truth than leave-one-out (where the prototype was never seen), by both methods.
+    in_sample = run("evaluate", folder, "-o", tmp_path / "in-sample", "--in-sample", "--json")
+    assert in_sample.returncode == 0, in_sample.stderr
+    reproduced = json.loads(in_sample.stdout)
+    assert [p["name"] for p in reproduced["prototypes"]] == [f.stem for f in sample_faces[1:3]]
+    for method in ("multilayer", "blendshape"):
+        assert reproduced["mean"][method]["ssim"] > report["mean"][method]["ssim"], method
+    assert (tmp_path / "in-sample" / "report.md").read_text().startswith("# facesynth in-sample evaluation")
