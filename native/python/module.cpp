@@ -57,16 +57,6 @@ py::array to_array(const cv::Mat& image, bool squeeze_channels = true) {
   return py::array_t<float>({h, w, c}, {w * c * itemsize, c * itemsize, itemsize}, owner->ptr<float>(), release);
 }
 
-Points points_from(const DoubleArray& array, const char* what) {
-  const auto info = array.request();
-  if (info.ndim != 2 || info.shape[1] != 2)
-    throw InvalidArgument(std::string(what) + " must have shape (N, 2), got ndim " + std::to_string(info.ndim));
-  Points points(info.shape[0], 2);
-  const double* data = static_cast<const double*>(info.ptr);
-  for (py::ssize_t i = 0; i < info.shape[0]; ++i) points.row(i) << data[2 * i], data[2 * i + 1];
-  return points;
-}
-
 // An N by D float64 array as a matrix (D = 2 image points, 3 a UV model's feature vertices).
 Eigen::MatrixXd matrix_from(const DoubleArray& array, int D, const char* what) {
   const auto info = array.request();
@@ -78,21 +68,13 @@ Eigen::MatrixXd matrix_from(const DoubleArray& array, int D, const char* what) {
       static_cast<const double*>(info.ptr), info.shape[0], D);
 }
 
+Points points_from(const DoubleArray& array, const char* what) { return matrix_from(array, 2, what); }
+
 py::array_t<double> to_array(const Eigen::MatrixXd& matrix) {
   py::array_t<double> array({static_cast<py::ssize_t>(matrix.rows()), static_cast<py::ssize_t>(matrix.cols())});
   auto view = array.mutable_unchecked<2>();
   for (Eigen::Index i = 0; i < matrix.rows(); ++i)
     for (Eigen::Index d = 0; d < matrix.cols(); ++d) view(i, d) = matrix(i, d);
-  return array;
-}
-
-py::array_t<double> to_array(const Points& points) {
-  py::array_t<double> array({static_cast<py::ssize_t>(points.rows()), py::ssize_t(2)});
-  auto view = array.mutable_unchecked<2>();
-  for (Eigen::Index i = 0; i < points.rows(); ++i) {
-    view(i, 0) = points(i, 0);
-    view(i, 1) = points(i, 1);
-  }
   return array;
 }
 
@@ -476,10 +458,7 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
           py::gil_scoped_release release;
           seams = uv_seams(uvs, vertices);
         }
-        py::array_t<double> out({py::ssize_t(seams.rows()), py::ssize_t(8)});
-        for (Eigen::Index i = 0; i < seams.rows(); ++i)
-          for (int d = 0; d < 8; ++d) out.mutable_at(i, d) = seams(i, d);
-        return out;
+        return to_array(seams);
       }, py::arg("corner_uvs"), py::arg("corner_vertices"),
       "A mesh's UV seams (uv_maps.h): corner_uvs (3F, 2) and corner_vertices (3F,) the mesh vertex of each\n"
       "corner. Returns (S, 8) float64: per edge whose two triangles' UVs differ, [u_a0, v_a0, u_a1, v_a1, u_b0,\n"

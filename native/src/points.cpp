@@ -113,9 +113,9 @@ Points mirror_points(const Points& points, int image_width, const std::vector<st
   return mirrored;
 }
 
-void check_finite(const Points& points, const std::string& what) {
+void check_finite(const Eigen::Ref<const Eigen::MatrixXd>& points, const std::string& what) {
   for (Eigen::Index i = 0; i < points.rows(); ++i)
-    if (!std::isfinite(points(i, 0)) || !std::isfinite(points(i, 1)))
+    if (!points.row(i).allFinite())
       throw InvalidArgument(what + ": point " + std::to_string(i) + " has a non-finite coordinate");
 }
 

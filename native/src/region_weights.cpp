@@ -93,7 +93,7 @@ Eigen::MatrixXd region_weights(const Eigen::MatrixXd& new_points, const std::vec
                                const std::vector<std::vector<int>>& region_points, const RegionWeightOptions& options) {
   const Eigen::Index m = static_cast<Eigen::Index>(prototype_points.size());
   if (m < 1) throw InvalidArgument("region weights: no prototypes");
-  if (!new_points.allFinite()) throw InvalidArgument("region weights: feature points are not all finite");
+  check_finite(new_points, "feature points");
   if (options.anchor >= m) throw InvalidArgument("region weights: the anchor prototype is out of range");
   const Eigen::Index D = new_points.cols();
   for (const Eigen::MatrixXd& p : prototype_points)
@@ -132,7 +132,6 @@ Eigen::MatrixXd region_weights(const Eigen::MatrixXd& new_points, const std::vec
 
 Eigen::MatrixXd region_weights(const Points& new_points, const std::vector<Points>& prototype_points,
                                const std::vector<std::vector<int>>& region_points, const RegionWeightOptions& options) {
-  check_finite(new_points, "feature points");
   return region_weights(Eigen::MatrixXd(new_points),
                         std::vector<Eigen::MatrixXd>(prototype_points.begin(), prototype_points.end()), region_points,
                         options);

@@ -510,10 +510,12 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
     cell_feather_.push_back(indicator);
   }
   for (cv::Mat& map : cell_feather_) map /= total;
-  if (m.kind == ModelKind::uv_map) padding_ = std::make_shared<const GutterPadding>(m.face_mask, kGutterPaddingTexels);
-  if (m.kind == ModelKind::uv_map && m.seams.rows() > 0)
-    stitcher_ = std::make_shared<const SeamStitcher>(
-        m.seams, m.face_mask, std::max(1.5, 0.5 * m.image_size.width / double(m.grid)));
+  if (m.kind == ModelKind::uv_map) {
+    padding_ = std::make_shared<const GutterPadding>(m.face_mask, kGutterPaddingTexels);
+    if (m.seams.rows() > 0)
+      stitcher_ = std::make_shared<const SeamStitcher>(m.seams, m.face_mask,
+                                                       std::max(1.5, 0.5 * m.image_size.width / double(m.grid)));
+  }
 }
 
 Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const SynthesisOptions& options) const {
@@ -523,9 +525,7 @@ Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const Synthe
                           " points given, the model has " + std::to_string(m.point_count()) + " (a " +
                           m.description() + ": it takes " + std::to_string(m.point_count()) + " by " +
                           std::to_string(m.point_dimensions()) + ")");
-  for (Eigen::Index i = 0; i < points.rows(); ++i)
-    if (!points.row(i).allFinite())
-      throw InvalidArgument("synthesis points: point " + std::to_string(i) + " has a non-finite coordinate");
+  check_finite(points, "synthesis points");
   if (!(options.weight_floor >= 0 && options.weight_floor < 1))
     throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
   std::vector<Eigen::MatrixXd> prototype_points;

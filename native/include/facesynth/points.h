@@ -41,6 +41,7 @@ void write_pts(const std::filesystem::path& path, const Points& points);
 Points mirror_points(const Points& points, int image_width, const std::vector<std::pair<int, int>>& symmetric_pairs);
 
 // Throws InvalidArgument unless every coordinate is finite; `what` names the point set in the message.
-void check_finite(const Points& points, const std::string& what);
+// points: N by D (image points N by 2, a mesh's feature vertices N by 3).
+void check_finite(const Eigen::Ref<const Eigen::MatrixXd>& points, const std::string& what);
 
 }  // namespace facesynth
