@@ -13,7 +13,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blender_script_support import install_addon  # noqa: E402
+from blender_script_support import install_addon, median_ms  # noqa: E402
 
 arguments = sys.argv[sys.argv.index("--") + 1:]
 zip_path, faces_dir, work = pathlib.Path(arguments[0]), pathlib.Path(arguments[1]), pathlib.Path(arguments[2])
@@ -71,13 +71,6 @@ for size in sizes:
     rng = np.random.default_rng(1)
     step = settings.plane.dimensions.y / size
 
-    def timed(action):
-        times = []
-        for i in range(moves):
-            action(i)
-            times.append(time.perf_counter())
-        return times
-
     move_medians = {}
     for mode in ("PIXELS", "MESH"):
         settings.warp = mode
@@ -94,20 +87,12 @@ for size in sizes:
     out = np.empty((size, size, 4), np.float32)
     hwc = np.empty((size, size, 3), np.float32)
 
-    def median_of(function):
-        samples = []
-        for _ in range(15):
-            begin = time.perf_counter()
-            function()
-            samples.append(time.perf_counter() - begin)
-        return 1e3 * statistics.median(samples)
-
-    synth = median_of(lambda: model.synthesize(points, out=out, layout="blender"))
-    synth_hwc = median_of(lambda: model.synthesize(points, out=hwc))
-    no_warp = median_of(lambda: model.synthesize(points, out=out, layout="blender", post_warp=False))
-    copy = median_of(lambda: (settings.image.pixels.foreach_set(out.ravel()), settings.image.update()))
+    synth = median_ms(lambda: model.synthesize(points, out=out, layout="blender"))
+    synth_hwc = median_ms(lambda: model.synthesize(points, out=hwc))
+    no_warp = median_ms(lambda: model.synthesize(points, out=out, layout="blender", post_warp=False))
+    copy = median_ms(lambda: (settings.image.pixels.foreach_set(out.ravel()), settings.image.update()))
     rest = addon.rig.rest_positions(settings)
-    vertices = median_of(lambda: model.warp_positions(points, rest))
+    vertices = median_ms(lambda: model.warp_positions(points, rest))
     bent = model.warp_positions(points, rest)
 
     def bend():
@@ -115,7 +100,7 @@ for size in sizes:
         bpy.context.view_layer.update()
 
     settings.live_update = False
-    bend_ms = median_of(bend)
+    bend_ms = median_ms(bend)
     settings.live_update = True
     results.append((size, move_medians["PIXELS"], move_medians["MESH"], synth, synth_hwc, no_warp, vertices, bend_ms,
                     copy, setup_seconds, len(rest)))

@@ -2,7 +2,9 @@
 compare_warp_modes.py, addon_latency.py, mesh_latency.py, evaluate_meshes.py): the add-on installed from its zip
 into the running profile and enabled, and meshes of one topology imported from a folder."""
 import pathlib
+import statistics
 import sys
+import time
 
 import addon_utils
 import bpy
@@ -33,6 +35,17 @@ def start():
     addon = install_addon(zip_path)
     empty_scene()
     return addon, out
+
+
+def median_ms(function, repeats=15):
+    """The median wall time of `repeats` calls of `function`, in milliseconds (benchmarks on a shared machine
+    quote medians)."""
+    samples = []
+    for _ in range(repeats):
+        begin = time.perf_counter()
+        function()
+        samples.append(time.perf_counter() - begin)
+    return 1e3 * statistics.median(samples)
 
 
 def animate_poses(scene, poses, out, step=12):

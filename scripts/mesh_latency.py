@@ -14,7 +14,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blender_script_support import empty_scene, install_addon  # noqa: E402
+from blender_script_support import empty_scene, install_addon, median_ms  # noqa: E402
 from procedural_mesh import face_scene  # noqa: E402
 
 arguments = sys.argv[sys.argv.index("--") + 1:]
@@ -22,10 +22,6 @@ zip_path = pathlib.Path(arguments[0])
 sizes = [int(s) for s in arguments[1].split(",")] if len(arguments) > 1 else [512, 1024]
 moves = int(os.environ.get("FACESYNTH_LATENCY_MOVES", "41"))
 addon = install_addon(zip_path)
-
-
-def median_ms(samples):
-    return 1e3 * statistics.median(samples)
 
 
 def evaluated_vertices(obj):
@@ -68,35 +64,26 @@ for size in sizes:
     points = addon.rig.read_points(scene)
     out = np.empty((size, size, 4), np.float32)
 
-    def timed(function, repeats=15):
-        samples = []
-        for _ in range(repeats):
-            begin = time.perf_counter()
-            function()
-            samples.append(time.perf_counter() - begin)
-        return median_ms(samples)
-
-    synthesis = timed(lambda: model.synthesize(points, out=out, layout="blender"))
+    synthesis = median_ms(lambda: model.synthesize(points, out=out, layout="blender"))
     hwc = np.empty((size, size, 3), np.float32)
-    synthesis_hwc = timed(lambda: model.synthesize(points, out=hwc))
-    copy = timed(lambda: (settings.image.pixels.foreach_set(out.ravel()), settings.image.update()))
+    synthesis_hwc = median_ms(lambda: model.synthesize(points, out=hwc))
+    copy = median_ms(lambda: (settings.image.pixels.foreach_set(out.ravel()), settings.image.update()))
 
     def modifiers():
         face.update_tag()
         bpy.context.view_layer.update()
 
     settings.live_update = False
-    evaluation = timed(modifiers)
+    evaluation = median_ms(modifiers)
     settings.live_update = True
-    results.append((size, median_ms(move_times), synthesis, synthesis_hwc, copy, evaluation, vertex_count, setup_seconds,
-                    changed))
-    print(f"{size}²: move -> displaced mesh median {median_ms(move_times):.1f} ms ({changed}/{moves} moves changed "
+    move_ms = 1e3 * statistics.median(move_times)
+    results.append((size, move_ms, synthesis, synthesis_hwc, copy, evaluation, vertex_count, setup_seconds))
+    print(f"{size}²: move -> displaced mesh median {move_ms:.1f} ms ({changed}/{moves} moves changed "
           f"the mesh)", flush=True)
 
 print("\n| map | move -> displaced mesh (median) | synthesis into Blender's layout | synthesis (H, W, 3) | "
-      "foreach_set + update | "
-      "modifiers (Displace) | evaluated vertices | Set Up from Mesh |")
+      "foreach_set + update | modifiers (Displace) | evaluated vertices | Set Up from Mesh |")
 print("| --- | --- | --- | --- | --- | --- | --- | --- |")
-for size, move, synthesis, synthesis_hwc, copy, evaluation, vertex_count, setup, _ in results:
+for size, move, synthesis, synthesis_hwc, copy, evaluation, vertex_count, setup in results:
     print(f"| {size}² | {move:.1f} ms | {synthesis:.1f} ms | {synthesis_hwc:.1f} ms | {copy:.1f} ms | {evaluation:.1f} ms | {vertex_count} | "
           f"{setup:.1f} s |")

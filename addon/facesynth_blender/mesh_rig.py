@@ -178,12 +178,14 @@ def prototype_set(context, obj, resolution, folder, uv_layout="MESH"):
                                "unwrap without overlaps, or set up with uv_layout='UNWRAP'"))
         maps.append(np.ascontiguousarray(offset_map))
     chosen = feature_vertices(obj, offsets, neutral)
-    first_loop = {}
     loop_vertex = np.empty(len(mesh.loops), np.int32)
     mesh.loops.foreach_get("vertex_index", loop_vertex)
-    for loop, vertex in enumerate(loop_vertex):
-        first_loop.setdefault(int(vertex), loop)
-    feature_uv = np.clip(np.array([uv[first_loop[v]] for v in chosen]), 0.0, 1.0)
+    with_loops, first_loop = np.unique(loop_vertex, return_index=True)  # each vertex's first corner
+    on_no_face = np.setdiff1d(chosen, with_loops)
+    if len(on_no_face):
+        raise RuntimeError(f"'{obj.name}': feature vertices {', '.join(map(str, on_no_face[:12]))} lie on no face "
+                           "(no UV); take them out of the vertex group")
+    feature_uv = np.clip(uv[first_loop[np.searchsorted(with_loops, chosen)]], 0.0, 1.0)
     positions = [co[chosen] for _, co in found]
     seams = native.core.uv_seams(corner_uvs, vertices.ravel())
     native.core.write_uv_prototype_set(folder, names, maps, coverage, feature_uv, positions, names[0],
@@ -256,11 +258,10 @@ def build(context, obj, model, stored_model_path, chosen, levels=0):
     displace.mid_level = 0.0
     displace.strength = 1.0
 
-    names = [f"v{vertex}" for vertex in chosen]
     neutral = model.prototype_positions[model.prototype_names.index(model.neutral)]
     size = 0.01 * max(obj.dimensions) / max(max(obj.scale), 1e-9)
-    for index, (vertex, name) in enumerate(zip(chosen, names)):
-        empty = rig.new_empty(f"FP.{index:02d}.{name}", index, obj, size, points_collection)
+    for index, vertex in enumerate(chosen):
+        empty = rig.new_empty(f"FP.{index:02d}.v{vertex}", index, obj, size, points_collection)
         empty[VERTEX_PROPERTY] = int(vertex)
         empty.matrix_parent_inverse = Matrix.Identity(4)
         empty.location = neutral[index]

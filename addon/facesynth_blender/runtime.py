@@ -62,11 +62,10 @@ def load_model(settings):
 
 
 def frame_options(settings):
-    return dict(method=settings.method.lower(), threshold=settings.threshold,
-                   post_warp=settings.warp == "PIXELS",
-                   candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
-                   blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
-                   restore_limit=settings.restore_limit)
+    return dict(method=settings.method.lower(), threshold=settings.threshold, post_warp=settings.warp == "PIXELS",
+                candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
+                blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
+                restore_limit=settings.restore_limit)
 
 
 def bends_plane(settings):
@@ -84,27 +83,26 @@ def pose_points(model, name):
 
 def _bend_plane(scene, vertices):
     """The plane's mesh for a frame: `vertices` (the post-warp's forward map of the rest grid, MESH mode), or
-    flat (None: PIXELS mode; flattened once after a mode switch or a load, then left alone)."""
-    settings = scene.facesynth
-    if settings.rig_kind == "MESH":
-        return  # the Displace modifier moves the mesh
+    flat (None: PIXELS mode, and mesh rigs; flattened once after a mode switch or a load, then left alone)."""
     if vertices is not None:
-        rig.deform_plane(settings, vertices)
+        rig.deform_plane(scene.facesynth, vertices)
         _bent[scene.name] = True
     elif _bent.get(scene.name, True):
-        rig.deform_plane(settings, rig.rest_positions(settings))
-        _bent[scene.name] = False
+        flatten(scene)
 
 
 def flatten(scene):
-    """The plane back at its rest grid (before showing baked frames, which are post-warped already)."""
-    if scene.facesynth.rig_kind == "MESH":
-        return
-    rig.deform_plane(scene.facesynth, rig.rest_positions(scene.facesynth))
+    """The plane back at its rest grid (before showing baked frames, which are post-warped already); a mesh
+    rig has no plane (the Displace modifier moves its mesh)."""
+    if scene.facesynth.rig_kind != "MESH":
+        rig.deform_plane(scene.facesynth, rig.rest_positions(scene.facesynth))
     _bent[scene.name] = False
 
 
-def _write(image, rgba):
+def _show(settings, rgba):
+    """A frame into the rig's image; a mesh rig's mesh is evaluated again by hand, since its Displace modifier
+    does not watch its texture's pixels."""
+    image = settings.image
     if tuple(image.size) != (rgba.shape[1], rgba.shape[0]):
         image.scale(rgba.shape[1], rgba.shape[0])
     image.pixels.foreach_set(rgba.ravel())
@@ -115,10 +113,6 @@ def _write(image, rgba):
             for area in window.screen.areas:
                 if area.type in {"VIEW_3D", "IMAGE_EDITOR"}:
                     area.tag_redraw()
-
-
-def _retag(settings):
-    """A mesh rig's modifier does not watch its texture's pixels: its mesh is evaluated again by hand."""
     if settings.rig_kind == "MESH" and settings.mesh is not None:
         settings.mesh.update_tag()
 
@@ -208,8 +202,7 @@ def _apply_done():
                 report_problem(scene, str(exception))
             else:
                 _bend_plane(scene, job["vertices"])
-                _write(scene.facesynth.image, buffer)
-                _retag(scene.facesynth)
+                _show(scene.facesynth, buffer)
                 _last[scene.name] = job["key"]
                 _seconds[scene.name] = job["seconds"]
                 _messages.pop(scene.name, None)
@@ -252,8 +245,7 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
         vertices = model.warp_positions(points, rig.rest_positions(settings)) if bends_plane(settings) else None
         _seconds[scene.name] = time.perf_counter() - start
         _bend_plane(scene, vertices)
-        _write(settings.image, buffer)
-        _retag(settings)
+        _show(settings, buffer)
     finally:
         _buffers.give(buffer)
     _last[scene.name] = key
