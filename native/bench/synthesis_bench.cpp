@@ -73,13 +73,27 @@ void BM_Synthesis1024Rgb22(benchmark::State& state) { synthesize_between(state, 
 void BM_Synthesis2048Gray4(benchmark::State& state) { synthesize_between(state, 2048, 4, true); }
 
 // The post-warp's two halves on the 512 and 1024 RGB and 2048 single-channel models, at the same points: 0 = the
-// warp map (TPS), whole and into a reused buffer, 1 = the Lanczos-4 resampling through it of what synthesis
-// resamples: the one plane, or colour's luminance and its two half-size chroma planes (through the map's
-// 2 by 2 means). (Synthesis makes the same map rows band by band just before resampling them, so its
-// post-warp costs less than the two halves' sum; colour adds the recombination into RGB.)
+// warp map (post_warp_bands: the inverse of the alignment TPS to these points, made whole into a reused buffer,
+// bands in parallel), 1 = the Lanczos-4 resampling through it of what synthesis resamples: the one plane, or
+// colour's luminance and its two half-size chroma planes (through the map's 2 by 2 means). (Synthesis makes
+// the same map rows band by band just before resampling them, so its post-warp costs less than the two
+// halves' sum; colour adds the recombination into RGB.)
+void whole_post_warp_map(const Model& model, const Points& points, cv::Mat& map) {
+  const BandedWarpMap bands = post_warp_bands(points, model.neutral_points, model.image_size, model.options.alignment);
+  map.create(model.image_size, CV_32FC2);
+  const int band = bands.band_rows(), count = (map.rows + band - 1) / band;
+  cv::parallel_for_(cv::Range(0, count), [&](const cv::Range& range) {
+    for (int b = range.start; b < range.end; ++b) {
+      cv::Mat rows = map.rowRange(b * band, std::min((b + 1) * band, map.rows));
+      bands.rows(b * band, std::min((b + 1) * band, map.rows), rows);
+    }
+  });
+}
+
 void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model>& model) {
   const Points points = 0.4 * model->prototypes[1].points + 0.6 * model->prototypes[3].points;
-  AlignmentWarp warp = alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment);
+  cv::Mat map;
+  whole_post_warp_map(*model, points, map);
   const auto random_plane = [](cv::Size size) {
     cv::Mat plane(size, CV_32FC1);
     cv::randu(plane, 0.0, 1.0);
@@ -90,15 +104,15 @@ void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model
   cv::Mat half_map, out, chroma_out;
   if (model->channels == 3) {
     for (int k = 0; k < 2; ++k) chroma.push_back({random_plane(chroma_size(model->image_size))});
-    cv::resize(warp.map, half_map, chroma_size(model->image_size), 0, 0, cv::INTER_AREA);  // 2 by 2 means
+    cv::resize(map, half_map, chroma_size(model->image_size), 0, 0, cv::INTER_AREA);  // 2 by 2 means
     half_map = 0.5 * half_map - cv::Scalar(0.25, 0.25);
   }
   for (auto _ : state) {
     if (state.range(0) == 0) {
-      alignment_warp(model->neutral_points, points, model->image_size, model->options.alignment, warp);  // in place
-      benchmark::DoNotOptimize(warp.map.data);
+      whole_post_warp_map(*model, points, map);  // in place
+      benchmark::DoNotOptimize(map.data);
     } else {
-      remap_planes(luma, warp.map, out);
+      remap_planes(luma, map, out);
       for (const std::vector<cv::Mat>& plane : chroma) remap_planes(plane, half_map, chroma_out);
       benchmark::DoNotOptimize(out.data);
     }

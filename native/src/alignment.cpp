@@ -85,10 +85,15 @@ BandedWarpMap alignment_warp_bands(const Points& points, const Points& neutral_p
   return BandedWarpMap(pairs.target, pairs.source, size, pairs.options);
 }
 
-Points alignment_forward_positions(const Points& points, const Points& neutral_points, cv::Size size,
-                                   const AlignmentOptions& options, const Points& positions) {
+BandedWarpMap post_warp_bands(const Points& points, const Points& neutral_points, cv::Size size,
+                              const AlignmentOptions& options) {
   const WarpPairs pairs = warp_pairs(points, neutral_points, size, options);
-  return warp_positions(pairs.source, pairs.target, positions, pairs.options);
+  return BandedWarpMap::inverse(pairs.target, pairs.source, size, pairs.options);
+}
+
+Points alignment_warp_positions(const Points& points, const Points& neutral_points, cv::Size size,
+                                const AlignmentOptions& options, const Points& positions) {
+  return alignment_warp_bands(points, neutral_points, size, options).spline_at(positions);
 }
 
 cv::Mat motion_field(const AlignmentWarp& warp) {

@@ -1,5 +1,6 @@
 #include <facesynth/errors.h>
 #include <facesynth/evaluation.h>
+#include <facesynth/landmark_detector.h>
 
 #include <opencv2/imgproc.hpp>
 
@@ -7,6 +8,30 @@
 
 namespace facesynth {
 namespace {
+
+// The round trip (issue 17): a model of all 11 sample stills (dlib's points), each prototype synthesised at
+// its own points. Its region weights are one-hot there, so the answer should be the prototype itself: the
+// post-warp inverts the alignment exactly, and the outside of the face is the dominant prototype's. What
+// remains is two Lanczos-4 resamplings and the neutral geometry's compression of a stretched region (a
+// laugh's mouth): detail 0.93-1.00 of the prototype's on these stills (issue 17's goal of 0.95 is met by 8
+// of the 10), SSIM 0.995-0.999.
+TEST(EvaluateInSample, EveryStillComesBackAsItselfByBothMethods) {
+  testing::TemporaryFolder folder;
+  const LandmarkDetector detector;
+  for (const auto& face : testing::sample_faces()) {
+    std::filesystem::copy_file(face, folder.path() / face.filename());
+    write_pts(folder.path() / (face.stem().string() + ".pts"), detector.detect(read_image(face).pixels, face.string()));
+  }
+  const auto results = evaluate_in_sample(load_prototype_set(folder.path()));
+  ASSERT_EQ(results.size(), 10u);  // every still but the neutral
+  for (const HeldOutResult& result : results)
+    for (const auto& [method, scores] : {std::pair{"multilayer", result.multilayer}, std::pair{"blendshape", result.blendshape}}) {
+      SCOPED_TRACE(result.name + " " + method);
+      EXPECT_GE(scores.ssim, 0.97);
+      EXPECT_GE(scores.detail_ratio, 0.9);
+      EXPECT_LE(scores.detail_ratio, 1.05);
+    }
+}
 
 TEST(ScoreImage, IsPerfectForTheTruthItself) {
   const cv::Mat truth = read_image(testing::sample_faces()[0]).pixels;

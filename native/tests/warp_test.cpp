@@ -130,34 +130,107 @@ TEST(WarpMap, CoarseGridMatchesDirectEvaluationOnRealFaceMotion) {
   EXPECT_LT(worst, 0.1);  // pixels, over the whole frame including its border
 }
 
-TEST(WarpPositions, HitsTheTargetPointsAndRoundTripsWarpMapBetweenThem) {
-  // A smooth random warp: forward positions land on the target points, and reading the backward map at a
-  // forward-moved position comes back near where it started (not exactly: a TPS's inverse is not a TPS).
-  const cv::Size size(320, 240);
-  const Points source = scattered_points(20, size, 3);
-  Points target = source;
-  for (Eigen::Index i = 0; i < target.rows(); ++i)
-    target.row(i) += Eigen::RowVector2d(4.0 * std::sin(0.05 * source(i, 1)), 3.0 * std::cos(0.04 * source(i, 0)));
-  const WarpOptions options;
-  EXPECT_LT((warp_positions(source, target, source, options) - target).cwiseAbs().maxCoeff(), 1e-6);
-  cv::Mat map;
-  warp_map(target, source, size, options, map);
-  Points grid(0, 2);
-  for (int y = 40; y < 200; y += 20)
-    for (int x = 40; x < 280; x += 20) {
-      grid.conservativeResize(grid.rows() + 1, 2);
-      grid.row(grid.rows() - 1) << x, y;
-    }
-  const Points moved = warp_positions(source, target, grid, options);
-  double worst = 0;
-  for (Eigen::Index i = 0; i < grid.rows(); ++i) {
-    const cv::Vec2f back = map.at<cv::Vec2f>(int(std::lround(moved(i, 1))), int(std::lround(moved(i, 0))));
-    worst = std::max(worst, std::hypot(back[0] - grid(i, 0), back[1] - grid(i, 1)));
+// Alignment's point pairs for every other sample frame against the first (landmarks, forehead points, the
+// frame pinned to the head-motion similarity), with alignment's merge distance: real face motion.
+struct FacePairs {
+  Points target, source;
+  WarpOptions options;
+};
+std::vector<FacePairs> real_face_pairs(cv::Size& size) {
+  const auto faces = testing::sample_faces();
+  const LandmarkDetector detector;
+  const cv::Mat first = read_image(faces[0]).pixels;
+  size = first.size();
+  const Points neutral = detector.detect(first, "first");
+  const Points frame = border_points(first.size(), 6);
+  std::vector<FacePairs> pairs;
+  for (size_t i = 1; i < faces.size(); i += 2) {
+    const Points other = detector.detect(read_image(faces[i]).pixels, faces[i].string());
+    FacePairs pair;
+    pair.target.resize(75 + frame.rows(), 2), pair.source.resize(75 + frame.rows(), 2);
+    pair.target << with_forehead_points(neutral), frame;
+    pair.source << with_forehead_points(other), apply_similarity(invert_similarity(fit_similarity(other, neutral)), frame);
+    pair.options.merge_distance = 0.02 * (neutral.colwise().maxCoeff() - neutral.colwise().minCoeff()).norm();
+    pairs.push_back(pair);
   }
-  EXPECT_LT(worst, 1.5);  // rounding to the map's pixel (0.7 px) plus the small warp's round trip
-  Points bad = grid;
+  return pairs;
+}
+
+// |f(map(y)) - y| over every pixel y of a map (how far the map is from f's inverse): mean, 99.9th
+// percentile, largest.
+struct RoundTrip {
+  double mean, p999, largest;
+};
+RoundTrip round_trip_error(const BandedWarpMap& f, const cv::Mat& map) {
+  Points found(map.total(), 2);
+  for (int y = 0; y < map.rows; ++y)
+    for (int x = 0; x < map.cols; ++x) {
+      const cv::Vec2f at = map.at<cv::Vec2f>(y, x);
+      found.row(Eigen::Index(y) * map.cols + x) << at[0], at[1];
+    }
+  const Points back = f.spline_at(found);
+  std::vector<double> errors;
+  for (int y = 0; y < map.rows; ++y)
+    for (int x = 0; x < map.cols; ++x) errors.push_back((back.row(Eigen::Index(y) * map.cols + x) - Eigen::RowVector2d(x, y)).norm());
+  std::sort(errors.begin(), errors.end());
+  double sum = 0;
+  for (const double e : errors) sum += e;
+  return {sum / double(errors.size()), errors[errors.size() * 999 / 1000], errors.back()};
+}
+
+TEST(BandedWarpMapInverse, InvertsRealFaceWarpsWhereATpsFittedTheOtherWayIsPixelsOff) {
+  // The post-warp's case: alignment's map f for real face motion, and its inverse, against the exact f.
+  cv::Size size;
+  RoundTrip worst{0, 0, 0}, reversed_worst{0, 0, 0};
+  for (const FacePairs& pair : real_face_pairs(size)) {
+    const BandedWarpMap forward(pair.target, pair.source, size, pair.options);
+    const BandedWarpMap inverse = BandedWarpMap::inverse(pair.target, pair.source, size, pair.options);
+    cv::Mat map(size, CV_32FC2), reversed;
+    inverse.rows(0, size.height, map);
+    warp_map(pair.source, pair.target, size, pair.options, reversed);  // a TPS fitted the other way
+    const RoundTrip error = round_trip_error(forward, map), other = round_trip_error(forward, reversed);
+    worst = {std::max(worst.mean, error.mean), std::max(worst.p999, error.p999), std::max(worst.largest, error.largest)};
+    reversed_worst = {std::max(reversed_worst.mean, other.mean), std::max(reversed_worst.p999, other.p999),
+                      std::max(reversed_worst.largest, other.largest)};
+  }
+  RecordProperty("worst_inverse_error_px", std::to_string(worst.largest));
+  std::printf("round trip through the inverse, worst frame: mean %.4f, 99.9th percentile %.3f, largest %.3f px; "
+              "through a TPS fitted the other way: %.3f, %.3f, %.3f px\n", worst.mean, worst.p999, worst.largest,
+              reversed_worst.mean, reversed_worst.p999, reversed_worst.largest);
+  EXPECT_LT(worst.mean, 0.01);
+  EXPECT_LT(worst.p999, 0.5);  // near the points of the most stretched frame (a laugh)
+  EXPECT_LT(worst.largest, 2.5);
+  EXPECT_GT(reversed_worst.mean, 1.0);  // what the inverse replaces
+}
+
+TEST(BandedWarpMapInverse, ItsSplineHitsThePointsAndItsMapTakesThemBack) {
+  // A smooth random warp f (target -> source): f at the target points is the source points, the inverse's
+  // map at the source points is the target points, and between the points the inverse inverts f.
+  const cv::Size size(320, 240);
+  const Points target = scattered_points(20, size, 3);
+  Points source = target;
+  for (Eigen::Index i = 0; i < source.rows(); ++i)
+    source.row(i) += Eigen::RowVector2d(4.0 * std::sin(0.05 * target(i, 1)), 3.0 * std::cos(0.04 * target(i, 0)));
+  const WarpOptions options;
+  const BandedWarpMap forward(target, source, size, options);
+  const BandedWarpMap inverse = BandedWarpMap::inverse(target, source, size, options);
+  EXPECT_LT((forward.spline_at(target) - source).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT((inverse.spline_at(target) - source).cwiseAbs().maxCoeff(), 1e-6);  // the same spline
+  cv::Mat map(size, CV_32FC2);
+  inverse.rows(0, size.height, map);
+  double worst = 0;  // the inverse's positions, bilinearly, at the source points
+  for (Eigen::Index i = 0; i < source.rows(); ++i) {
+    const int x = int(source(i, 0)), y = int(source(i, 1));
+    const float fx = float(source(i, 0) - x), fy = float(source(i, 1) - y);
+    const cv::Vec2f back = (1 - fy) * ((1 - fx) * map.at<cv::Vec2f>(y, x) + fx * map.at<cv::Vec2f>(y, x + 1)) +
+                           fy * ((1 - fx) * map.at<cv::Vec2f>(y + 1, x) + fx * map.at<cv::Vec2f>(y + 1, x + 1));
+    worst = std::max(worst, std::hypot(back[0] - target(i, 0), back[1] - target(i, 1)));
+  }
+  EXPECT_LT(worst, 0.05);  // bilinear reading of a smooth map between pixels
+  EXPECT_LT(round_trip_error(forward, map).largest, 0.01);
+  Points bad = target;
   bad(0, 0) = std::nan("");
-  EXPECT_THROW(warp_positions(source, target, bad, options), InvalidArgument);
+  EXPECT_THROW(forward.spline_at(bad), InvalidArgument);
 }
 
 TEST(WarpMap, CoarseGridMatchesDirectEvaluationOnSmoothRandomWarps) {

@@ -52,18 +52,25 @@ AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points,
 void alignment_warp(const Points& points, const Points& neutral_points, cv::Size neutral_size,
                     const AlignmentOptions& options, AlignmentWarp& warp);
 
-// alignment_warp's map as bands (warp.h), without the head pose and points: synthesis post-warps through it
-// straight into its output.
+// alignment_warp's map as bands (warp.h), without the head pose and points.
 BandedWarpMap alignment_warp_bands(const Points& points, const Points& neutral_points, cv::Size neutral_size,
                                    const AlignmentOptions& options);
 
-// The forward map of alignment_warp (warp_positions): where positions of the prototype image (`points`'
-// frame) land in the neutral's frame. Synthesis's post-warp is alignment_warp_bands(neutral_points, target,
-// ...), so alignment_forward_positions(neutral_points, target, ...) moves neutral-frame positions to the
-// target's: a mesh deformed by it shows a texture in the neutral geometry where the post-warp would put it.
-// positions: M by 2 in, M by 2 out.
-Points alignment_forward_positions(const Points& points, const Points& neutral_points, cv::Size neutral_size,
-                                   const AlignmentOptions& options, const Points& positions);
+// The post-warp to a target face's `points` (N by 2): for each pixel of a neutral_size frame, where to read
+// in the neutral geometry. It is the exact inverse (BandedWarpMap::inverse) of alignment_warp(points,
+// neutral_points, ...), the map that would align a prototype with these points to the neutral — so a
+// prototype synthesised at its own points is read back from where alignment took it. (A TPS fitted from the
+// target's points to the neutral's instead misses by 2-5 px on average between the points on expressive
+// faces, up to 30 px at the 99th percentile on a laugh: the inverse of a TPS is not a TPS.)
+BandedWarpMap post_warp_bands(const Points& points, const Points& neutral_points, cv::Size neutral_size,
+                              const AlignmentOptions& options);
+
+// alignment_warp's map evaluated exactly (its spline after the fold guard) at `positions` of the neutral's
+// frame: where they sit in the image of a face with `points`. It is the forward map that post_warp_bands
+// inverts, so a mesh whose vertices move by it shows a texture in the neutral geometry where the post-warp
+// would put it. positions: M by 2 in, M by 2 out.
+Points alignment_warp_positions(const Points& points, const Points& neutral_points, cv::Size neutral_size,
+                                const AlignmentOptions& options, const Points& positions);
 
 // The motion field of an alignment warp: H by W, CV_32FC2, head_pose(map(x)) - x.
 cv::Mat motion_field(const AlignmentWarp& warp);

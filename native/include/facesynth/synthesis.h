@@ -17,8 +17,11 @@
 //      jaw line, cheeks against the background, hairline. Why: alignment matches the feature points, not
 //      the silhouette a turned head shows, and the prototypes' jaw lines lie up to 30 px apart after it;
 //      blended, they left a grey ghost of background across the cheek (sample stills, held-out laugh). The
-//      post-warp then moves the neutral's silhouette to the new points. Cost: at a prototype's own points
-//      the rim shows the neutral's skin there, not the prototype's.
+//      post-warp then moves the neutral's silhouette to the new points. Where one prototype dominates the
+//      whole face (the mean of its region weights past `threshold`, through the same smoothstep as the
+//      maximum-effect switch), the outside and the rim are that prototype's instead: at its own points the
+//      neutral's rim cost 0.05 of in-sample SSIM on the sample stills (collar, jaw line, ears), while between
+//      prototypes, where the ghosts were, the neutral keeps them.
 //   4. High bands (the high-pass layer and every level's layer): per grid cell k of region R, the expected
 //      deviations Sigma_f = Σ_i w_i^R σ(P_i^f, k) (eq. 11) are matched by each prototype's σ(P_i^f, k) over
 //      the layer's orientations jointly, d_i = Σ_f |Sigma_f − σ_i^f| / Σ_f Sigma_f, and the closest prototype's
@@ -29,7 +32,7 @@
 //      `selection_softness` (relative σ distance; ≈ argmin away from near-ties) and the threshold switch a
 //      smoothstep `threshold_softness` wide — so a smooth path of points gives a smooth sequence of images,
 //      with no frame depending on the one before. Neighbouring cells cross-fade over the half-cell around their
-//      border (a C1 ramp), so tiles show no blocks. Outside the face the neutral is taken, through the same feathering.
+//      border (a C1 ramp), so tiles show no blocks. Outside the face the outside's source (step 3) is taken.
 //      Spatial coherence (not in the paper): the relative distances are averaged over the face cells within
 //      `selection_smoothing` cells (default 2, a 5 by 5 neighbourhood) before the softmin, so neighbours pick
 //      the same prototype unless the match clearly differs. Per-cell choices spliced misaligned strong edges
@@ -57,8 +60,9 @@
 //   row blends the two grid rows around it, so only the prototypes those use are read.
 //   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry — each row of
 //      a size's sum written from the upsampled sum below, then its layers added — and the result is
-//      post-warped to the new points with the alignment's warp (warp.h), head pose included, resampled once
-//      with Lanczos-4.
+//      post-warped to the new points through the exact inverse of the warp that would align a prototype
+//      with those points (alignment.h post_warp_bands), head pose included, resampled once with Lanczos-4:
+//      a prototype synthesised at its own points comes back from where alignment took it.
 //
 // Method "blendshape" (Zhang et al.): the same per-pixel weights W_i(x) blend every layer — i.e. the whole
 // aligned images — then the same post-warp.
@@ -148,9 +152,9 @@ class Synthesizer {
 };
 
 // Where the post-warp to `points` (N by 2, as synthesize takes them) moves positions of the neutral's frame
-// (M by 2 in, M by 2 out): alignment_forward_positions with the post-warp's pairs. A renderer that shows
-// synthesize's post_warp = false texture on a mesh whose vertices it moves there puts the features where the
-// post-warp would, resampling the pixels once instead of twice.
+// (M by 2 in, M by 2 out): alignment_warp_positions, the forward map the post-warp inverts. A renderer that
+// shows synthesize's post_warp = false texture on a mesh whose vertices it moves there puts the features where
+// the post-warp would, resampling the pixels once instead of twice.
 Points post_warp_positions(const Model& model, const Points& points, const Points& positions);
 
 }  // namespace facesynth

@@ -41,6 +41,8 @@ class ThinPlateSpline {
   // affine part plus all N terms), at `count` positions x: warp_map corrects its grid interpolation with
   // the terms of near points. subset: indices into from (0 .. N-1); x, out: count positions.
   void sum_terms(const std::vector<int>& subset, const Eigen::Vector2d* x, int count, Eigen::Vector2d* out) const;
+  // The same sum at one position.
+  Eigen::Vector2d sum_terms_at(const std::vector<int>& subset, const Eigen::Vector2d& x) const;
 
  private:
   Points centres_;                                    // N by 2, normalised coordinates
@@ -79,6 +81,20 @@ class BandedWarpMap {
  public:
   BandedWarpMap(const Points& target_points, const Points& source_points, cv::Size target_size,
                 const WarpOptions& options);
+  // The inverse of BandedWarpMap(target_points, source_points, size, options)'s map f (the same spline,
+  // merging and fold guard): for each pixel y of a `size` frame, the position x of f's frame with f(x) = y.
+  // A warp and then its inverse are the identity, which no TPS fitted the other way is (the inverse of a
+  // TPS is not a TPS: on expressive faces the two differ by 2-5 px on average between the points).
+  //   Nodes: f(x) = y solved by Newton's method on f as its grid interpolates it (with its exact corrections)
+  //   at every grid node y, each row's nodes in order, each started from the previous one's slope.
+  //   Pixels: the nodes interpolated bicubically; near the images f(c_i) of the spline's centres, where
+  //   the inverse inherits their singular curvature, corrected by the near centres' terms S(x) (the same
+  //   exact-term correction as the forward map's, mapped back through the local slope):
+  //     x ≈ I[g](y) - J_f^{-1} (S(I[g](y)) - I[S∘g](y)),  J_f^{-1} bilinear between the nodes'.
+  // Over real face warps it inverts f to within ~0.1 pixel (warp_test). Where f is not one-to-one (the fold
+  // guard leaves no fold at its nodes) the inverse is the root Newton reaches.
+  static BandedWarpMap inverse(const Points& target_points, const Points& source_points, cv::Size size,
+                               const WarpOptions& options);
   BandedWarpMap(BandedWarpMap&&) noexcept;
   BandedWarpMap& operator=(BandedWarpMap&&) noexcept;
   ~BandedWarpMap();
@@ -88,24 +104,26 @@ class BandedWarpMap {
   // Rows [y0, y1) of the map into `out`: (y1 - y0) by W, CV_32FC2, written in place when it has that shape.
   // Thread-safe.
   void rows(int y0, int y1, cv::Mat& out) const;
+  // The spline f (after the fold guard) evaluated exactly at `positions` of its frame (M by 2 in, M by 2
+  // out; rows in parallel): for an inverse map, the forward map it inverts — what a renderer moving a mesh's
+  // vertices instead of resampling pixels applies.
+  Points spline_at(const Points& positions) const;
 
  private:
+  BandedWarpMap();
+  void set_offset_weights();
+  Eigen::Matrix2d inverse_jacobian(int node_row, int node_column) const;
+
   cv::Size size_;
-  int step_;
+  int step_ = 8;
+  bool inverse_ = false;
   std::unique_ptr<ThinPlateSpline> spline_;          // after the fold guard's refits
   cv::Mat along_x_;                                  // node rows interpolated along x: rows by W, CV_32FC2
   std::vector<std::vector<int>> near_centres_;       // per grid cell: the centres corrected exactly there
   std::vector<std::array<double, 4>> offset_weights_;  // cubic weights by offset within a cell
+  cv::Mat inverse_nodes_;                            // an inverse's nodes: rows by columns, CV_64FC2
+  cv::Mat inverse_jacobians_;                        // and J_f^{-1} there: CV_64FC4, row-major 2 by 2
 };
-
-// The forward counterpart of warp_map, for a renderer that moves a mesh's vertices instead of resampling
-// pixels: where `positions` of the source image land in the target, under the TPS from the source points to
-// the target points (pairs closer than options.merge_distance merged first, as warp_map does; no fold guard,
-// and no grid: each position is evaluated exactly). It is not the inverse of warp_map's spline (the inverse
-// of a TPS is not a TPS), so the two agree exactly at the points and differ between them by the spline's
-// round-trip error. source_points, target_points: N by 2; positions: M by 2 in, M by 2 out. Rows in parallel.
-Points warp_positions(const Points& source_points, const Points& target_points, const Points& positions,
-                      const WarpOptions& options);
 
 // Resamples `source` (H' by W' by C, CV_32F) through `map` (H by W, CV_32FC2) into `target` (H by W by C) with
 // Lanczos-4 (8 by 8 taps): bilinear keeps only about half of a face's high-frequency energy over a warp and
