@@ -307,13 +307,23 @@ int run_analyze(const CommandLine& args) {
   options.orientations = args.orientations.value_or(options.orientations);
   options.segmentation.grid = args.grid.value_or(options.segmentation.grid);
   if (args.regions != "auto") options.segmentation.regions = std::stoi(args.regions);  // checked when read
+  options.alignment.equalize_colours = !args.no_equalize;
   PrototypeSetOptions set_options;
   set_options.neutral = args.neutral;
   check_destination(*out);  // before minutes of analysis, not after
   // A folder whose prototypes.json says "kind": "uv_map" holds maps in a mesh's UV space (uv_prototype_set.h).
-  const Model model = is_uv_prototype_set(args.inputs[0])
-                          ? analyze_uv_maps(load_uv_prototype_set(args.inputs[0]), options, progress_printer())
-                          : analyze(load_prototype_set(args.inputs[0], set_options), options, progress_printer());
+  Model model;
+  if (is_uv_prototype_set(args.inputs[0])) {
+    model = analyze_uv_maps(load_uv_prototype_set(args.inputs[0]), options, progress_printer());
+  } else {
+    const PrototypeSet set = load_prototype_set(args.inputs[0], set_options);
+    for (const HeadTurn& turn : large_head_turns(set))
+      std::cerr << "facesynth: warning: " << turn.name << "'s head is turned about " << std::lround(std::abs(turn.degrees))
+                << "° " << (turn.degrees > 0 ? "right" : "left") << " of the neutral's (more than "
+                << std::lround(kLargeHeadTurnDegrees) << "°): a 2-D warp cannot turn it back, so its silhouette, "
+                << "ears and hair outline will not align\n";
+    model = analyze(set, options, progress_printer());
+  }
   save_model(model, *out);
   print_summary(model_summary(model), args.json);
   return 0;
@@ -391,6 +401,7 @@ int run_evaluate(const CommandLine& args) {
   set_options.neutral = args.neutral;
   const PrototypeSet set = load_prototype_set(args.inputs[0], set_options);
   EvaluationOptions options;
+  options.analysis.alignment.equalize_colours = !args.no_equalize;
   args.detail.apply(options.synthesis);
   options.rim_fraction = args.detail.rim_fraction;
   const auto results = args.in_sample ? evaluate_in_sample(set, options, progress_printer())
@@ -498,7 +509,10 @@ int main(int argc, char** argv) {
   one_input(align, "PROTOTYPE_DIR", "A folder of photos of one face with their .pts files");
   align->add_option("-o", args.out, "Output folder")->required();
   neutral(align);
-  align->add_flag("--no-equalize", args.no_equalize, "Keep each prototype's colours (no equalisation to the neutral)");
+  const auto no_equalize = [&](CLI::App* app) {
+    app->add_flag("--no-equalize", args.no_equalize, "Keep each prototype's colours (no equalisation to the neutral)");
+  };
+  no_equalize(align);
 
   CLI::App* analyze = command("analyze", "the offline stage: prototype set -> model file",
                               "Alignment, segmentation, pyramid layers and statistics, saved as MODEL. A UV prototype "
@@ -520,6 +534,7 @@ int main(int argc, char** argv) {
   analyze->add_option("--grid", args.grid, "Segmentation grid, cells per side (default 64)")->check(in_range(2, 1024));
   analyze->add_option("--levels", args.levels, "Steerable pyramid levels (default 3)")->check(in_range(1, 16));
   analyze->add_option("--orientations", args.orientations, "Orientations per level (default 4)")->check(in_range(1, 16));
+  no_equalize(analyze);
   json(analyze, "Print the model's summary as JSON");
 
   CLI::App* synthesize = command("synthesize", "the expression at new feature points, from a model",
@@ -548,6 +563,7 @@ int main(int argc, char** argv) {
   neutral(evaluate);
   evaluate->add_flag("--in-sample", args.in_sample, "One model of the whole set, each prototype at its own points "
                      "(what the model reproduces; ideally itself) instead of leave-one-out");
+  no_equalize(evaluate);
   args.detail.add_to(*evaluate);
   json(evaluate, "Print report.json instead of report.md");
 

@@ -1,5 +1,7 @@
 #include <facesynth/face_layout.h>
 
+#include <cmath>
+#include <limits>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 
@@ -113,6 +115,17 @@ cv::Mat skin_mask(const Points& points, cv::Size size) {
       cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{polygon(points, region)}, cv::Scalar(0));
   }
   return mask;
+}
+
+double head_turn_degrees(const Points& points) {
+  if (points.rows() != kDlibPointCount) return std::numeric_limits<double>::quiet_NaN();
+  // Along the jaw's ends' axis, so a tilted head (roll) reads the same.
+  const Eigen::RowVector2d right = points.row(0), axis = points.row(16) - right;
+  const double span = axis.squaredNorm();
+  if (!(span > 0)) return std::numeric_limits<double>::quiet_NaN();
+  constexpr double kNoseDepthToHalfWidth = 0.8;
+  const double r = (points.row(30) - right).dot(axis) / span;
+  return std::atan((r - 0.5) * 2 / kNoseDepthToHalfWidth) * 180 / 3.14159265358979323846;
 }
 
 }  // namespace facesynth

@@ -191,4 +191,14 @@ PrototypeSet load_prototype_set(const fs::path& folder, const PrototypeSetOption
   return set;
 }
 
+std::vector<HeadTurn> large_head_turns(const PrototypeSet& set, double degrees) {
+  std::vector<HeadTurn> turns;
+  const double neutral = head_turn_degrees(set.neutral().points);
+  for (const Prototype& prototype : set.prototypes) {
+    const double turn = head_turn_degrees(prototype.points) - neutral;
+    if (std::abs(turn) > degrees) turns.push_back({prototype.name, turn});  // NaN (other layouts): never
+  }
+  return turns;
+}
+
 }  // namespace facesynth

@@ -100,3 +100,26 @@ TEST(FaceMask, CoversLandmarksAndForeheadButNotTheCorners) {
 
 }  // namespace
 }  // namespace facesynth
+
+namespace facesynth {
+namespace {
+
+TEST(HeadTurn, ReadsAFrontalFaceAsZeroAndATurnedOneWithItsSignAndSize) {
+  const Points frontal = synthetic_face();
+  EXPECT_NEAR(head_turn_degrees(frontal), 0.0, 1.0);
+  // A head turned by 30° (seen from above: jaw ends at ±R, nose tip 0.8 R in front), projected.
+  const double radius = 100, yaw = 30 * CV_PI / 180;
+  Points turned = frontal;
+  const double centre = 0.5 * (frontal(0, 0) + frontal(16, 0));
+  turned(0, 0) = centre - radius * std::cos(yaw), turned(16, 0) = centre + radius * std::cos(yaw);
+  turned(30, 0) = centre + 0.8 * radius * std::sin(yaw);
+  EXPECT_NEAR(head_turn_degrees(turned), 30.0, 0.5);
+  Points mirrored = turned;
+  mirrored.col(0) = 2 * centre - turned.col(0).array();
+  mirrored.row(0).swap(mirrored.row(16));  // the jaw's ends swap sides in a mirror image
+  EXPECT_NEAR(head_turn_degrees(mirrored), -30.0, 0.5);
+  EXPECT_TRUE(std::isnan(head_turn_degrees(Points(frontal.topRows(40)))));  // not the 68 layout
+}
+
+}  // namespace
+}  // namespace facesynth

@@ -48,4 +48,12 @@ cv::Mat skin_mask(const Points& points, cv::Size size);
 // The points plus, for the 68 layout, the virtual forehead points appended (others unchanged).
 Points with_forehead_points(const Points& points);
 
+// The left-right head turn (yaw) a 68-point face shows, in degrees (positive: the nose towards the image's
+// right), from where the nose tip (30) sits between the jaw's ends (0, 16): for a head of half-width R whose
+// nose tip stands d in front of the jaw's ends, r = (x_30 - x_0) / (x_16 - x_0) = 1/2 + (d / 2R) tan(yaw),
+// with d / R = 0.8 (adult faces). A rough estimate (±5° on frontal photos) — enough to tell a turned head
+// from a frontal one, which a 2-D warp cannot align (the silhouette and the far cheek change in depth).
+// Other layouts: NaN.
+double head_turn_degrees(const Points& points);
+
 }  // namespace facesynth

@@ -66,4 +66,15 @@ PrototypeSetMetadata parse_prototype_metadata(const std::string& text, int point
 // message naming the file.
 PrototypeSet load_prototype_set(const std::filesystem::path& folder, const PrototypeSetOptions& options = {});
 
+// Prototypes whose head is turned left-right from the neutral's by more than `degrees` (head_turn_degrees,
+// face_layout.h; 68-point sets only): alignment's 2-D warp moves their points onto the neutral's but cannot
+// turn the head back in depth, so their silhouette, far cheek, ears and hair outline stay where the turn put
+// them (README: what a 2-D warp cannot do). Each: its name and the turn relative to the neutral, in degrees.
+constexpr double kLargeHeadTurnDegrees = 20.0;  // frontal sets (yalefaces) read within ±10°
+struct HeadTurn {
+  std::string name;
+  double degrees;
+};
+std::vector<HeadTurn> large_head_turns(const PrototypeSet& set, double degrees = kLargeHeadTurnDegrees);
+
 }  // namespace facesynth

@@ -127,6 +127,20 @@ def test_analyze_and_info(sample_faces, tmp_path):
     assert bad.returncode == 1 and "not a facesynth model file" in bad.stderr
 
 
+def test_analyze_warns_of_a_head_turned_in_depth(sample_faces, tmp_path):
+    # franck_03909 turns the head about 27° from the neutral (franck_01829); franck_02888 faces the camera.
+    folder = tmp_path / "set"
+    folder.mkdir()
+    chosen = [f for f in sample_faces if f.stem in ("franck_01829", "franck_02888", "franck_03909")]
+    for face in chosen:
+        shutil.copy(face, folder)
+    result = run("analyze", folder, "-o", tmp_path / "face.fsm", "--grid", "32")
+    assert result.returncode == 0, result.stderr
+    warnings = [line for line in result.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and "franck_03909's head is turned about" in warnings[0], result.stderr
+    assert "a 2-D warp cannot turn it back" in warnings[0]
+
+
 def test_synthesize_both_methods_and_formats(sample_faces, tmp_path):
     folder = tmp_path / "set"
     folder.mkdir()
