@@ -109,27 +109,6 @@ double worst_map_difference(const Points& target, const Points& source, cv::Size
   return cv::norm(difference, cv::NORM_INF);
 }
 
-TEST(WarpMap, CoarseGridMatchesDirectEvaluationOnRealFaceMotion) {
-  // Real landmark motion: every sample frame's dlib points (plus forehead points and the pinned frame, as
-  // alignment uses them) mapped onto the first frame's.
-  const auto faces = testing::sample_faces();
-  const LandmarkDetector detector;
-  const cv::Mat first = read_image(faces[0]).pixels;
-  const Points neutral = detector.detect(first, "first");
-  const Points frame = border_points(first.size(), 6);
-  double worst = 0;
-  for (size_t i = 1; i < faces.size(); i += 2) {
-    const Points other = detector.detect(read_image(faces[i]).pixels, faces[i].string());
-    Points target(75 + frame.rows(), 2), source(75 + frame.rows(), 2);
-    target << with_forehead_points(neutral), frame;
-    source << with_forehead_points(other), apply_similarity(invert_similarity(fit_similarity(other, neutral)), frame);
-    const double merge = 0.02 * (neutral.colwise().maxCoeff() - neutral.colwise().minCoeff()).norm();
-    worst = std::max(worst, worst_map_difference(target, source, first.size(), merge));
-  }
-  RecordProperty("worst_map_error_px", std::to_string(worst));
-  EXPECT_LT(worst, 0.1);  // pixels, over the whole frame including its border
-}
-
 // Alignment's point pairs for every other sample frame against the first (landmarks, forehead points, the
 // frame pinned to the head-motion similarity), with alignment's merge distance: real face motion.
 struct FacePairs {
@@ -154,6 +133,15 @@ std::vector<FacePairs> real_face_pairs(cv::Size& size) {
     pairs.push_back(pair);
   }
   return pairs;
+}
+
+TEST(WarpMap, CoarseGridMatchesDirectEvaluationOnRealFaceMotion) {
+  cv::Size size;
+  double worst = 0;
+  for (const FacePairs& pair : real_face_pairs(size))
+    worst = std::max(worst, worst_map_difference(pair.target, pair.source, size, pair.options.merge_distance));
+  RecordProperty("worst_map_error_px", std::to_string(worst));
+  EXPECT_LT(worst, 0.1);  // pixels, over the whole frame including its border
 }
 
 // |f(map(y)) - y| over every pixel y of a map (how far the map is from f's inverse): mean, 99.9th
