@@ -33,27 +33,6 @@ double smoothstep(double t) {
   return t * t * (3 - 2 * t);
 }
 
-// The maximum-effect switch (§4.5): 0 below threshold - softness, 1 above threshold + softness, C1 between.
-double dominance(double largest, const SynthesisOptions& options) {
-  return smoothstep((largest - (options.threshold - options.threshold_softness)) /
-                    std::max(2 * options.threshold_softness, 1e-9));
-}
-
-// Who gives the outside of the face and its rim: the neutral, or — as the maximum-effect switch hands a
-// region to its dominant prototype — the prototype that dominates the whole face (its region weights'
-// mean above the threshold). Why: at a prototype's own points the outside and the silhouette are then its
-// own (the neutral's cost 0.05 of in-sample SSIM on the sample stills: collar, jaw line, ears); between
-// prototypes, where blending the prototypes' silhouettes left ghosts, it stays the neutral's.
-struct OutsideSource {
-  int dominant;
-  double share;  // of the dominant prototype; the neutral has the rest
-};
-OutsideSource outside_source(const Model& m, const Eigen::MatrixXd& w, const SynthesisOptions& options) {
-  Eigen::Index dominant;
-  const double largest = w.colwise().mean().maxCoeff(&dominant);
-  return {int(dominant), dominant == m.neutral_index ? 0.0 : dominance(largest, options)};
-}
-
 // Weight of the next cell at position u (cell units, centres at integers): flat over the middle half of a
 // cell, a C1 ramp over the half around its border — short cross-fades, so two tiles' details are averaged
 // (and lose contrast) over a quarter of the area only, yet no border shows.
@@ -99,7 +78,6 @@ class CellWeights {
 // sigma: [cell][sub-band f][prototype] (Synthesizer::sigma_), contiguous per cell.
 CellWeights cell_picks(const Model& m, const std::vector<float>& sigma, const Eigen::MatrixXd& w,
                                           int g, const SynthesisOptions& options) {
-  const OutsideSource outside = outside_source(m, w, options);
   const int G = m.grid, prototypes = int(m.prototypes.size()), per_layer = m.layout.orientations;
   const size_t P = static_cast<size_t>(prototypes);
   const size_t bands = sigma.size() / size_t(G * G) / P;
@@ -129,8 +107,7 @@ CellWeights cell_picks(const Model& m, const std::vector<float>& sigma, const Ei
   for (int k = 0; k < G * G; ++k) {
     const int region = m.segmentation.cell_labels.at<int>(k);
     if (region < 0) {
-      if (outside.share < 1) picks.add(m.neutral_index, float(1 - outside.share));
-      if (outside.share > 0) picks.add(outside.dominant, float(outside.share));
+      picks.add(m.neutral_index, 1.0f);
       picks.close_cell();
       continue;
     }
@@ -160,7 +137,8 @@ CellWeights cell_picks(const Model& m, const std::vector<float>& sigma, const Ei
       mix[size_t(i)] = candidate(i) && exponent < 40 ? std::exp(-exponent) : 0.0;
       sum += mix[size_t(i)];
     }
-    const double beta = dominance(largest, options);
+    const double beta = smoothstep((largest - (options.threshold - options.threshold_softness)) /
+                                   std::max(2 * options.threshold_softness, 1e-9));
     for (double& value : mix) value = value / sum * (1 - beta);
     mix[size_t(dominant)] += beta;
     chosen.clear();
@@ -374,21 +352,16 @@ class WeightedLayer {
   LayerScratch& s_;
 };
 
-// The feathered region weights per cell, W_i(k) = Σ_R f_R(k) w_i^R plus the outside's source (the neutral,
-// or a dominant prototype: outside_source) outside the face (f: Synthesizer::cell_feather_),
-// soft-thresholded at kCellWeightFloor.
-CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feather, const Eigen::MatrixXd& w,
-                          const SynthesisOptions& options) {
-  const OutsideSource outside = outside_source(m, w, options);
+// The feathered region weights per cell, W_i(k) = Σ_R f_R(k) w_i^R plus the neutral outside the face
+// (f: Synthesizer::cell_feather_), soft-thresholded at kCellWeightFloor.
+CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feather, const Eigen::MatrixXd& w) {
   const int G = m.grid, regions = m.segmentation.region_count;
   const size_t P = m.prototypes.size();
   CellWeights cells(size_t(G * G));
   std::vector<double> mix(P);
   for (int k = 0; k < G * G; ++k) {
     std::fill(mix.begin(), mix.end(), 0.0);
-    const double outside_feather = cell_feather[size_t(regions)].at<float>(k);
-    mix[size_t(m.neutral_index)] = (1 - outside.share) * outside_feather;
-    mix[size_t(outside.dominant)] += outside.share * outside_feather;
+    mix[size_t(m.neutral_index)] = cell_feather[size_t(regions)].at<float>(k);
     for (int r = 0; r < regions; ++r) {
       const double f = cell_feather[size_t(r)].at<float>(k);
       if (f > 0)
@@ -605,7 +578,7 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   std::vector<CellWeights> own(static_cast<size_t>(L));
   std::vector<const CellWeights*> cell_weights(static_cast<size_t>(L));
   std::vector<bool> tiles(static_cast<size_t>(L));
-  const CellWeights blended = blend_weights(m, cell_feather_, w, options);
+  const CellWeights blended = blend_weights(m, cell_feather_, w);
   for (int g = 0; g < L; ++g) {
     tiles[size_t(g)] = multilayer && g < L - 1 - blended_levels;
     cell_weights[size_t(g)] = &own[size_t(g)];

@@ -83,42 +83,29 @@ TEST(Synthesis, ReproducesEachPrototypeInTheNeutralGeometry) {
   }
 }
 
-TEST(Synthesis, TakesTheFaceSilhouetteFromTheNeutralBetweenPrototypesAndFromAPrototypeAtItsPoints) {
+TEST(Synthesis, TakesTheFaceSilhouetteFromTheNeutral) {
   // In the outer band of the face mask (jaw line, cheeks against the background) the prototypes' aligned
-  // silhouettes disagree; halfway between two prototypes the output there is mostly the neutral's. The rim
-  // is whole cells: on this small model (grid 32) the default is 1 cell, which the feathering (1.5 cells)
-  // half covers; 2 cells, the default's width on full-size stills at grid 64, leave the neutral nearly
-  // alone. At a prototype's own points, where it dominates every region, the band is its own.
+  // silhouettes disagree; there the output is mostly the neutral's, at any prototype's points. The rim is
+  // whole cells: on this small model (grid 32) the default is 1 cell, which the feathering (1.5 cells)
+  // half covers; 2 cells, the default's width on full-size stills at grid 64, leave the neutral nearly alone.
   const Model& model = *shared_model();
   const cv::Mat band = face_band(model, 0.0, 0.03);
   const cv::Mat neutral = aligned_prototype(model, model.neutral_index);
   SynthesisOptions options;
   options.post_warp = false;
   const Synthesizer rimless(shared_model(), 1.5, 0.0), two_cells(shared_model(), 1.5, 0.14);
-  std::vector<int> others;
-  for (int i = 0; i < int(model.prototypes.size()); ++i)
-    if (i != model.neutral_index) others.push_back(i);
-  for (size_t k = 0; k < others.size(); ++k) {
-    const int a = others[k], b = others[(k + 1) % others.size()];
-    const std::string pair = model.prototypes[size_t(a)].name + " and " + model.prototypes[size_t(b)].name;
-    const Points halfway = 0.5 * (model.prototypes[size_t(a)].points + model.prototypes[size_t(b)].points);
-    const double prototype_change = 0.5 * (mean_abs_difference(aligned_prototype(model, a), neutral, band) +
-                                           mean_abs_difference(aligned_prototype(model, b), neutral, band));
-    ASSERT_GT(prototype_change, 0.01) << pair;
-    for (const auto& [synthesizer_used, most] :
-         {std::pair{&rimless, 1.0}, std::pair{&synthesizer(), 0.3}, std::pair{&two_cells, 0.12}}) {
+  for (const auto& [synthesizer_used, most] :
+       {std::pair{&rimless, 1.0}, std::pair{&synthesizer(), 0.35}, std::pair{&two_cells, 0.15}})
+    for (int i = 0; i < int(model.prototypes.size()); ++i) {
+      if (i == model.neutral_index) continue;
       cv::Mat out;
-      synthesizer_used->synthesize(halfway, options, out);
+      synthesizer_used->synthesize(model.prototypes[size_t(i)].points, options, out);
+      const double prototype_change = mean_abs_difference(aligned_prototype(model, i), neutral, band);
+      ASSERT_GT(prototype_change, 0.01) << model.prototypes[size_t(i)].name;
       const double change = mean_abs_difference(out, neutral, band) / prototype_change;
-      if (synthesizer_used == &rimless) EXPECT_GT(change, 0.4) << pair;  // the ghost (0.44-0.48)
-      else EXPECT_LT(change, most) << pair << ", rim " << most;
+      if (synthesizer_used == &rimless) EXPECT_GT(change, 0.45) << model.prototypes[size_t(i)].name;  // the ghost
+      else EXPECT_LT(change, most) << model.prototypes[size_t(i)].name << ", rim " << most;
     }
-    cv::Mat own;
-    synthesizer().synthesize(model.prototypes[size_t(a)].points, options, own);
-    const double own_change = mean_abs_difference(own, aligned_prototype(model, a), band) /
-                              mean_abs_difference(aligned_prototype(model, a), neutral, band);
-    EXPECT_LT(own_change, 0.1) << model.prototypes[size_t(a)].name;
-  }
 }
 
 TEST(Synthesis, MultilayerKeepsMoreDetailThanBlendShape) {
@@ -238,13 +225,11 @@ TEST(Synthesis, KeepsTheFloatRangeOfDisplacementMaps) {
   EXPECT_GT(high, 5.0);
   EXPECT_LT(cv::mean(cv::abs(out - maps[0]), model->face_mask)[0], 0.05);
   // No rim for float maps (no silhouette in UV space): the default is the rimless synthesis, to the bit,
-  // while a photo's rim would change this frame (between two prototypes: at one's own points the rim is its
-  // own).
-  const Points between = 0.5 * (model->prototypes[2].points + model->prototypes[1].points);
+  // while a photo's rim would change this frame.
   cv::Mat by_default, rimless, with_rim;
-  displacement.synthesize(between, no_warp, by_default);
-  Synthesizer(model, 1.5, 0.0).synthesize(between, no_warp, rimless);
-  Synthesizer(model, 1.5, kPhotoRimFraction).synthesize(between, no_warp, with_rim);
+  displacement.synthesize(model->prototypes[2].points, no_warp, by_default);
+  Synthesizer(model, 1.5, 0.0).synthesize(model->prototypes[2].points, no_warp, rimless);
+  Synthesizer(model, 1.5, kPhotoRimFraction).synthesize(model->prototypes[2].points, no_warp, with_rim);
   EXPECT_EQ(cv::norm(by_default, rimless, cv::NORM_INF), 0.0);
   EXPECT_GT(cv::norm(with_rim, rimless, cv::NORM_INF), 0.1);
   testing::TemporaryFolder written;

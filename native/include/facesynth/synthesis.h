@@ -17,11 +17,12 @@
 //      jaw line, cheeks against the background, hairline. Why: alignment matches the feature points, not
 //      the silhouette a turned head shows, and the prototypes' jaw lines lie up to 30 px apart after it;
 //      blended, they left a grey ghost of background across the cheek (sample stills, held-out laugh). The
-//      post-warp then moves the neutral's silhouette to the new points. Where one prototype dominates the
-//      whole face (the mean of its region weights past `threshold`, through the same smoothstep as the
-//      maximum-effect switch), the outside and the rim are that prototype's instead: at its own points the
-//      neutral's rim cost 0.05 of in-sample SSIM on the sample stills (collar, jaw line, ears), while between
-//      prototypes, where the ghosts were, the neutral keeps them.
+//      post-warp then moves the neutral's silhouette to the new points. Cost: at a prototype's own points
+//      the rim (and the outside) show the neutral's, not the prototype's: 0.05 of in-sample face SSIM on the
+//      sample stills (0.93 -> 0.98 with no rim). Taking them from a prototype that dominates the whole face
+//      was tried (in-sample 0.997) and dropped: where the head moves, the post-warp reads past the texture's
+//      edge, and a prototype's aligned edge is its frame's edge extended (hair smeared above the head), and
+//      keeping the frame's edge the neutral's shows the equalised background's colour step instead.
 //   4. High bands (the high-pass layer and every level's layer): per grid cell k of region R, the expected
 //      deviations Sigma_f = Σ_i w_i^R σ(P_i^f, k) (eq. 11) are matched by each prototype's σ(P_i^f, k) over
 //      the layer's orientations jointly, d_i = Σ_f |Sigma_f − σ_i^f| / Σ_f Sigma_f, and the closest prototype's
@@ -32,7 +33,7 @@
 //      `selection_softness` (relative σ distance; ≈ argmin away from near-ties) and the threshold switch a
 //      smoothstep `threshold_softness` wide — so a smooth path of points gives a smooth sequence of images,
 //      with no frame depending on the one before. Neighbouring cells cross-fade over the half-cell around their
-//      border (a C1 ramp), so tiles show no blocks. Outside the face the outside's source (step 3) is taken.
+//      border (a C1 ramp), so tiles show no blocks. Outside the face the neutral is taken, through the same feathering.
 //      Spatial coherence (not in the paper): the relative distances are averaged over the face cells within
 //      `selection_smoothing` cells (default 2, a 5 by 5 neighbourhood) before the softmin, so neighbours pick
 //      the same prototype unless the match clearly differs. Per-cell choices spliced misaligned strong edges
