@@ -79,15 +79,7 @@ void BM_Synthesis2048Gray4(benchmark::State& state) { synthesize_between(state, 
 // the same map rows band by band just before resampling them, so its post-warp costs less than the two
 // halves' sum; colour adds the recombination into RGB.)
 void whole_post_warp_map(const Model& model, const Points& points, cv::Mat& map) {
-  const BandedWarpMap bands = post_warp_bands(points, model.neutral_points, model.image_size, model.options.alignment);
-  map.create(model.image_size, CV_32FC2);
-  const int band = bands.band_rows(), count = (map.rows + band - 1) / band;
-  cv::parallel_for_(cv::Range(0, count), [&](const cv::Range& range) {
-    for (int b = range.start; b < range.end; ++b) {
-      cv::Mat rows = map.rowRange(b * band, std::min((b + 1) * band, map.rows));
-      bands.rows(b * band, std::min((b + 1) * band, map.rows), rows);
-    }
-  });
+  post_warp_bands(points, model.neutral_points, model.image_size, model.options.alignment).all_rows(map);
 }
 
 void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model>& model) {

@@ -93,7 +93,8 @@ BandedWarpMap post_warp_bands(const Points& points, const Points& neutral_points
 
 Points alignment_warp_positions(const Points& points, const Points& neutral_points, cv::Size size,
                                 const AlignmentOptions& options, const Points& positions) {
-  return alignment_warp_bands(points, neutral_points, size, options).spline_at(positions);
+  const WarpPairs pairs = warp_pairs(points, neutral_points, size, options);
+  return warp_spline(pairs.target, pairs.source, size, pairs.options)(positions);
 }
 
 cv::Mat motion_field(const AlignmentWarp& warp) {

@@ -125,7 +125,7 @@ double head_turn_degrees(const Points& points) {
   if (!(span > 0)) return std::numeric_limits<double>::quiet_NaN();
   constexpr double kNoseDepthToHalfWidth = 0.8;
   const double r = (points.row(30) - right).dot(axis) / span;
-  return std::atan((r - 0.5) * 2 / kNoseDepthToHalfWidth) * 180 / 3.14159265358979323846;
+  return std::atan((r - 0.5) * 2 / kNoseDepthToHalfWidth) * 180 / CV_PI;
 }
 
 }  // namespace facesynth

@@ -327,8 +327,11 @@ Eigen::Vector2d ThinPlateSpline::sum_terms_at(const std::vector<int>& subset, co
 }
 
 Points ThinPlateSpline::operator()(const Points& x) const {
+  check_finite(x, "thin-plate spline positions");
   Points values(x.rows(), 2);
-  for (Eigen::Index i = 0; i < x.rows(); ++i) values.row(i) = (*this)(Eigen::Vector2d(x.row(i).transpose())).transpose();
+  cv::parallel_for_(cv::Range(0, int(x.rows())), [&](const cv::Range& rows) {
+    for (int i = rows.start; i < rows.end; ++i) values.row(i) = (*this)(Eigen::Vector2d(x(i, 0), x(i, 1))).transpose();
+  });
   return values;
 }
 
@@ -477,8 +480,8 @@ std::vector<std::vector<int>> near_centres(const Points& positions, cv::Size siz
   return near;
 }
 
-// Newton's method for F(x) = y from `start`: `evaluate(x, value, jacobian)`. Stops when a step is below
-// 1e-4 pixel (or after 30 steps, or at a singular Jacobian); gives the last x and the inverse Jacobian there.
+// Newton's method for F(x) = y from `start`: `evaluate(x, value, jacobian)`. Stops after a step below 0.01
+// pixel (or after 30 steps, or at a singular Jacobian); gives the last x and the inverse Jacobian there.
 template <typename Evaluate>
 Eigen::Vector2d solve_newton(const Evaluate& evaluate, const Eigen::Vector2d& y, Eigen::Vector2d x,
                              Eigen::Matrix2d& inverse_jacobian) {
@@ -596,10 +599,8 @@ BandedWarpMap BandedWarpMap::inverse(const Points& target_points, const Points& 
   map.size_ = size, map.step_ = options.grid_step, map.inverse_ = true;
   NodeGrid grid = fit_node_grid(target_points, source_points, size, options);
   if (map.step_ > 1) {
-    // The forward map at the inverse's nodes y: Newton on the forward map as it is interpolated (GridMap),
-    // each row's nodes from left to right, each started where the previous one's slope predicts (a first
-    // guess within a fraction of a pixel, so a few steps converge); rows in parallel, each the same on any
-    // thread.
+    // The inverse's nodes y: Newton on the forward map as its grid interpolates it (GridMap), each row's
+    // nodes from left to right; rows in parallel, each the same on any thread.
     const int step = map.step_, rows = node_count(size.height, step), columns = node_count(size.width, step);
     const GridMap forward(grid, size, step);
     map.inverse_nodes_.create(rows, columns, CV_64FC2);
@@ -646,15 +647,9 @@ BandedWarpMap::BandedWarpMap(BandedWarpMap&&) noexcept = default;
 BandedWarpMap& BandedWarpMap::operator=(BandedWarpMap&&) noexcept = default;
 BandedWarpMap::~BandedWarpMap() = default;
 
-Points BandedWarpMap::spline_at(const Points& positions) const {
-  if (positions.cols() != 2) throw InvalidArgument("warp: positions must be M by 2");
-  check_finite(positions, "warp positions");
-  Points moved(positions.rows(), 2);
-  cv::parallel_for_(cv::Range(0, int(positions.rows())), [&](const cv::Range& rows) {
-    for (int i = rows.start; i < rows.end; ++i)
-      moved.row(i) = (*spline_)(Eigen::Vector2d(positions(i, 0), positions(i, 1))).transpose();
-  });
-  return moved;
+ThinPlateSpline warp_spline(const Points& target_points, const Points& source_points, cv::Size target_size,
+                            const WarpOptions& options) {
+  return std::move(*fit_node_grid(target_points, source_points, target_size, options).spline);
 }
 
 void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
@@ -760,18 +755,21 @@ Eigen::Matrix2d BandedWarpMap::inverse_jacobian(int i, int j) const {
   return (Eigen::Matrix2d() << m[0], m[1], m[2], m[3]).finished();
 }
 
-void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
-              const WarpOptions& options, cv::Mat& map) {
-  const BandedWarpMap bands(target_points, source_points, target_size, options);
-  map.create(target_size, CV_32FC2);
-  const int band = bands.band_rows(), count = (target_size.height + band - 1) / band;
+void BandedWarpMap::all_rows(cv::Mat& map) const {
+  map.create(size_, CV_32FC2);
+  const int band = band_rows(), count = (size_.height + band - 1) / band;
   cv::parallel_for_(cv::Range(0, count), [&](const cv::Range& range) {
     for (int b = range.start; b < range.end; ++b) {
-      const int y0 = b * band, y1 = std::min(y0 + band, target_size.height);
-      cv::Mat rows = map.rowRange(y0, y1);
-      bands.rows(y0, y1, rows);
+      const int y0 = b * band, y1 = std::min(y0 + band, size_.height);
+      cv::Mat band_rows = map.rowRange(y0, y1);
+      rows(y0, y1, band_rows);
     }
   });
+}
+
+void warp_map(const Points& target_points, const Points& source_points, cv::Size target_size,
+              const WarpOptions& options, cv::Mat& map) {
+  BandedWarpMap(target_points, source_points, target_size, options).all_rows(map);
 }
 
 namespace {

@@ -173,8 +173,8 @@ TEST(BandedWarpMapInverse, InvertsRealFaceWarpsWhereATpsFittedTheOtherWayIsPixel
   for (const FacePairs& pair : real_face_pairs(size)) {
     const BandedWarpMap forward(pair.target, pair.source, size, pair.options);
     const BandedWarpMap inverse = BandedWarpMap::inverse(pair.target, pair.source, size, pair.options);
-    cv::Mat map(size, CV_32FC2), reversed;
-    inverse.rows(0, size.height, map);
+    cv::Mat map, reversed;
+    inverse.all_rows(map);
     warp_map(pair.source, pair.target, size, pair.options, reversed);  // a TPS fitted the other way
     const RoundTrip error = round_trip_error(forward, map), other = round_trip_error(forward, reversed);
     worst = {std::max(worst.mean, error.mean), std::max(worst.p999, error.p999), std::max(worst.largest, error.largest)};
@@ -204,8 +204,8 @@ TEST(BandedWarpMapInverse, ItsSplineHitsThePointsAndItsMapTakesThemBack) {
   const BandedWarpMap inverse = BandedWarpMap::inverse(target, source, size, options);
   EXPECT_LT((forward.spline_at(target) - source).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_LT((inverse.spline_at(target) - source).cwiseAbs().maxCoeff(), 1e-6);  // the same spline
-  cv::Mat map(size, CV_32FC2);
-  inverse.rows(0, size.height, map);
+  cv::Mat map;
+  inverse.all_rows(map);
   double worst = 0;  // the inverse's positions, bilinearly, at the source points
   for (Eigen::Index i = 0; i < source.rows(); ++i) {
     const int x = int(source(i, 0)), y = int(source(i, 1));

@@ -35,7 +35,7 @@ class ThinPlateSpline {
 
   // f at one position.
   Eigen::Vector2d operator()(const Eigen::Vector2d& x) const;
-  // f at many positions: M by 2 in, M by 2 out.
+  // f at many positions: M by 2 in, M by 2 out, rows in parallel (InvalidArgument for a non-finite one).
   Points operator()(const Points& x) const;
   // The sum of the terms of some of the spline's points, Σ_{i in subset} w_i U(|x - from_i|) (f(x) is the
   // affine part plus all N terms), at `count` positions x: warp_map corrects its grid interpolation with
@@ -86,13 +86,14 @@ class BandedWarpMap {
   // A warp and then its inverse are the identity, which no TPS fitted the other way is (the inverse of a
   // TPS is not a TPS: on expressive faces the two differ by 2-5 px on average between the points).
   //   Nodes: f(x) = y solved by Newton's method on f as its grid interpolates it (with its exact corrections)
-  //   at every grid node y, each row's nodes in order, each started from the previous one's slope.
+  //   at every grid node y, each row's nodes in order, each started by extrapolation from the row's last.
   //   Pixels: the nodes interpolated bicubically; near the images f(c_i) of the spline's centres, where
   //   the inverse inherits their singular curvature, corrected by the near centres' terms S(x) (the same
   //   exact-term correction as the forward map's, mapped back through the local slope):
   //     x ≈ I[g](y) - J_f^{-1} (S(I[g](y)) - I[S∘g](y)),  J_f^{-1} bilinear between the nodes'.
-  // Over real face warps it inverts f to within ~0.1 pixel (warp_test). Where f is not one-to-one (the fold
-  // guard leaves no fold at its nodes) the inverse is the root Newton reaches.
+  // Over real face warps f(g(y)) is within 0.005 px of y on average, 0.4 px at the 99.9th percentile and
+  // 1.7 px at worst, at a laugh's mouth (warp_test). Where f is not one-to-one (the fold guard leaves no
+  // fold at its nodes) the inverse is the root Newton reaches.
   static BandedWarpMap inverse(const Points& target_points, const Points& source_points, cv::Size size,
                                const WarpOptions& options);
   BandedWarpMap(BandedWarpMap&&) noexcept;
@@ -104,10 +105,11 @@ class BandedWarpMap {
   // Rows [y0, y1) of the map into `out`: (y1 - y0) by W, CV_32FC2, written in place when it has that shape.
   // Thread-safe.
   void rows(int y0, int y1, cv::Mat& out) const;
+  // Every row into `map` (size() by CV_32FC2, written in place when it has that shape), bands in parallel.
+  void all_rows(cv::Mat& map) const;
   // The spline f (after the fold guard) evaluated exactly at `positions` of its frame (M by 2 in, M by 2
-  // out; rows in parallel): for an inverse map, the forward map it inverts — what a renderer moving a mesh's
-  // vertices instead of resampling pixels applies.
-  Points spline_at(const Points& positions) const;
+  // out): for an inverse map, the forward map it inverts.
+  Points spline_at(const Points& positions) const { return (*spline_)(positions); }
 
  private:
   BandedWarpMap();
@@ -124,6 +126,13 @@ class BandedWarpMap {
   cv::Mat inverse_nodes_;                            // an inverse's nodes: rows by columns, CV_64FC2
   cv::Mat inverse_jacobians_;                        // and J_f^{-1} there: CV_64FC4, row-major 2 by 2
 };
+
+// The spline BandedWarpMap(target_points, source_points, target_size, options) and its inverse are made
+// from — pairs closer than options.merge_distance merged, then (grid_step > 1) the fold guard's refits —
+// without the rest of the map: what a renderer that moves a mesh's vertices instead of resampling pixels
+// applies, at the cost of the guard's nodes only.
+ThinPlateSpline warp_spline(const Points& target_points, const Points& source_points, cv::Size target_size,
+                            const WarpOptions& options);
 
 // Resamples `source` (H' by W' by C, CV_32F) through `map` (H by W, CV_32FC2) into `target` (H by W by C) with
 // Lanczos-4 (8 by 8 taps): bilinear keeps only about half of a face's high-frequency energy over a warp and
