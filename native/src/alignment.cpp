@@ -152,13 +152,15 @@ std::vector<float> masked_quantiles(const cv::Mat& channel, const cv::Mat& mask)
 
 }  // namespace
 
-void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& mask, cv::Mat& image) {
+std::vector<ToneCurve> fit_tone_curves(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& image,
+                                       const cv::Mat& mask) {
   if (reference.channels() != image.channels() || reference.depth() != CV_32F || image.depth() != CV_32F)
     throw InvalidArgument("histogram matching: images must be float32 with the same channel count");
   if (reference_mask.size() != reference.size() || mask.size() != image.size() ||
       reference_mask.type() != CV_8UC1 || mask.type() != CV_8UC1)
     throw InvalidArgument("histogram matching: masks must be CV_8U and the size of their images");
-  if (cv::countNonZero(reference_mask) < 16 || cv::countNonZero(mask) < 16) return;
+  std::vector<ToneCurve> curves(size_t(image.channels()));
+  if (cv::countNonZero(reference_mask) < 16 || cv::countNonZero(mask) < 16) return curves;
   std::vector<cv::Mat> channels, reference_channels;
   cv::split(image, channels);
   cv::split(reference, reference_channels);
@@ -167,15 +169,27 @@ void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, c
     const std::vector<float> to = masked_quantiles(reference_channels[c], reference_mask);
     // Knots of the tone curve: runs of equal source quantiles (ties, e.g. from 8-bit data) map to the mean
     // of their reference quantiles, so the curve is a function and stays monotone.
-    std::vector<float> knot_x, knot_y;
+    ToneCurve& curve = curves[c];
     for (int k = 0; k < kQuantiles;) {
       int end = k;
       double sum = 0;
       while (end < kQuantiles && from[end] == from[k]) sum += to[end++];
-      knot_x.push_back(from[k]);
-      knot_y.push_back(float(sum / (end - k)));
+      curve.x.push_back(from[k]);
+      curve.y.push_back(float(sum / (end - k)));
       k = end;
     }
+  }
+  return curves;
+}
+
+void apply_tone_curves(const std::vector<ToneCurve>& curves, cv::Mat& image) {
+  if (image.depth() != CV_32F || size_t(image.channels()) != curves.size())
+    throw InvalidArgument("tone curves: a float32 image with one curve per channel expected");
+  std::vector<cv::Mat> channels;
+  cv::split(image, channels);
+  for (size_t c = 0; c < channels.size(); ++c) {
+    const std::vector<float>&knot_x = curves[c].x, &knot_y = curves[c].y;
+    if (knot_x.empty()) continue;
     cv::Mat& channel = channels[c];
     for (int y = 0; y < channel.rows; ++y) {
       float* row = channel.ptr<float>(y);
@@ -190,6 +204,10 @@ void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, c
     }
   }
   cv::merge(channels, image);
+}
+
+void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& mask, cv::Mat& image) {
+  apply_tone_curves(fit_tone_curves(reference, reference_mask, image, mask), image);
 }
 
 }  // namespace facesynth

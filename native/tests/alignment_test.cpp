@@ -141,5 +141,27 @@ TEST(MatchHistograms, MakesMaskedQuantilesEqualAndKeepsOrder) {
   }
 }
 
+TEST(ToneCurves, FittedOnOneImageMapAnotherAsMatchHistogramsWould) {
+  // Evaluation fits the curve on a photo aligned to the neutral and applies it to the photo itself.
+  cv::Mat reference(100, 100, CV_32FC3), image(100, 100, CV_32FC3);
+  cv::RNG rng(5);
+  rng.fill(reference, cv::RNG::NORMAL, 0.5, 0.1);
+  rng.fill(image, cv::RNG::UNIFORM, 0.0, 0.3);
+  const cv::Mat mask(100, 100, CV_8UC1, cv::Scalar(255));
+  const auto curves = fit_tone_curves(reference, mask, image, mask);
+  ASSERT_EQ(curves.size(), 3u);
+  cv::Mat matched = image.clone(), mapped = image.clone();
+  match_histograms(reference, mask, mask, matched);
+  apply_tone_curves(curves, mapped);
+  EXPECT_EQ(cv::norm(matched, mapped, cv::NORM_INF), 0.0);
+  // Too few masked pixels: identity curves, the image unchanged; a curve per channel is required.
+  const cv::Mat tiny = cv::Mat::zeros(100, 100, CV_8UC1);
+  cv::Mat kept = image.clone();
+  apply_tone_curves(fit_tone_curves(reference, tiny, image, mask), kept);
+  EXPECT_EQ(cv::norm(kept, image, cv::NORM_INF), 0.0);
+  cv::Mat gray(10, 10, CV_32FC1, cv::Scalar(0.5));
+  EXPECT_THROW(apply_tone_curves(curves, gray), InvalidArgument);
+}
+
 }  // namespace
 }  // namespace facesynth

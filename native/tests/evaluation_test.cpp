@@ -1,8 +1,12 @@
 #include <facesynth/errors.h>
 #include <facesynth/evaluation.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/segmentation.h>
+#include <facesynth/synthesis.h>
 
+#include <map>
 #include <opencv2/imgproc.hpp>
+#include <tuple>
 
 #include "test_support.h"
 
@@ -10,12 +14,15 @@ namespace facesynth {
 namespace {
 
 // The round trip (issue 17): a model of all 11 sample stills (dlib's points), each prototype synthesised at
-// its own points. Its region weights are one-hot there, so the ideal answer is the prototype itself, and the
-// post-warp inverts the alignment exactly. What remains: the rim and the outside of the face are the
-// neutral's (synthesis.h step 3; 0.05 of SSIM), two Lanczos-4 resamplings and the neutral geometry's
-// compression of a stretched region. Measured: SSIM 0.907-0.964 (a TPS fitted the other way gave 0.83-0.95),
-// detail 0.81-1.18 of the prototype's.
-TEST(EvaluateInSample, EveryStillComesBackNearlyAsItselfByBothMethods) {
+// its own points. Its region weights are one-hot there, so the ideal answer is the prototype itself: the
+// post-warp inverts the alignment exactly and the truth gets the very tone curve alignment gave it. Inside
+// the face, less the band where the neutral shows through (the rim, synthesis.h step 3, and the outside's
+// feathering: rim + 2 σ of feather, 50 px here), that is what comes back — measured SSIM 0.990-0.998 and
+// detail 0.95-0.99 of the prototype's for multi-layer, 0.94-0.98 for blend shape (mean 0.97 and 0.96: two
+// Lanczos-4 resamplings, and an open mouth's stretched skin held at the neutral's smaller size). Over the
+// whole face mask the band keeps the neutral's silhouette by design (no ghost of blended jaw lines): SSIM
+// 0.91-0.96, detail 0.80-1.18 (a blurred video frame against the neutral's sharp rim).
+TEST(EvaluateInSample, EveryStillComesBackAsItselfInsideTheNeutralsRim) {
   testing::TemporaryFolder folder;
   const LandmarkDetector detector;
   for (const auto& face : testing::sample_faces()) {
@@ -24,13 +31,32 @@ TEST(EvaluateInSample, EveryStillComesBackNearlyAsItselfByBothMethods) {
   }
   const auto results = evaluate_in_sample(load_prototype_set(folder.path()));
   ASSERT_EQ(results.size(), 10u);  // every still but the neutral
-  for (const HeldOutResult& result : results)
-    for (const auto& [method, scores] : {std::pair{"multilayer", result.multilayer}, std::pair{"blendshape", result.blendshape}}) {
+  std::map<std::string, double> detail_sum;
+  for (const HeldOutResult& result : results) {
+    const double face_size = std::sqrt(double(cv::countNonZero(result.mask)));
+    const double cell = std::sqrt(double(result.truth.size().area())) / SegmentationOptions{}.grid;
+    const int band = int((std::round(kPhotoRimFraction * face_size / cell) + 2 * kDefaultFeatherCells) * cell);
+    cv::Mat interior;
+    cv::erode(result.mask, interior, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1)));
+    ASSERT_GT(cv::countNonZero(interior), cv::countNonZero(result.mask) / 4);
+    for (const auto& [method, whole, image] :
+         {std::tuple{"multilayer", result.multilayer, result.multilayer_image},
+          std::tuple{"blendshape", result.blendshape, result.blendshape_image}}) {
       SCOPED_TRACE(result.name + " " + method);
-      EXPECT_GE(scores.ssim, 0.9);
-      EXPECT_GE(scores.detail_ratio, 0.75);
-      EXPECT_LE(scores.detail_ratio, 1.25);
+      const ImageScores inside = score_image(image, result.truth, interior);
+      EXPECT_GE(inside.ssim, 0.97);
+      EXPECT_GE(inside.detail_ratio, 0.93);
+      EXPECT_LE(inside.detail_ratio, 1.05);
+      detail_sum[method] += inside.detail_ratio;
+      EXPECT_GE(whole.ssim, 0.9);
+      EXPECT_GE(whole.detail_ratio, 0.75);
+      EXPECT_LE(whole.detail_ratio, 1.25);
     }
+  }
+  for (const auto& [method, sum] : detail_sum) {
+    EXPECT_GE(sum / double(results.size()), 0.95) << method;
+    EXPECT_LE(sum / double(results.size()), 1.05) << method;
+  }
 }
 
 TEST(ScoreImage, IsPerfectForTheTruthItself) {

@@ -90,4 +90,16 @@ AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, co
 void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& mask,
                       cv::Mat& image);
 
+// The curves match_histograms applies, one per channel: knots x (increasing) to y, linear between them and
+// slope 1 beyond the ends (identity curves — no knots — when a mask has fewer than 16 pixels). Why apart:
+// evaluation gives a held-out photo, in its own geometry, the very curve alignment gives it in the neutral's.
+struct ToneCurve {
+  std::vector<float> x, y;
+};
+std::vector<ToneCurve> fit_tone_curves(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& image,
+                                       const cv::Mat& mask);
+
+// Maps each channel of `image` (H by W by C, CV_32F, C = curves.size()) through its curve, in place.
+void apply_tone_curves(const std::vector<ToneCurve>& curves, cv::Mat& image);
+
 }  // namespace facesynth

@@ -11,8 +11,9 @@
 //                 truth's: 1 = as much fine detail as the truth
 //   equivalent blur  the Gaussian σ whose blurring of the truth loses as much of that band's energy as the
 //                 synthesis has lost (0 when it lost none): the objective twin of the paper's detail scale
-// The truth's colours are first matched to the neutral's on the skin (the prototypes were, by alignment),
-// so colour equalisation is not scored as an error.
+// The truth's colours are first mapped through the tone curve alignment gives that photo (fitted on it
+// aligned to the neutral, on the neutral's skin: alignment.h fit_tone_curves), so colour equalisation is not
+// scored as an error; with equalisation off, the truth keeps its colours.
 #pragma once
 
 #include <facesynth/model.h>
