@@ -489,13 +489,19 @@ Eigen::Vector2d solve_newton(const Evaluate& evaluate, const Eigen::Vector2d& y,
   Eigen::Matrix2d jacobian;
   for (int iteration = 0; iteration < 30; ++iteration) {
     evaluate(x, value, jacobian);
-    const double determinant = jacobian.determinant();
+    // The 2 by 2 inverse and the step in scalars: through Eigen's inverse the step read the inverse back
+    // from memory just written (a store-forwarding stall on every node of the inverse map).
+    const double a = jacobian(0, 0), b = jacobian(0, 1), c = jacobian(1, 0), d = jacobian(1, 1);
+    const double determinant = a * d - b * c;
     if (!(std::abs(determinant) > 1e-12)) break;
-    inverse_jacobian = jacobian.inverse();
-    const Eigen::Vector2d change = inverse_jacobian * (y - value);
-    if (!change.allFinite()) break;
-    x += change;
-    if (change.squaredNorm() < 1e-4) break;  // a step of 0.01 px leaves far less (Newton halves its digits)
+    const double scale = 1.0 / determinant;
+    const double ia = d * scale, ib = -b * scale, ic = -c * scale, id = a * scale;
+    const double rx = y.x() - value.x(), ry = y.y() - value.y();
+    const double step_x = ia * rx + ib * ry, step_y = ic * rx + id * ry;
+    inverse_jacobian << ia, ib, ic, id;
+    if (!(std::isfinite(step_x) && std::isfinite(step_y))) break;
+    x.x() += step_x, x.y() += step_y;
+    if (step_x * step_x + step_y * step_y < 1e-4) break;  // a step of 0.01 px leaves far less (Newton halves its digits)
   }
   return x;
 }
