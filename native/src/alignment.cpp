@@ -123,9 +123,11 @@ AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, co
   aligned.points = warp.points;
   remap_image(image, warp.map, aligned.image);
   aligned.motion = motion_field(warp);
+  aligned.tone_curves.resize(size_t(image.channels()));
   if (options.equalize_colours) {
     const cv::Mat skin = skin_mask(neutral_points, neutral_image.size());
-    match_histograms(neutral_image, skin, skin, aligned.image);
+    aligned.tone_curves = fit_tone_curves(neutral_image, skin, aligned.image, skin);
+    apply_tone_curves(aligned.tone_curves, aligned.image);
   }
   return aligned;
 }

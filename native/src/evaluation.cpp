@@ -82,13 +82,12 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
                         Eigen::Array<double, 1, 2>(double(neutral.image.cols) / held.image.cols,
                                                    double(neutral.image.rows) / held.image.rows);
   result.mask = face_mask(scaled, neutral.image.size());
-  // Match the truth's colours to the neutral's with the tone curve alignment gives this photo — fitted on it
-  // aligned to the neutral, on the neutral's skin (align_to_neutral) — so that a model reproducing it exactly
-  // scores 1 (a curve fitted on the photo in its own geometry, over its own skin, is another curve: in-sample
-  // detail ratios moved by up to 0.03 with it). Unless the analysis kept the colours: then
-  // the truth keeps its own. Float maps (displacements) are measurements, kept as they are by the analysis
-  // too, and scored on their own scale: SSIM's constants and PSNR's peak take the truth's range inside the
-  // face, not 1.
+  // The truth's colours through the tone curves alignment gives this photo (align_to_neutral's, fitted on it
+  // in the neutral geometry), so that a model reproducing it exactly scores 1 (a curve fitted on the photo in
+  // its own geometry, over its own skin, is another curve: in-sample detail ratios moved by up to 0.03 with
+  // it); with equalisation off they are identities. Float maps (displacements) are measurements, kept as they
+  // are by the analysis too, and scored on their own scale: SSIM's constants and PSNR's peak take the truth's
+  // range inside the face, not 1.
   const bool measurements = result.measurements = held.source_depth == CV_32F;
   double data_range = 1.0;
   if (measurements) {
@@ -96,12 +95,9 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
     cv::minMaxLoc(luminance(result.truth), &low, &high, nullptr, nullptr, result.mask);
     data_range = std::max(high - low, 1e-12);
   } else if (options.analysis.alignment.equalize_colours) {
-    AlignmentOptions unequalised = options.analysis.alignment;
-    unequalised.equalize_colours = false;
-    const cv::Mat aligned =
-        align_to_neutral(held.image, held.points, neutral.image, neutral.points, unequalised).image;
-    const cv::Mat skin = skin_mask(neutral.points, neutral.image.size());
-    apply_tone_curves(fit_tone_curves(neutral.image, skin, aligned, skin), result.truth);
+    apply_tone_curves(
+        align_to_neutral(held.image, held.points, neutral.image, neutral.points, options.analysis.alignment).tone_curves,
+        result.truth);
   }
   SynthesisOptions multilayer = options.synthesis, blendshape = options.synthesis;
   multilayer.method = SynthesisMethod::multilayer;

@@ -29,12 +29,20 @@ struct AlignmentOptions {
   bool equalize_colours = true;
 };
 
+// A per-channel tone curve (match_histograms below): knots x (increasing) to y, linear between them and slope
+// 1 beyond the ends; no knots is the identity.
+struct ToneCurve {
+  std::vector<float> x, y;
+};
+
 struct AlignedPrototype {
   cv::Mat image;      // H by W by C (the neutral's size), CV_32F: the prototype in the neutral geometry
   cv::Mat motion;     // H by W, CV_32FC2: per neutral pixel, where its content sits in the head-motion-free
                       // prototype, minus its own position (pixels); the expression's motion field
   Points points;      // N by 2: the prototype's points with head motion removed (neutral frame)
   Similarity head_pose;  // prototype image -> neutral frame similarity that was removed
+  std::vector<ToneCurve> tone_curves;  // C: the colour equalisation applied (identities when it is off). Why kept:
+                                       // evaluation maps a held-out photo, in its own geometry, through them
 };
 
 // The geometric part of alignment, from the points alone (no pixels): the backward map into the prototype
@@ -90,12 +98,7 @@ AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, co
 void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& mask,
                       cv::Mat& image);
 
-// The curves match_histograms applies, one per channel: knots x (increasing) to y, linear between them and
-// slope 1 beyond the ends (identity curves — no knots — when a mask has fewer than 16 pixels). Why apart:
-// evaluation gives a held-out photo, in its own geometry, the very curve alignment gives it in the neutral's.
-struct ToneCurve {
-  std::vector<float> x, y;
-};
+// The curves match_histograms applies, one per channel (identities when a mask has fewer than 16 pixels).
 std::vector<ToneCurve> fit_tone_curves(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& image,
                                        const cv::Mat& mask);
 
