@@ -299,30 +299,50 @@ Eigen::Vector2d ThinPlateSpline::operator()(const Eigen::Vector2d& x) const {
   return value + Eigen::Vector2d(sum[0], sum[1]);
 }
 
-void ThinPlateSpline::sum_terms(const std::vector<int>& subset, const Eigen::Vector2d* x, int count,
+void ThinPlateSpline::sum_terms(const int* subset, int subset_size, const Eigen::Vector2d* x, int count,
                                 Eigen::Vector2d* out) const {
   // Vectorised over the positions (a corrected cell has many pixels and few near centres), the centres
   // summed in subset order.
   static const TermsAt kernel = terms_at();
   const size_t padded = size_t((count + kKernelLanes - 1) / kKernelLanes * kKernelLanes);
   thread_local std::vector<double> lanes;  // x, y, sum x, sum y: 4 arrays of `padded`
-  lanes.assign(4 * padded, 0.0);
+  lanes.resize(4 * padded);
   double *px = lanes.data(), *py = px + padded, *ox = py + padded, *oy = ox + padded;
   for (int j = 0; j < count; ++j) {
     const Eigen::Vector2d p = (x[j] - offset_) / scale_;
     px[j] = p.x(), py[j] = p.y();
   }
-  for (const int i : subset)
+  // The padding lanes read the origin (finite; their sums are dropped); the sums start at zero.
+  std::fill(px + count, px + padded, 0.0), std::fill(py + count, py + padded, 0.0);
+  std::fill(ox, ox + 2 * padded, 0.0);
+  for (int k = 0; k < subset_size; ++k) {
+    const int i = subset[k];
     kernel(px, py, int(padded), centres_(i, 0), centres_(i, 1), weights_(i, 0), weights_(i, 1), ox, oy);
+  }
   for (int j = 0; j < count; ++j) out[j] = Eigen::Vector2d(ox[j], oy[j]);
 }
 
-Eigen::Vector2d ThinPlateSpline::sum_terms_at(const std::vector<int>& subset, const Eigen::Vector2d& x) const {
+Eigen::Vector2d ThinPlateSpline::sum_terms_at(const int* subset, int subset_size, const Eigen::Vector2d& x) const {
+  // The subset gathered into lanes (zero weight in the padding), then one vectorised kernel sum: Newton
+  // on the inverse map calls this at every node near a centre.
+  static const KernelSum kernel = kernel_sum();
+  constexpr int kGathered = 64;
   const Eigen::Vector2d p = (x - offset_) / scale_;
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-  for (const int i : subset)
-    sum += portable::tps_kernel(portable::squared_distance(p.x() - centres_(i, 0), p.y() - centres_(i, 1))) *
-           weights_.row(i).transpose();
+  for (int first = 0; first < subset_size; first += kGathered) {
+    const int n = std::min(kGathered, subset_size - first);
+    const int padded = (n + kKernelLanes - 1) / kKernelLanes * kKernelLanes;
+    double cx[kGathered], cy[kGathered], wx[kGathered], wy[kGathered];
+    for (int k = 0; k < padded; ++k) {
+      const bool real = k < n;
+      const int i = real ? subset[first + k] : 0;
+      cx[k] = real ? centres_(i, 0) : 0.0, cy[k] = real ? centres_(i, 1) : 0.0;
+      wx[k] = real ? weights_(i, 0) : 0.0, wy[k] = real ? weights_(i, 1) : 0.0;
+    }
+    double part[2];
+    kernel(cx, cy, wx, wy, padded, p.x(), p.y(), part);
+    sum += Eigen::Vector2d(part[0], part[1]);
+  }
   return sum;
 }
 
@@ -424,6 +444,27 @@ NodeGrid fit_node_grid(const Points& target_points, const Points& source_points,
   return grid;
 }
 
+// One output row from four node rows: out = (w0 r0 + w1 r1) + (w2 r2 + w3 r3), in that order on every
+// path. The AVX2 build has no FMA, so it rounds as the portable one does (the frame is bit-identical).
+__attribute__((always_inline)) inline void blend_rows_body(const float* const* r, const float* w, int count, float* out) {
+  const float w0 = w[0], w1 = w[1], w2 = w[2], w3 = w[3];
+  const float *r0 = r[0], *r1 = r[1], *r2 = r[2], *r3 = r[3];
+  for (int x = 0; x < count; ++x) out[x] = ((w0 * r0[x] + w1 * r1[x]) + (w2 * r2[x] + w3 * r3[x]));
+}
+void blend_rows_portable(const float* const* r, const float* w, int count, float* out) { blend_rows_body(r, w, count, out); }
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+__attribute__((target("avx2"))) void blend_rows_avx2(const float* const* r, const float* w, int count, float* out) {
+  blend_rows_body(r, w, count, out);
+}
+#endif
+using BlendRows = void (*)(const float* const*, const float*, int, float*);
+BlendRows blend_rows() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  if (detail::has_avx2_fma_f16c()) return blend_rows_avx2;
+#endif
+  return blend_rows_portable;
+}
+
 // The node rows interpolated along x once; rows() takes each pixel row from four of these, in float (the
 // map is stored as float anyway: its step at 2048 pixels is 1e-4 pixel) so each pass is one vectorised loop.
 cv::Mat rows_along_x(const cv::Mat& nodes, int width, int step) {
@@ -458,25 +499,45 @@ cv::Mat rows_along_x(const cv::Mat& nodes, int width, int step) {
 // opposite weights whose interpolation errors cancel only as a pair. `positions`: where the singularities
 // lie in the frame the grid covers (the centres for a map, their images for its inverse). Per cell of a
 // size.width by size.height frame, row by row: the indices of its near centres.
-std::vector<std::vector<int>> near_centres(const Points& positions, cv::Size size, int step) {
+CellLists near_centres(const Points& positions, cv::Size size, int step) {
   const int cells_x = (size.width + step - 1) / step, cells_y = (size.height + step - 1) / step;
+  const size_t cells = size_t(cells_x) * size_t(cells_y);
   const Eigen::Index n = positions.rows();
   const std::vector<Eigen::Index> group = transitive_groups(
       n, [&](Eigen::Index i, Eigen::Index j) { return (positions.row(i) - positions.row(j)).norm() < step; });
-  std::vector<std::vector<int>> members(static_cast<size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) members[size_t(group[size_t(i)])].push_back(int(i));
-  std::vector<std::vector<int>> near(size_t(cells_x) * size_t(cells_y));
+  // Each centre's window of cells, as (cell, group) pairs in centre order, bucketed by cell (a counting
+  // sort keeps that order within a cell); then per cell each group's members once, groups in that order.
+  std::vector<std::pair<int, int>> pairs;
   for (Eigen::Index i = 0; i < n; ++i) {
     const double cx = std::floor(positions(i, 0) / step), cy = std::floor(positions(i, 1) / step);
     if (!(std::abs(cx) < 1e6 && std::abs(cy) < 1e6)) continue;  // far outside the frame: no cell is near
-    const Eigen::Index g = group[size_t(i)];
     for (int y = std::max(0, int(cy) - kNearCells); y <= std::min(cells_y - 1, int(cy) + kNearCells); ++y)
-      for (int x = std::max(0, int(cx) - kNearCells); x <= std::min(cells_x - 1, int(cx) + kNearCells); ++x) {
-        std::vector<int>& list = near[size_t(y) * size_t(cells_x) + size_t(x)];
-        if (std::find_if(list.begin(), list.end(), [&](int k) { return group[size_t(k)] == g; }) != list.end()) continue;
-        list.insert(list.end(), members[size_t(g)].begin(), members[size_t(g)].end());
-      }
+      for (int x = std::max(0, int(cx) - kNearCells); x <= std::min(cells_x - 1, int(cx) + kNearCells); ++x)
+        pairs.emplace_back(y * cells_x + x, int(group[size_t(i)]));
   }
+  std::vector<int> bucket_start(cells + 1, 0), bucketed(pairs.size());
+  for (const auto& pair : pairs) ++bucket_start[size_t(pair.first) + 1];
+  for (size_t c = 0; c < cells; ++c) bucket_start[c + 1] += bucket_start[c];
+  {
+    std::vector<int> fill(bucket_start.begin(), bucket_start.end() - 1);
+    for (const auto& pair : pairs) bucketed[size_t(fill[size_t(pair.first)]++)] = pair.second;
+  }
+  std::vector<std::vector<int>> members(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) members[size_t(group[size_t(i)])].push_back(int(i));
+  CellLists near;
+  near.start.resize(cells + 1);
+  std::vector<int> groups_here;
+  for (size_t c = 0; c < cells; ++c) {
+    near.start[c] = int(near.index.size());
+    groups_here.clear();
+    for (int k = bucket_start[c]; k < bucket_start[c + 1]; ++k) {
+      const int g = bucketed[size_t(k)];
+      if (std::find(groups_here.begin(), groups_here.end(), g) != groups_here.end()) continue;
+      groups_here.push_back(g);
+      near.index.insert(near.index.end(), members[size_t(g)].begin(), members[size_t(g)].end());
+    }
+  }
+  near.start[cells] = int(near.index.size());
   return near;
 }
 
@@ -525,18 +586,21 @@ class GridMap {
  public:
   GridMap(const NodeGrid& grid, cv::Size size, int step)
       : grid_(grid), step_(step), cells_x_((size.width + step - 1) / step), cells_y_((size.height + step - 1) / step),
-        near_(near_centres(grid.target, size, step)), sum_index_(near_.size(), -1) {
+        near_(near_centres(grid.target, size, step)), sum_index_(near_.cells(), -1) {
     // The near terms' sums at each corrected cell's 4 by 4 nodes, once.
-    for (size_t cell = 0; cell < near_.size(); ++cell)
-      if (!near_[cell].empty()) sum_index_[cell] = int(node_sums_.size()), node_sums_.emplace_back();
-    cv::parallel_for_(cv::Range(0, int(near_.size())), [&](const cv::Range& range) {
+    int corrected = 0;
+    for (size_t cell = 0; cell < near_.cells(); ++cell)
+      if (near_.size_of(cell) > 0) sum_index_[cell] = corrected++;
+    node_sums_.resize(size_t(corrected));
+    cv::parallel_for_(cv::Range(0, int(near_.cells())), [&](const cv::Range& range) {
       std::array<Eigen::Vector2d, 16> nodes;
       for (int cell = range.start; cell < range.end; ++cell) {
         if (sum_index_[size_t(cell)] < 0) continue;
         const int cx = cell % cells_x_, cy = cell / cells_x_;
         for (int a = 0; a < 4; ++a)
           for (int b = 0; b < 4; ++b) nodes[size_t(4 * a + b)] = Eigen::Vector2d(double(cx + b - 1) * step_, double(cy + a - 1) * step_);
-        grid_.spline->sum_terms(near_[size_t(cell)], nodes.data(), 16, node_sums_[size_t(sum_index_[size_t(cell)])].data());
+        grid_.spline->sum_terms(near_.of(size_t(cell)), near_.size_of(size_t(cell)), nodes.data(), 16,
+                                node_sums_[size_t(sum_index_[size_t(cell)])].data());
       }
     });
   }
@@ -571,7 +635,7 @@ class GridMap {
     const size_t cell = size_t(cell_y) * size_t(cells_x_) + size_t(cell_x);
     if (sum_index_[cell] < 0) return;
     const std::array<Eigen::Vector2d, 16>& sums = node_sums_[size_t(sum_index_[cell])];
-    Eigen::Vector2d exact = grid_.spline->sum_terms_at(near_[cell], x);
+    Eigen::Vector2d exact = grid_.spline->sum_terms_at(near_.of(cell), near_.size_of(cell), x);
     for (int a = 0; a < 4; ++a)
       for (int b = 0; b < 4; ++b) exact -= wy[a] * wx[b] * sums[size_t(4 * a + b)];
     value += exact;
@@ -581,7 +645,7 @@ class GridMap {
   const NodeGrid& grid_;
   int step_, cells_x_, cells_y_;
   double inverse_step_ = 1.0 / step_;
-  std::vector<std::vector<int>> near_;
+  CellLists near_;
   std::vector<int> sum_index_;                              // per cell: its entry in node_sums_, or -1
   std::vector<std::array<Eigen::Vector2d, 16>> node_sums_;
 };
@@ -683,19 +747,21 @@ void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
     int first;
     double w[4];
     cubic_taps(y, step, first, w);
-    const float w0 = float(w[0]), w1 = float(w[1]), w2 = float(w[2]), w3 = float(w[3]);
-    const float *r0 = along_x_.ptr<float>(first), *r1 = along_x_.ptr<float>(first + 1),
-                *r2 = along_x_.ptr<float>(first + 2), *r3 = along_x_.ptr<float>(first + 3);
-    float* row = out.ptr<float>(y - y0);
-    for (int x = 0; x < 2 * size_.width; ++x) row[x] = ((w0 * r0[x] + w1 * r1[x]) + (w2 * r2[x] + w3 * r3[x]));
+    const float weights[4] = {float(w[0]), float(w[1]), float(w[2]), float(w[3])};
+    const float* node_rows[4] = {along_x_.ptr<float>(first), along_x_.ptr<float>(first + 1),
+                                 along_x_.ptr<float>(first + 2), along_x_.ptr<float>(first + 3)};
+    blend_rows()(node_rows, weights, 2 * size_.width, out.ptr<float>(y - y0));
   }
   // The exact corrections of the cells these rows cross.
   const int cells_x = (size_.width + step - 1) / step;
   thread_local std::vector<Eigen::Vector2d> positions, exact;
+  double fractions[64];  // offset / step within a cell, for the inverse's bilinear slope (a division per pixel otherwise)
+  for (int o = 0; o < step; ++o) fractions[o] = double(o) / step;
   for (int cell_y = y0 / step; cell_y <= (y1 - 1) / step; ++cell_y)
     for (int cell_x = 0; cell_x < cells_x; ++cell_x) {
-      const std::vector<int>& near = near_centres_[size_t(cell_y) * size_t(cells_x) + size_t(cell_x)];
-      if (near.empty()) continue;
+      const size_t cell = size_t(cell_y) * size_t(cells_x) + size_t(cell_x);
+      const int near_count = near_centres_.size_of(cell);
+      if (near_count == 0) continue;
       const int x0 = cell_x * step, top = cell_y * step;
       const int x1 = std::min(x0 + step, size_.width);
       const int first_row = std::max(top, y0), end_row = std::min({top + step, size_.height, y1});
@@ -722,7 +788,7 @@ void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
           else positions.emplace_back(x, y);
       }
       exact.resize(positions.size());
-      spline_->sum_terms(near, positions.data(), int(positions.size()), exact.data());
+      spline_->sum_terms(near_centres_.of(cell), near_count, positions.data(), int(positions.size()), exact.data());
       const Eigen::Vector2d* nodes = exact.data();  // the 16 nodes first, then the pixels row by row
       // The correction at each pixel: exact - interpolated near terms. For an inverse, one Newton step from
       // x̃ = I[g](y) on f(x) = y, where f(x̃) - y ≈ S(x̃) - I[S∘g](y) (the rest of f, without the near terms
@@ -747,7 +813,7 @@ void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
           Eigen::Vector2d correction =
               exact[size_t(j)] - (wx[0] * along_y[0] + wx[1] * along_y[1] + wx[2] * along_y[2] + wx[3] * along_y[3]);
           if (inverse_) {
-            const double fx = double(x - x0) / step;
+            const double fx = fractions[x - x0];
             correction = -((1 - fx) * left + fx * right) * correction;
           }
           row[x] = cv::Vec2f(float(row[x][0] + correction.x()), float(row[x][1] + correction.y()));

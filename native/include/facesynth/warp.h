@@ -26,6 +26,16 @@
 
 namespace facesynth {
 
+// Per cell of a grid, a list of indices, flattened (compressed rows): cell c's are
+// index[start[c] .. start[c + 1]). One allocation for all cells instead of one per cell.
+struct CellLists {
+  std::vector<int> start;  // cells + 1
+  std::vector<int> index;
+  const int* of(size_t cell) const { return index.data() + start[cell]; }
+  int size_of(size_t cell) const { return start[cell + 1] - start[cell]; }
+  size_t cells() const { return start.empty() ? 0 : start.size() - 1; }
+};
+
 class ThinPlateSpline {
  public:
   // Fits f with f(from_i) ≈ to_i. from, to: N by 2, N >= 3, not all collinear (InvalidArgument otherwise;
@@ -40,9 +50,9 @@ class ThinPlateSpline {
   // The sum of the terms of some of the spline's points, Σ_{i in subset} w_i U(|x - from_i|) (f(x) is the
   // affine part plus all N terms), at `count` positions x: warp_map corrects its grid interpolation with
   // the terms of near points. subset: indices into from (0 .. N-1); x, out: count positions.
-  void sum_terms(const std::vector<int>& subset, const Eigen::Vector2d* x, int count, Eigen::Vector2d* out) const;
+  void sum_terms(const int* subset, int subset_size, const Eigen::Vector2d* x, int count, Eigen::Vector2d* out) const;
   // The same sum at one position.
-  Eigen::Vector2d sum_terms_at(const std::vector<int>& subset, const Eigen::Vector2d& x) const;
+  Eigen::Vector2d sum_terms_at(const int* subset, int subset_size, const Eigen::Vector2d& x) const;
 
  private:
   Points centres_;                                    // N by 2, normalised coordinates
@@ -121,7 +131,7 @@ class BandedWarpMap {
   bool inverse_ = false;
   std::unique_ptr<ThinPlateSpline> spline_;          // after the fold guard's refits
   cv::Mat along_x_;                                  // node rows interpolated along x: rows by W, CV_32FC2
-  std::vector<std::vector<int>> near_centres_;       // per grid cell: the centres corrected exactly there
+  CellLists near_centres_;                           // per grid cell: the centres corrected exactly there
   std::vector<std::array<double, 4>> offset_weights_;  // cubic weights by offset within a cell
   cv::Mat inverse_nodes_;                            // an inverse's nodes: rows by columns, CV_64FC2
   cv::Mat inverse_jacobians_;                        // and J_f^{-1} there: CV_64FC4, row-major 2 by 2
