@@ -106,6 +106,14 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   synthesizer.synthesize(scaled, blendshape, result.blendshape_image);
   result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range);
   result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range);
+  const int band = synthesizer.neutral_band_pixels();
+  result.inside_mask = result.mask.clone();
+  if (band > 0)
+    cv::erode(result.mask, result.inside_mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1)));
+  if (cv::countNonZero(result.inside_mask) > 0) {
+    result.multilayer_inside = score_image(result.multilayer_image, result.truth, result.inside_mask, data_range);
+    result.blendshape_inside = score_image(result.blendshape_image, result.truth, result.inside_mask, data_range);
+  }
   return result;
 }
 
@@ -162,16 +170,29 @@ nlohmann::json scores_json(const ImageScores& s) {
           {"detail_ratio", s.detail_ratio}, {"equivalent_blur", s.equivalent_blur}};
 }
 
-ImageScores mean_of(const std::vector<HeldOutResult>& results, bool multilayer) {
+// The mean of one method's scores: over the whole face, or (inside) over the results that have inside
+// scores (unset when none has).
+std::optional<ImageScores> mean_of(const std::vector<HeldOutResult>& results, bool multilayer, bool inside = false) {
   ImageScores mean;
+  size_t n = 0;
   for (const auto& r : results) {
-    const ImageScores& s = multilayer ? r.multilayer : r.blendshape;
+    const std::optional<ImageScores> scores =
+        inside ? (multilayer ? r.multilayer_inside : r.blendshape_inside) : (multilayer ? r.multilayer : r.blendshape);
+    if (!scores) continue;
+    const ImageScores& s = *scores;
     mean.ssim += s.ssim, mean.blurred_ssim += s.blurred_ssim, mean.psnr += s.psnr;
     mean.detail_ratio += s.detail_ratio, mean.equivalent_blur += s.equivalent_blur;
+    ++n;
   }
-  const double n = double(std::max<size_t>(1, results.size()));
-  mean.ssim /= n, mean.blurred_ssim /= n, mean.psnr /= n, mean.detail_ratio /= n, mean.equivalent_blur /= n;
+  if (n == 0) return std::nullopt;
+  mean.ssim /= double(n), mean.blurred_ssim /= double(n), mean.psnr /= double(n), mean.detail_ratio /= double(n),
+      mean.equivalent_blur /= double(n);
   return mean;
+}
+
+nlohmann::json inside_json(const std::optional<ImageScores>& multilayer, const std::optional<ImageScores>& blendshape) {
+  if (!multilayer || !blendshape) return nullptr;
+  return {{"multilayer", scores_json(*multilayer)}, {"blendshape", scores_json(*blendshape)}};
 }
 
 // A float map (a displacement) as shaded relief lit from the upper left, its slopes scaled by the truth's
@@ -372,26 +393,43 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs
   fs::create_directories(folder, error);
   if (error) throw FileError(folder, "cannot create the report folder: " + error.message());
   nlohmann::json report = {{"prototypes", nlohmann::json::array()}};
-  std::ostringstream table;
-  table << std::fixed << std::setprecision(3)
-        << "| " << (in_sample ? "prototype" : "held out") << " | method | SSIM | blurred SSIM | PSNR | detail ratio | "
-        << "equivalent blur |\n"
-        << "| --- | --- | --- | --- | --- | --- | --- |\n";
-  const auto row = [&](const std::string& name, const char* method, const ImageScores& s) {
-    table << "| " << name << " | " << method << " | " << s.ssim << " | " << s.blurred_ssim << " | " << s.psnr
-          << " | " << s.detail_ratio << " | " << s.equivalent_blur << " |\n";
+  const std::string header = std::string("| ") + (in_sample ? "prototype" : "held out") +
+                             " | method | SSIM | blurred SSIM | PSNR | detail ratio | equivalent blur |\n"
+                             "| --- | --- | --- | --- | --- | --- | --- |\n";
+  std::ostringstream table, inside_table;  // the whole face; inside the neutral's band
+  table << std::fixed << std::setprecision(3) << header;
+  inside_table << std::fixed << std::setprecision(3);
+  const auto row = [](std::ostringstream& to, const std::string& name, const char* method,
+                      const std::optional<ImageScores>& s) {
+    if (s)
+      to << "| " << name << " | " << method << " | " << s->ssim << " | " << s->blurred_ssim << " | " << s->psnr
+         << " | " << s->detail_ratio << " | " << s->equivalent_blur << " |\n";
   };
   for (const HeldOutResult& r : results) {
-    report["prototypes"].push_back(
-        {{"name", r.name}, {"multilayer", scores_json(r.multilayer)}, {"blendshape", scores_json(r.blendshape)}});
-    row(r.name, "multilayer", r.multilayer);
-    row(r.name, "blendshape", r.blendshape);
+    report["prototypes"].push_back({{"name", r.name},
+                                    {"multilayer", scores_json(r.multilayer)},
+                                    {"blendshape", scores_json(r.blendshape)},
+                                    {"inside", inside_json(r.multilayer_inside, r.blendshape_inside)}});
+    row(table, r.name, "multilayer", r.multilayer);
+    row(table, r.name, "blendshape", r.blendshape);
+    row(inside_table, r.name, "multilayer", r.multilayer_inside);
+    row(inside_table, r.name, "blendshape", r.blendshape_inside);
     write_image(folder / (r.name + ".png"), montage(r));
   }
-  const ImageScores mean_multi = mean_of(results, true), mean_blend = mean_of(results, false);
-  report["mean"] = {{"multilayer", scores_json(mean_multi)}, {"blendshape", scores_json(mean_blend)}};
-  row("**mean**", "multilayer", mean_multi);
-  row("**mean**", "blendshape", mean_blend);
+  const ImageScores mean_multi = mean_of(results, true).value_or(ImageScores{});
+  const ImageScores mean_blend = mean_of(results, false).value_or(ImageScores{});
+  const std::optional<ImageScores> inside_multi = mean_of(results, true, true), inside_blend = mean_of(results, false, true);
+  report["mean"] = {{"multilayer", scores_json(mean_multi)},
+                    {"blendshape", scores_json(mean_blend)},
+                    {"inside", inside_json(inside_multi, inside_blend)}};
+  row(table, "**mean**", "multilayer", mean_multi);
+  row(table, "**mean**", "blendshape", mean_blend);
+  row(inside_table, "**mean**", "multilayer", inside_multi);
+  row(inside_table, "**mean**", "blendshape", inside_blend);
+  if (!inside_table.str().empty())
+    table << "\nInside the face, away from the band along its border where the neutral shows through (the rim and "
+             "the outside's feathering; \"inside\" in report.json):\n\n"
+          << header << inside_table.str();
   write_file_atomically(folder / "report.json", report.dump(2) + "\n");
   write_file_atomically(folder / "report.md",
                         std::string(in_sample ? "# facesynth in-sample evaluation\n\nEach non-neutral prototype "

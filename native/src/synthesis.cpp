@@ -494,6 +494,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   const double face_px = std::sqrt(double(cv::countNonZero(m.face_mask)));
   const double cell_px = std::sqrt(double(m.image_size.area())) / m.grid;
   const int rim_cells = int(std::lround(rim_fraction * face_px / cell_px));
+  neutral_band_pixels_ = int(std::lround((rim_cells + 2 * feather_cells) * cell_px));
   if (rim_cells > 0)
     cv::dilate(outside, outside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rim_cells + 1, 2 * rim_cells + 1)));
   for (int r = 0; r <= regions; ++r) {

@@ -17,7 +17,7 @@ namespace {
 // its own points. Its region weights are one-hot there, so the ideal answer is the prototype itself: the
 // post-warp inverts the alignment exactly and the truth gets the very tone curve alignment gave it. Inside
 // the face, less the band where the neutral shows through (the rim, synthesis.h step 3, and the outside's
-// feathering: rim + 2 σ of feather, 50 px here), that is what comes back — measured SSIM 0.990-0.998 and
+// feathering: Synthesizer::neutral_band_pixels, 50 px here), that is what comes back — measured SSIM 0.990-0.998 and
 // detail 0.95-0.99 of the prototype's for multi-layer, 0.94-0.98 for blend shape (mean 0.97 and 0.96: two
 // Lanczos-4 resamplings, and an open mouth's stretched skin held at the neutral's smaller size). Over the
 // whole face mask the band keeps the neutral's silhouette by design (no ghost of blended jaw lines): SSIM
@@ -33,21 +33,15 @@ TEST(EvaluateInSample, EveryStillComesBackAsItselfInsideTheNeutralsRim) {
   ASSERT_EQ(results.size(), 10u);  // every still but the neutral
   std::map<std::string, double> detail_sum;
   for (const HeldOutResult& result : results) {
-    const double face_size = std::sqrt(double(cv::countNonZero(result.mask)));
-    const double cell = std::sqrt(double(result.truth.size().area())) / SegmentationOptions{}.grid;
-    const int band = int((std::round(kPhotoRimFraction * face_size / cell) + 2 * kDefaultFeatherCells) * cell);
-    cv::Mat interior;
-    cv::erode(result.mask, interior, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1)));
-    ASSERT_GT(cv::countNonZero(interior), cv::countNonZero(result.mask) / 4);
-    for (const auto& [method, whole, image] :
-         {std::tuple{"multilayer", result.multilayer, result.multilayer_image},
-          std::tuple{"blendshape", result.blendshape, result.blendshape_image}}) {
+    ASSERT_GT(cv::countNonZero(result.inside_mask), cv::countNonZero(result.mask) / 4);
+    for (const auto& [method, whole, inside] : {std::tuple{"multilayer", result.multilayer, result.multilayer_inside},
+                                                std::tuple{"blendshape", result.blendshape, result.blendshape_inside}}) {
       SCOPED_TRACE(result.name + " " + method);
-      const ImageScores inside = score_image(image, result.truth, interior);
-      EXPECT_GE(inside.ssim, 0.97);
-      EXPECT_GE(inside.detail_ratio, 0.93);
-      EXPECT_LE(inside.detail_ratio, 1.05);
-      detail_sum[method] += inside.detail_ratio;
+      ASSERT_TRUE(inside.has_value());
+      EXPECT_GE(inside->ssim, 0.97);
+      EXPECT_GE(inside->detail_ratio, 0.93);
+      EXPECT_LE(inside->detail_ratio, 1.05);
+      detail_sum[method] += inside->detail_ratio;
       EXPECT_GE(whole.ssim, 0.9);
       EXPECT_GE(whole.detail_ratio, 0.75);
       EXPECT_LE(whole.detail_ratio, 1.25);

@@ -125,6 +125,12 @@ class Synthesizer {
 
   const Model& model() const { return *model_; }
 
+  // How far in from the face's border the neutral shows through a synthesis (step 3: the rim's cells plus
+  // 2σ of the feathering, where the outside's weight has fallen to about 2 %), in pixels of the neutral's
+  // frame. Inside it a prototype synthesised at its own points comes back as itself (evaluate_in_sample's
+  // inside scores); the band keeps the neutral's silhouette.
+  int neutral_band_pixels() const { return neutral_band_pixels_; }
+
   // Region weights synthesis uses for `points`, steps 1-2: R by m. Points: N by model().point_dimensions() —
   // photos N by 2 in image coordinates, UV maps (uv_analysis.h) N by 3 in the mesh's local frame, where
   // step 1 does not apply.
@@ -150,6 +156,7 @@ class Synthesizer {
                                                   // of the prototypes' luminance (levels only)
   std::shared_ptr<const GutterPadding> padding_;  // UV maps, else null
   std::shared_ptr<const SeamStitcher> stitcher_;  // UV maps with seams, else null
+  int neutral_band_pixels_ = 0;
 };
 
 // Where the post-warp to `points` (N by 2, as synthesize takes them) moves positions of the neutral's frame
