@@ -743,6 +743,7 @@ void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
     return;
   }
   const int step = step_;
+  static const BlendRows blend = blend_rows();
   for (int y = y0; y < y1; ++y) {
     int first;
     double w[4];
@@ -750,12 +751,12 @@ void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
     const float weights[4] = {float(w[0]), float(w[1]), float(w[2]), float(w[3])};
     const float* node_rows[4] = {along_x_.ptr<float>(first), along_x_.ptr<float>(first + 1),
                                  along_x_.ptr<float>(first + 2), along_x_.ptr<float>(first + 3)};
-    blend_rows()(node_rows, weights, 2 * size_.width, out.ptr<float>(y - y0));
+    blend(node_rows, weights, 2 * size_.width, out.ptr<float>(y - y0));
   }
   // The exact corrections of the cells these rows cross.
   const int cells_x = (size_.width + step - 1) / step;
   thread_local std::vector<Eigen::Vector2d> positions, exact;
-  double fractions[64];  // offset / step within a cell, for the inverse's bilinear slope (a division per pixel otherwise)
+  double fractions[64];  // offset / step within a cell (grid_step <= 64), for the inverse's bilinear slope
   for (int o = 0; o < step; ++o) fractions[o] = double(o) / step;
   for (int cell_y = y0 / step; cell_y <= (y1 - 1) / step; ++cell_y)
     for (int cell_x = 0; cell_x < cells_x; ++cell_x) {

@@ -62,7 +62,8 @@ std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const
 // figures.png (per-prototype and mean detail ratio and SSIM of both methods: y axes with ticks, each bar's
 // value, full names, a legend) and report.html (the table with the better value of each pair shaded, the
 // figures and every montage, as local files beside it: a browser opens it with no network) into `folder`
-// (created if missing).
+// (created if missing). report.json and report.md give every figure twice: over the whole face mask and
+// inside it (HeldOutResult's inside scores).
 void write_evaluation_report(const std::vector<HeldOutResult>& results, const std::filesystem::path& folder,
                              bool in_sample = false);
 

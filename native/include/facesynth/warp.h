@@ -49,7 +49,7 @@ class ThinPlateSpline {
   Points operator()(const Points& x) const;
   // The sum of the terms of some of the spline's points, Σ_{i in subset} w_i U(|x - from_i|) (f(x) is the
   // affine part plus all N terms), at `count` positions x: warp_map corrects its grid interpolation with
-  // the terms of near points. subset: indices into from (0 .. N-1); x, out: count positions.
+  // the terms of near points. subset: subset_size indices into from (0 .. N-1); x, out: count positions.
   void sum_terms(const int* subset, int subset_size, const Eigen::Vector2d* x, int count, Eigen::Vector2d* out) const;
   // The same sum at one position.
   Eigen::Vector2d sum_terms_at(const int* subset, int subset_size, const Eigen::Vector2d& x) const;
