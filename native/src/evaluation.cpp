@@ -107,9 +107,10 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range);
   result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range);
   const int band = synthesizer.neutral_band_pixels();
-  result.inside_mask = result.mask.clone();
   if (band > 0)
     cv::erode(result.mask, result.inside_mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1)));
+  else
+    result.inside_mask = result.mask;  // read only from here on
   if (cv::countNonZero(result.inside_mask) > 0) {
     result.multilayer_inside = score_image(result.multilayer_image, result.truth, result.inside_mask, data_range);
     result.blendshape_inside = score_image(result.blendshape_image, result.truth, result.inside_mask, data_range);

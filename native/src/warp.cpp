@@ -333,12 +333,11 @@ Eigen::Vector2d ThinPlateSpline::sum_terms_at(const int* subset, int subset_size
     const int n = std::min(kGathered, subset_size - first);
     const int padded = (n + kKernelLanes - 1) / kKernelLanes * kKernelLanes;
     double cx[kGathered], cy[kGathered], wx[kGathered], wy[kGathered];
-    for (int k = 0; k < padded; ++k) {
-      const bool real = k < n;
-      const int i = real ? subset[first + k] : 0;
-      cx[k] = real ? centres_(i, 0) : 0.0, cy[k] = real ? centres_(i, 1) : 0.0;
-      wx[k] = real ? weights_(i, 0) : 0.0, wy[k] = real ? weights_(i, 1) : 0.0;
+    for (int k = 0; k < n; ++k) {
+      const int i = subset[first + k];
+      cx[k] = centres_(i, 0), cy[k] = centres_(i, 1), wx[k] = weights_(i, 0), wy[k] = weights_(i, 1);
     }
+    for (int k = n; k < padded; ++k) cx[k] = cy[k] = wx[k] = wy[k] = 0.0;
     double part[2];
     kernel(cx, cy, wx, wy, padded, p.x(), p.y(), part);
     sum += Eigen::Vector2d(part[0], part[1]);
