@@ -2,8 +2,11 @@
 #include <facesynth/errors.h>
 #include <facesynth/face_layout.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -127,7 +130,7 @@ AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, co
   if (options.equalize_colours) {
     const cv::Mat skin = skin_mask(neutral_points, neutral_image.size());
     aligned.tone_curves = fit_tone_curves(neutral_image, skin, aligned.image, skin);
-    apply_tone_curves(aligned.tone_curves, aligned.image);
+    apply_tone_curves_on_face(aligned.tone_curves, neutral_points, aligned.image);
   }
   return aligned;
 }
@@ -210,6 +213,29 @@ void apply_tone_curves(const std::vector<ToneCurve>& curves, cv::Mat& image) {
 
 void match_histograms(const cv::Mat& reference, const cv::Mat& reference_mask, const cv::Mat& mask, cv::Mat& image) {
   apply_tone_curves(fit_tone_curves(reference, reference_mask, image, mask), image);
+}
+
+void apply_tone_curves_on_face(const std::vector<ToneCurve>& curves, const Points& points, cv::Mat& image) {
+  cv::Mat equalised = image.clone();
+  apply_tone_curves(curves, equalised);
+  const cv::Mat mask = face_mask(points, image.size());
+  cv::Mat depth;  // how far inside the face mask (0 outside)
+  cv::distanceTransform(mask, depth, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  const double ramp = std::max(1.0, kEqualisedFaceRamp * std::sqrt(double(cv::countNonZero(mask))));
+  const int channels = image.channels();
+  cv::parallel_for_(cv::Range(0, image.rows), [&](const cv::Range& rows) {
+    for (int y = rows.start; y < rows.end; ++y) {
+      const float* inside = depth.ptr<float>(y);
+      const float* curved = equalised.ptr<float>(y);
+      float* out = image.ptr<float>(y);
+      for (int x = 0; x < image.cols; ++x) {
+        const double t = std::min(1.0, inside[x] / ramp);
+        const float w = float(t * t * (3 - 2 * t));  // smoothstep
+        for (int c = 0; c < channels; ++c)  // the curve's value exactly at w = 1
+          out[x * channels + c] = w * curved[x * channels + c] + (1 - w) * out[x * channels + c];
+      }
+    }
+  });
 }
 
 }  // namespace facesynth

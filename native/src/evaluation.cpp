@@ -83,9 +83,9 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
                                                    double(neutral.image.rows) / held.image.rows);
   result.mask = face_mask(scaled, neutral.image.size());
   // The truth's colours through the tone curves alignment gives this photo (align_to_neutral's, fitted on it
-  // in the neutral geometry), so that a model reproducing it exactly scores 1 (a curve fitted on the photo in
-  // its own geometry, over its own skin, is another curve: in-sample detail ratios moved by up to 0.03 with
-  // it); with equalisation off they are identities. Float maps (displacements) are measurements, kept as they
+  // in the neutral geometry; on its face, as alignment applies them), so that a model reproducing it exactly
+  // scores 1 (a curve fitted on the photo in its own geometry, over its own skin, is another curve: in-sample
+  // detail ratios moved by up to 0.03 with it); with equalisation off they are identities. Float maps (displacements) are measurements, kept as they
   // are by the analysis too, and scored on their own scale: SSIM's constants and PSNR's peak take the truth's
   // range inside the face, not 1.
   const bool measurements = result.measurements = held.source_depth == CV_32F;
@@ -95,9 +95,9 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
     cv::minMaxLoc(luminance(result.truth), &low, &high, nullptr, nullptr, result.mask);
     data_range = std::max(high - low, 1e-12);
   } else if (options.analysis.alignment.equalize_colours) {
-    apply_tone_curves(
+    apply_tone_curves_on_face(
         align_to_neutral(held.image, held.points, neutral.image, neutral.points, options.analysis.alignment).tone_curves,
-        result.truth);
+        scaled, result.truth);
   }
   SynthesisOptions multilayer = options.synthesis, blendshape = options.synthesis;
   multilayer.method = SynthesisMethod::multilayer;

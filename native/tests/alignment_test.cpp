@@ -105,8 +105,16 @@ TEST(AlignToNeutral, EqualisesColours) {
   const Face& face = sample_face();
   cv::Mat darker = face.image * 0.7 + 0.05;
   const AlignedPrototype aligned = align_to_neutral(darker, face.points, face.image, face.points);
-  const cv::Mat skin = skin_mask(face.points, face.image.size());
-  EXPECT_LT(masked_mean_abs_difference(aligned.image, face.image, skin), 0.01);
+  const cv::Mat skin = skin_mask(face.points, face.image.size()), mask = face_mask(face.points, face.image.size());
+  // Equalised on the face, less the band along its border where it fades out; beyond the face the
+  // prototype's own colours (the curves are fitted on skin: apply_tone_curves_on_face).
+  const int ramp = int(std::ceil(kEqualisedFaceRamp * std::sqrt(double(cv::countNonZero(mask)))));
+  cv::Mat fully;
+  cv::erode(skin, fully, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ramp + 1, 2 * ramp + 1)));
+  ASSERT_GT(cv::countNonZero(fully), cv::countNonZero(skin) / 2);
+  EXPECT_LT(masked_mean_abs_difference(aligned.image, face.image, fully), 0.01);
+  EXPECT_LT(masked_mean_abs_difference(aligned.image, darker, mask == 0), 0.002);
+  EXPECT_GT(masked_mean_abs_difference(face.image, darker, mask == 0), 0.05);
   AlignmentOptions off;
   off.equalize_colours = false;
   const AlignedPrototype unequalised = align_to_neutral(darker, face.points, face.image, face.points, off);

@@ -87,7 +87,9 @@ cv::Mat motion_field(const AlignmentWarp& warp);
 // (`neutral_image`, H by W by C, with `neutral_points`, N by 2): the similarity fit of the points removes head
 // motion, then one TPS warp (landmarks, the virtual forehead points of the 68 layout, and the frame border
 // pinned to the similarity) resamples the prototype once into the neutral geometry; last, its colours are
-// matched to the neutral's on the skin (face mask without eyes and inner mouth; see face_layout.h).
+// matched to the neutral's on the skin (face mask without eyes and inner mouth; see face_layout.h), on the face
+// only (apply_tone_curves_on_face). Where the warp reads past the prototype's frame (the neutral frame's edge
+// under a head that sits nearer or lower), remap_image's boundary policy extends the prototype's edge.
 AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, const cv::Mat& neutral_image,
                                   const Points& neutral_points, const AlignmentOptions& options = {});
 
@@ -104,5 +106,18 @@ std::vector<ToneCurve> fit_tone_curves(const cv::Mat& reference, const cv::Mat& 
 
 // Maps each channel of `image` (H by W by C, CV_32F, C = curves.size()) through its curve, in place.
 void apply_tone_curves(const std::vector<ToneCurve>& curves, cv::Mat& image);
+
+// How far in from the face mask's border the equalisation fades (apply_tone_curves_on_face), of the face's size
+// (√ of its mask's area): the band where synthesis takes the face's rim from the outside's source
+// (kPhotoRimFraction, synthesis.h).
+inline constexpr double kEqualisedFaceRamp = 0.07;
+
+// apply_tone_curves on the face of `points` (N by 2) only: w curve(v) + (1 - w) v, with w = 1 on the face mask
+// from kEqualisedFaceRamp inwards, falling (smoothstep) to 0 at its border and 0 beyond. Why: the curves are
+// fitted on skin and are a guess off it — franck's laugh had its blue background (0.22, 0.50, 0.99, as the
+// neutral's) turned cyan (0.26, 0.58, 0.90), which showed as a halo round the face once synthesis took the
+// outside of the face from a dominant prototype (synthesis.h step 3). Alignment applies this in the neutral
+// geometry, and evaluation to a held-out photo in its own. image: H by W by C, CV_32F, in place.
+void apply_tone_curves_on_face(const std::vector<ToneCurve>& curves, const Points& points, cv::Mat& image);
 
 }  // namespace facesynth
