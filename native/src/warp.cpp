@@ -1106,21 +1106,15 @@ using RemapRow = void (*)(const std::vector<cv::Mat>&, const cv::Vec2f*, int, fl
 constexpr double kFillRamp = 4.0;
 class EdgeFill {
  public:
-  explicit EdgeFill(const std::vector<cv::Mat>& planes)
-      : width_(planes.front().cols), height_(planes.front().rows), channels_(int(planes.size())) {
-    for (const cv::Mat& plane : planes) {
-      const int lines[4][2] = {{0, -1}, {height_ - 1, -1}, {-1, 0}, {-1, width_ - 1}};  // top, bottom, left, right
-      for (const auto& line : lines) {
-        const bool row = line[0] >= 0;
-        const int n = row ? width_ : height_;
-        std::vector<double> sums(size_t(n) + 1, 0.0), values(static_cast<size_t>(n));
-        for (int i = 0; i < n; ++i) {
-          values[size_t(i)] = row ? plane.at<float>(line[0], i) : plane.at<float>(i, line[1]);
-          sums[size_t(i) + 1] = sums[size_t(i)] + values[size_t(i)];
-        }
-        sums_.push_back(std::move(sums));
-        values_.push_back(std::move(values));
-      }
+  // Planes first .. first + count - 1 of `edges`.
+  EdgeFill(const FrameEdges& edges, int first, int count)
+      : width_(edges.size.width), height_(edges.size.height), channels_(count) {
+    for (size_t k = size_t(4 * first); k < size_t(4 * (first + count)); ++k) {
+      const std::vector<float>& line = edges.lines[k];
+      std::vector<double> sums(line.size() + 1, 0.0), values(line.begin(), line.end());
+      for (size_t i = 0; i < line.size(); ++i) sums[i + 1] = sums[i] + values[i];
+      sums_.push_back(std::move(sums));
+      values_.push_back(std::move(values));
     }
   }
 
@@ -1187,8 +1181,11 @@ RemapRow remap_row_kernel(int channels) {
 // One plane set's rows resampled: the Lanczos kernel, then the fill of positions outside the source.
 class RowResampler {
  public:
-  explicit RowResampler(std::vector<cv::Mat> planes)
-      : planes_(std::move(planes)), kernel_(remap_row_kernel(int(planes_.size()))), fill_(planes_) {}
+  explicit RowResampler(std::vector<cv::Mat> planes) : RowResampler(planes, frame_edges(planes), 0) {}
+  // Extending planes first .. of `edges` past the source instead of the planes' own edges.
+  RowResampler(std::vector<cv::Mat> planes, const FrameEdges& edges, int first)
+      : planes_(std::move(planes)), kernel_(remap_row_kernel(int(planes_.size()))),
+        fill_(edges, first, int(planes_.size())) {}
   void operator()(const cv::Vec2f* position, int count, float* out) const {
     kernel_(planes_, position, count, out);
     fill_.apply(position, count, out);
@@ -1212,6 +1209,32 @@ void check_planes(const std::vector<cv::Mat>& planes, const cv::Mat& target) {
 
 }  // namespace
 
+FrameEdges frame_edges(const std::vector<cv::Mat>& planes) {
+  FrameEdges edges{planes.front().size(), {}};
+  const int width = edges.size.width, height = edges.size.height;
+  for (const cv::Mat& plane : planes) {
+    const int lines[4][2] = {{0, -1}, {height - 1, -1}, {-1, 0}, {-1, width - 1}};  // top, bottom, left, right
+    for (const auto& line : lines) {
+      const bool row = line[0] >= 0;
+      std::vector<float> values(size_t(row ? width : height));
+      for (int i = 0; i < int(values.size()); ++i)
+        values[size_t(i)] = row ? plane.at<float>(line[0], i) : plane.at<float>(i, line[1]);
+      edges.lines.push_back(std::move(values));
+    }
+  }
+  return edges;
+}
+
+FrameEdges mix_frame_edges(const FrameEdges& a, const FrameEdges& b, double share) {
+  if (a.size != b.size || a.lines.size() != b.lines.size())
+    throw InvalidArgument("frame edges: mixing edges of different sizes or plane counts");
+  FrameEdges mixed = a;
+  for (size_t k = 0; k < mixed.lines.size(); ++k)
+    for (size_t i = 0; i < mixed.lines[k].size(); ++i)
+      mixed.lines[k][i] = float(a.lines[k][i] + share * (b.lines[k][i] - a.lines[k][i]));
+  return mixed;
+}
+
 void remap_planes(const std::vector<cv::Mat>& planes, const cv::Mat& map, cv::Mat& target) {
   check_planes(planes, target);
   if (map.type() != CV_32FC2) throw InvalidArgument("remap: map must be CV_32FC2");
@@ -1231,6 +1254,21 @@ void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, 
 void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>& half_planes, const BandedWarpMap& map,
                   cv::Mat& target, std::vector<cv::Mat>& half_targets) {
   check_planes(planes, target);
+  const FrameEdges half_edges = half_planes.empty() ? FrameEdges{} : frame_edges(half_planes);
+  remap_planes(planes, half_planes, map, frame_edges(planes), half_edges, target, half_targets);
+}
+
+void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>& half_planes, const BandedWarpMap& map,
+                  const FrameEdges& edges, const FrameEdges& half_edges, cv::Mat& target,
+                  std::vector<cv::Mat>& half_targets) {
+  check_planes(planes, target);
+  const auto check_edges = [](const FrameEdges& e, const std::vector<cv::Mat>& of) {
+    if (of.empty()) return;
+    if (e.size != of.front().size() || e.lines.size() != 4 * of.size())
+      throw InvalidArgument("remap: the frame edges must be those of planes of the source's size and count");
+  };
+  check_edges(edges, planes);
+  check_edges(half_edges, half_planes);
   const cv::Size half_source = chroma_size(planes.front().size()), half = chroma_size(map.size());
   for (const cv::Mat& plane : half_planes) {
     if (plane.type() != CV_32FC1 || plane.size() != half_source)
@@ -1243,9 +1281,10 @@ void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>
   target.create(map.size(), CV_32FC(channels));  // kept when already of this size and type
   half_targets.resize(half_planes.size());
   for (cv::Mat& out : half_targets) out.create(half, CV_32FC1);
-  const RowResampler row(planes);
+  const RowResampler row(planes, edges, 0);
   std::vector<RowResampler> half_rows;  // each half plane alone takes the one-plane kernel, the fastest
-  for (const cv::Mat& plane : half_planes) half_rows.emplace_back(std::vector<cv::Mat>{plane});
+  for (size_t c = 0; c < half_planes.size(); ++c)
+    half_rows.emplace_back(std::vector<cv::Mat>{half_planes[c]}, half_edges, int(c));
   cv::parallel_for_(cv::Range(0, (height + band - 1) / band), [&](const cv::Range& range) {
     // One band of the map (W by band_rows() by 8 bytes, in L2), kept per worker thread: a fresh one per call
     // of this body (OpenCV's default striping makes each band a call) would allocate 128 KB — glibc's mmap

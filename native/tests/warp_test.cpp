@@ -487,6 +487,36 @@ TEST(BandedWarpMap, ResamplesHalfSizePlanesAtTheMeansOfTheMapsBlocks) {
   }
 }
 
+TEST(BandedWarpMap, ExtendsTheFrameEdgesItIsGivenPastTheSource) {
+  // A map that reads 40 px below each pixel: the bottom rows read past the source, and extend the edges
+  // given instead of the planes' own; every position inside reads the same pixels.
+  const cv::Mat image = read_image(testing::sample_faces()[5]).pixels;
+  const cv::Size size(300, 200), half((size.width + 1) / 2, (size.height + 1) / 2);
+  const Points target = scattered_points(30, size, 41);
+  const Points source = target.rowwise() + Eigen::RowVector2d(0, 40);
+  const BandedWarpMap bands(target, source, size, WarpOptions{});
+  cv::Mat source_image;
+  cv::resize(image, source_image, size);
+  std::vector<cv::Mat> planes, half_planes(2);
+  cv::split(source_image, planes);
+  for (int k = 0; k < 2; ++k) cv::resize(planes[size_t(k)], half_planes[size_t(k)], half, 0, 0, cv::INTER_AREA);
+  cv::Mat own, given, own_edges;
+  std::vector<cv::Mat> own_half, given_half;
+  remap_planes(planes, half_planes, bands, own, own_half);
+  remap_planes(planes, half_planes, bands, frame_edges(planes), frame_edges(half_planes), own_edges, own_half);
+  EXPECT_EQ(cv::norm(own, own_edges, cv::NORM_INF), 0.0);  // its own edges: the default, to the bit
+  const std::vector<cv::Mat> grey(planes.size(), cv::Mat(size, CV_32FC1, cv::Scalar(0.5))),
+      half_grey(2, cv::Mat(half, CV_32FC1, cv::Scalar(0.5)));
+  remap_planes(planes, half_planes, bands, frame_edges(grey), frame_edges(half_grey), given, given_half);
+  const cv::Rect inside(0, 0, size.width, size.height - 40 - 8), beyond(0, size.height - 40 + 8, size.width, 40 - 8);
+  EXPECT_EQ(cv::norm(own(inside), given(inside), cv::NORM_INF), 0.0);
+  EXPECT_LT(cv::norm(given(beyond) - cv::Scalar::all(0.5), cv::NORM_INF), 1e-6);
+  EXPECT_GT(cv::norm(own(beyond) - cv::Scalar::all(0.5), cv::NORM_INF), 0.05);
+  EXPECT_THROW(remap_planes(planes, half_planes, bands, frame_edges(half_planes), frame_edges(half_planes), given,
+                            given_half),
+               InvalidArgument);  // edges of another size
+}
+
 TEST(RemapImage, OnePlaneGivesEachChannelOfThreeToTheBit) {
   // One plane is resampled four pixels per kernel call, several planes one pixel per call: the same
   // operations per output value, inside the frame and where the taps mirror at its edges.

@@ -172,6 +172,26 @@ void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, 
 void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>& half_planes, const BandedWarpMap& map,
                   cv::Mat& target, std::vector<cv::Mat>& half_targets);
 
+// The edge lines remap's boundary policy extends past a source (remap_image): for each of C planes its top and
+// bottom rows (W values) and left and right columns (H values), lines[4 c + k] with k = top, bottom, left,
+// right.
+struct FrameEdges {
+  cv::Size size;
+  std::vector<std::vector<float>> lines;
+};
+// The edges of `planes` (C >= 1, each H by W CV_32FC1).
+FrameEdges frame_edges(const std::vector<cv::Mat>& planes);
+// a + share (b - a), line by line (a and b of one size and plane count).
+FrameEdges mix_frame_edges(const FrameEdges& a, const FrameEdges& b, double share);
+// The banded remap of planes and half planes with the edge lines that positions outside the source extend
+// given (`edges` for the planes, `half_edges` for the half planes, of their sizes and counts) instead of the
+// planes' own; inside the source, and within the first 4 px past it where the fill fades in, the same
+// pixels. Why: synthesis extends the neutral's frame edge where a dominant prototype's is hair (synthesis.h
+// step 3).
+void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>& half_planes, const BandedWarpMap& map,
+                  const FrameEdges& edges, const FrameEdges& half_edges, cv::Mat& target,
+                  std::vector<cv::Mat>& half_targets);
+
 // Point pairs that nearly coincide on one side but not the other (a closed mouth's inner lips, 1 px apart,
 // that open to 20 px in another expression; a blink) ask a smooth warp for a near-infinite stretch: the TPS
 // then overshoots, folds the image over itself and varies too fast for the coarse grid. This merges every
