@@ -1,5 +1,5 @@
 """The photo rig in background Blender: Set up from the sample face, live synthesis when an empty moves,
-poses, keyframes, the method switch, a deleted empty, undo, and a save and reload."""
+poses, keyframes, the method and outside switches, a deleted empty, undo, and a save and reload."""
 import os
 import pathlib
 import sys
@@ -146,6 +146,16 @@ try:  # an operator's ERROR report reaches a script as a RuntimeError carrying t
 except RuntimeError as error:
     check("no prototype 'nobody'" in str(error), f"unclear error: {error}")
 scene.frame_set(1)
+# At a pose, Outside: Dominant hands the outside of the face to that prototype; Neutral restores the frame.
+settings.outside = "DOMINANT"
+whole = image_pixels(settings.image)
+at_pose = addon.rig.read_points(scene, bpy.context.evaluated_depsgraph_get())
+expected = model.synthesize(at_pose, layout="blender", outside="dominant")[::-1]
+difference = np.abs(whole - expected).max()
+check(difference < 1e-6, f"Outside: Dominant is not the dominant synthesis ({difference})")
+check(np.abs(whole - laugh).max() > 0.05, "Outside: Dominant did not change the pose's frame")
+settings.outside = "NEUTRAL"
+check(np.array_equal(image_pixels(settings.image), laugh), "Outside: Neutral did not restore the frame")
 
 # A deleted empty: a clear message for the panel, quiet handlers, unavailable operators; undo brings it back.
 bpy.ops.ed.undo_push(message="before delete")

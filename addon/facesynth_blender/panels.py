@@ -105,6 +105,7 @@ class VIEW3D_PT_facesynth_advanced(_FaceSynthSubpanel, bpy.types.Panel):
         column = self.layout.column()
         for name in ("candidate_weight", "selection_smoothing", "blended_levels", "restored_levels", "restore_limit"):
             column.prop(settings, name)
+        column.row().prop(settings, "outside", expand=True)
         column.prop(settings, "model_path", text="Model")
 
 

@@ -42,6 +42,11 @@ class FaceSynthSettings(bpy.types.PropertyGroup):
     blended_levels: IntProperty(name="Blended levels", default=3, min=0, max=8, update=_refresh)
     restored_levels: IntProperty(name="Restored levels", default=2, min=0, max=8, update=_refresh)
     restore_limit: FloatProperty(name="Restore limit", default=2.0, min=1.0, max=8.0, update=_refresh)
+    outside: EnumProperty(name="Outside", default="NEUTRAL", update=_refresh, items=[
+        ("NEUTRAL", "Neutral", "The neutral gives the outside of the face and its rim: no ghost of two silhouettes "
+                               "on the way between poses"),
+        ("DOMINANT", "Dominant", "The prototype that dominates the whole face gives them: a pose comes back whole, "
+                                 "but reaching it dissolves one head outline into another")])
     show_regions: BoolProperty(name="Show regions", default=False, update=_overlay,
                                description="The model's regions over the plane (in the neutral's geometry)")
 

@@ -65,7 +65,7 @@ def frame_options(settings):
     return dict(method=settings.method.lower(), threshold=settings.threshold, post_warp=settings.warp == "PIXELS",
                 candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
                 blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
-                restore_limit=settings.restore_limit)
+                restore_limit=settings.restore_limit, outside=settings.outside.lower())
 
 
 def bends_plane(settings):

@@ -70,6 +70,7 @@ CLI::Validator in_range(double low, double high = std::numeric_limits<double>::i
 struct DetailOptions {
   std::optional<double> threshold, candidate_weight, restore_limit, rim_fraction;
   std::optional<int> selection_smoothing, blended_levels, restored_levels;
+  std::string outside = "neutral";
 
   void add_to(CLI::App& command) {
     const SynthesisOptions defaults;
@@ -95,6 +96,10 @@ struct DetailOptions {
     command.add_option("--rim-fraction", rim_fraction, "The face's rim taken from the neutral, of the face's size "
                        "(default " + number_text(kPhotoRimFraction) + " for photos, 0 for float maps; 0: no rim)")
         ->check(in_range(0, 0.5))->group("Detail options (synthesis.h)");
+    command.add_option("--outside", outside, "Who gives the outside of the face and its rim: neutral (default: "
+                       "no ghost of two silhouettes on the way between prototypes) or dominant (the prototype that "
+                       "dominates the whole face, which then comes back whole at its own points)")
+        ->check(CLI::IsMember({"neutral", "dominant"}))->group("Detail options (synthesis.h)");
   }
   void apply(SynthesisOptions& options) const {
     if (threshold) options.threshold = *threshold;
@@ -103,6 +108,7 @@ struct DetailOptions {
     if (blended_levels) options.blended_levels = *blended_levels;
     if (restored_levels) options.restored_levels = *restored_levels;
     if (restore_limit) options.restore_limit = *restore_limit;
+    options.outside = outside == "dominant" ? OutsideSource::dominant : OutsideSource::neutral;
   }
 };
 

@@ -142,7 +142,7 @@ class PyModel {
   py::array synthesize(const DoubleArray& points, const std::string& method, double threshold, py::object out,
                        bool post_warp, double candidate_weight, int selection_smoothing,
                        std::optional<int> blended_levels, std::optional<int> restored_levels, double restore_limit,
-                       const std::string& layout) const {
+                       const std::string& layout, const std::string& outside) const {
     const Model& m = *model_;
     const Eigen::MatrixXd p = matrix_from(points, m.point_dimensions(), "points");
     SynthesisOptions options = options_for(m, method, threshold);
@@ -152,6 +152,9 @@ class PyModel {
     if (blended_levels) options.blended_levels = *blended_levels;
     if (restored_levels) options.restored_levels = *restored_levels;
     options.restore_limit = restore_limit;
+    if (outside != "neutral" && outside != "dominant")
+      throw InvalidArgument("outside must be 'neutral' or 'dominant', got '" + outside + "'");
+    options.outside = outside == "dominant" ? OutsideSource::dominant : OutsideSource::neutral;
     if (layout != "hwc" && layout != "blender")
       throw InvalidArgument("layout must be 'hwc' or 'blender', got '" + layout + "'");
     const bool blender = layout == "blender";
@@ -309,6 +312,7 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
            py::arg("selection_smoothing") = SynthesisOptions{}.selection_smoothing,
            py::arg("blended_levels") = py::none(), py::arg("restored_levels") = py::none(),
            py::arg("restore_limit") = SynthesisOptions{}.restore_limit, py::arg("layout") = "hwc",
+           py::arg("outside") = "neutral",
            "The expression at `points`: float32 (H, W, C). Points: (N, 2) image coordinates for photo models,\n"
            "(N, 3) feature-vertex positions (the mesh's local frame) for UV models (kind 'uv_map').\n"
            "method: 'multilayer' or 'blendshape'; threshold: maximum-effect enhancement (0.65).\n"
@@ -318,6 +322,9 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
            "options of native/include/facesynth/synthesis.h (the CLI's DETAIL OPTIONS); blended_levels=0,\n"
            "restored_levels=0 is the paper's tile choice at every level; None: the model kind's default\n"
            "(photos 3 and 2, UV maps 1 and 1: synthesis.h recommended_synthesis_options).\n"
+           "outside: who gives the outside of the face and its rim — 'neutral' (default: no ghost of two\n"
+           "silhouettes on the way between prototypes) or 'dominant' (the prototype that dominates the whole\n"
+           "face, so that one synthesised at its own points comes back whole).\n"
            "layout: 'hwc' (default) gives (H, W, C) top row first, values as the prototypes hold them; 'blender'\n"
            "gives (H, W, 4) as a Blender image's pixels: rows bottom to top, RGB (grey repeated), alpha 1, and\n"
            "scene-linear (8/16-bit photos sRGB-decoded; float prototypes unchanged), ready for foreach_set\n"

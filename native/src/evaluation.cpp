@@ -397,7 +397,7 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs
   const std::string header = std::string("| ") + (in_sample ? "prototype" : "held out") +
                              " | method | SSIM | blurred SSIM | PSNR | detail ratio | equivalent blur |\n"
                              "| --- | --- | --- | --- | --- | --- | --- |\n";
-  std::ostringstream table, inside_table;  // the whole face; inside the neutral's band
+  std::ostringstream table, inside_table;  // the whole face; inside the outside's band
   table << std::fixed << std::setprecision(3) << header;
   inside_table << std::fixed << std::setprecision(3);
   const auto row = [](std::ostringstream& to, const std::string& name, const char* method,
@@ -428,8 +428,9 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs
   row(inside_table, "**mean**", "multilayer", inside_multi);
   row(inside_table, "**mean**", "blendshape", inside_blend);
   if (!inside_table.str().empty())
-    table << "\nInside the face, away from the band along its border where the neutral shows through (the rim and "
-             "the outside's feathering; \"inside\" in report.json):\n\n"
+    table << "\nInside the face, away from the band along its border where the outside's source (the neutral, "
+             "unless --outside dominant) shows through (the rim and the outside's feathering; \"inside\" in "
+             "report.json):\n\n"
           << header << inside_table.str();
   write_file_atomically(folder / "report.json", report.dump(2) + "\n");
   write_file_atomically(folder / "report.md",

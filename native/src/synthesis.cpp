@@ -8,6 +8,7 @@
 #include <immintrin.h>
 #endif
 #include <limits>
+#include <mutex>
 #include <opencv2/imgproc.hpp>
 
 #include "cpu_features.h"
@@ -31,6 +32,31 @@ void soft_threshold(Eigen::Ref<Eigen::RowVectorXd, 0, Eigen::InnerStride<>> valu
 double smoothstep(double t) {
   t = std::clamp(t, 0.0, 1.0);
   return t * t * (3 - 2 * t);
+}
+
+// The maximum-effect switch (§4.5): 0 below threshold - softness, 1 above threshold + softness, C1 between.
+double dominance(double largest, const SynthesisOptions& options) {
+  return smoothstep((largest - (options.threshold - options.threshold_softness)) /
+                    std::max(2 * options.threshold_softness, 1e-9));
+}
+
+// Step 3's outside of the face and its rim (SynthesisOptions::outside): the neutral's, or a share of the
+// prototype that dominates the whole face (its region weights' mean past the threshold, through the
+// maximum-effect switch) with the neutral's for the rest. Why the neutral's by default: after alignment the
+// prototypes' silhouettes lie apart, and on the way to a dominant prototype (its share 0 -> 1 while its mean
+// weight crosses 0.60-0.70) the two dissolve into each other — franck's laugh, reached from the neutral,
+// shows a see-through second head of hair and ear for a tenth of the way. At its own points the share is 1,
+// and the prototype comes back whole (in-sample face SSIM 0.976-0.997 on the five sets, 0.86-0.95 with the
+// neutral's rim).
+struct OutsideMix {
+  int dominant;
+  double share;  // of the dominant prototype; the neutral has the rest
+};
+OutsideMix outside_mix(const Model& m, const Eigen::MatrixXd& w, const SynthesisOptions& options) {
+  if (options.outside == OutsideSource::neutral) return {m.neutral_index, 0.0};
+  Eigen::Index dominant;
+  const double largest = w.colwise().mean().maxCoeff(&dominant);
+  return {int(dominant), dominant == m.neutral_index ? 0.0 : dominance(largest, options)};
 }
 
 // Weight of the next cell at position u (cell units, centres at integers): flat over the middle half of a
@@ -78,6 +104,7 @@ class CellWeights {
 // sigma: [cell][sub-band f][prototype] (Synthesizer::sigma_), contiguous per cell.
 CellWeights cell_picks(const Model& m, const std::vector<float>& sigma, const Eigen::MatrixXd& w,
                                           int g, const SynthesisOptions& options) {
+  const OutsideMix outside = outside_mix(m, w, options);
   const int G = m.grid, prototypes = int(m.prototypes.size()), per_layer = m.layout.orientations;
   const size_t P = static_cast<size_t>(prototypes);
   const size_t bands = sigma.size() / size_t(G * G) / P;
@@ -107,7 +134,8 @@ CellWeights cell_picks(const Model& m, const std::vector<float>& sigma, const Ei
   for (int k = 0; k < G * G; ++k) {
     const int region = m.segmentation.cell_labels.at<int>(k);
     if (region < 0) {
-      picks.add(m.neutral_index, 1.0f);
+      if (outside.share < 1) picks.add(m.neutral_index, float(1 - outside.share));
+      if (outside.share > 0) picks.add(outside.dominant, float(outside.share));
       picks.close_cell();
       continue;
     }
@@ -137,8 +165,7 @@ CellWeights cell_picks(const Model& m, const std::vector<float>& sigma, const Ei
       mix[size_t(i)] = candidate(i) && exponent < 40 ? std::exp(-exponent) : 0.0;
       sum += mix[size_t(i)];
     }
-    const double beta = smoothstep((largest - (options.threshold - options.threshold_softness)) /
-                                   std::max(2 * options.threshold_softness, 1e-9));
+    const double beta = dominance(largest, options);
     for (double& value : mix) value = value / sum * (1 - beta);
     mix[size_t(dominant)] += beta;
     chosen.clear();
@@ -352,16 +379,21 @@ class WeightedLayer {
   LayerScratch& s_;
 };
 
-// The feathered region weights per cell, W_i(k) = Σ_R f_R(k) w_i^R plus the neutral outside the face
-// (f: Synthesizer::cell_feather_), soft-thresholded at kCellWeightFloor.
-CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feather, const Eigen::MatrixXd& w) {
+// The feathered region weights per cell, W_i(k) = Σ_R f_R(k) w_i^R plus the outside's source (the neutral,
+// or a dominant prototype: outside_mix) outside the face (f: Synthesizer::cell_feather_),
+// soft-thresholded at kCellWeightFloor.
+CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feather, const Eigen::MatrixXd& w,
+                          const SynthesisOptions& options) {
+  const OutsideMix outside = outside_mix(m, w, options);
   const int G = m.grid, regions = m.segmentation.region_count;
   const size_t P = m.prototypes.size();
   CellWeights cells(size_t(G * G));
   std::vector<double> mix(P);
   for (int k = 0; k < G * G; ++k) {
     std::fill(mix.begin(), mix.end(), 0.0);
-    mix[size_t(m.neutral_index)] = cell_feather[size_t(regions)].at<float>(k);
+    const double outside_feather = cell_feather[size_t(regions)].at<float>(k);
+    mix[size_t(m.neutral_index)] = (1 - outside.share) * outside_feather;
+    mix[size_t(outside.dominant)] += outside.share * outside_feather;
     for (int r = 0; r < regions; ++r) {
       const double f = cell_feather[size_t(r)].at<float>(k);
       if (f > 0)
@@ -511,12 +543,36 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
     cell_feather_.push_back(indicator);
   }
   for (cv::Mat& map : cell_feather_) map /= total;
+  neutral_edges_ = std::make_shared<NeutralEdges>();
   if (m.kind == ModelKind::uv_map) {
     padding_ = std::make_shared<const GutterPadding>(m.face_mask, kGutterPaddingTexels);
     if (m.seams.rows() > 0)
       stitcher_ = std::make_shared<const SeamStitcher>(m.seams, m.face_mask,
                                                        std::max(1.5, 0.5 * m.image_size.width / double(m.grid)));
   }
+}
+
+struct Synthesizer::NeutralEdges {
+  std::once_flag made;
+  FrameEdges planes, half_planes;
+};
+
+const Synthesizer::NeutralEdges& Synthesizer::neutral_edges() const {
+  std::call_once(neutral_edges_->made, [this] {
+    const Model& m = *model_;
+    cv::Mat neutral;
+    m.neutral_image.convertTo(neutral, CV_32F);
+    std::vector<cv::Mat> planes, half;
+    if (m.channels == 3 && m.layer_planes() == 1) {  // colour: luminance and half-size chroma, as synthesised
+      planes.resize(1);
+      split_luma_chroma(neutral, planes[0], half);
+      neutral_edges_->half_planes = frame_edges(half);
+    } else {
+      cv::split(neutral, planes);
+    }
+    neutral_edges_->planes = frame_edges(planes);
+  });
+  return *neutral_edges_;
 }
 
 Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const SynthesisOptions& options) const {
@@ -579,7 +635,7 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   std::vector<CellWeights> own(static_cast<size_t>(L));
   std::vector<const CellWeights*> cell_weights(static_cast<size_t>(L));
   std::vector<bool> tiles(static_cast<size_t>(L));
-  const CellWeights blended = blend_weights(m, cell_feather_, w);
+  const CellWeights blended = blend_weights(m, cell_feather_, w, options);
   for (int g = 0; g < L; ++g) {
     tiles[size_t(g)] = multilayer && g < L - 1 - blended_levels;
     cell_weights[size_t(g)] = &own[size_t(g)];
@@ -667,11 +723,26 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   // Resampled once, straight from the planes (in place when `out` is preallocated), each band of the warp
   // map made just before it is used; colour's chroma at half size through the same map's 2 by 2 means.
   const BandedWarpMap map = post_warp_bands(Points(points), m.neutral_points, m.image_size, m.options.alignment);
+  // Past the frame's edge, where the post-warp uncovers it, the outside's source is extended: the neutral's
+  // edge for its share (step 3), not a dominant prototype's hair (a laugh moved down grew a plume above the
+  // head from it).
+  const double share = outside_mix(m, w, options).share;
   if (!colour) {
-    remap_planes(full, map, out);
+    if (share > 0) {
+      std::vector<cv::Mat> no_half_targets;
+      remap_planes(full, {}, map, mix_frame_edges(frame_edges(full), neutral_edges().planes, share), FrameEdges{}, out,
+                   no_half_targets);
+    } else {
+      remap_planes(full, map, out);
+    }
     return;
   }
-  remap_planes(full, work.chroma, map, work.warped_luma, work.warped_chroma);
+  if (share > 0)
+    remap_planes(full, work.chroma, map, mix_frame_edges(frame_edges(full), neutral_edges().planes, share),
+                 mix_frame_edges(frame_edges(work.chroma), neutral_edges().half_planes, share), work.warped_luma,
+                 work.warped_chroma);
+  else
+    remap_planes(full, work.chroma, map, work.warped_luma, work.warped_chroma);
   merge_luma_chroma(work.warped_luma, work.warped_chroma, out);
 }
 

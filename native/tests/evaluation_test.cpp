@@ -13,6 +13,16 @@
 namespace facesynth {
 namespace {
 
+// All 11 sample stills, with dlib's points, copied into `folder`.
+PrototypeSet sample_stills(const testing::TemporaryFolder& folder) {
+  const LandmarkDetector detector;
+  for (const auto& face : testing::sample_faces()) {
+    std::filesystem::copy_file(face, folder.path() / face.filename());
+    write_pts(folder.path() / (face.stem().string() + ".pts"), detector.detect(read_image(face).pixels, face.string()));
+  }
+  return load_prototype_set(folder.path());
+}
+
 // The round trip (issue 17): a model of all 11 sample stills (dlib's points), each prototype synthesised at
 // its own points. Its region weights are one-hot there, so the ideal answer is the prototype itself: the
 // post-warp inverts the alignment exactly and the truth gets the very tone curve alignment gave it. Inside
@@ -24,12 +34,7 @@ namespace {
 // 0.91-0.96, detail 0.80-1.18 (a blurred video frame against the neutral's sharp rim).
 TEST(EvaluateInSample, EveryStillComesBackAsItselfInsideTheNeutralsRim) {
   testing::TemporaryFolder folder;
-  const LandmarkDetector detector;
-  for (const auto& face : testing::sample_faces()) {
-    std::filesystem::copy_file(face, folder.path() / face.filename());
-    write_pts(folder.path() / (face.stem().string() + ".pts"), detector.detect(read_image(face).pixels, face.string()));
-  }
-  const auto results = evaluate_in_sample(load_prototype_set(folder.path()));
+  const auto results = evaluate_in_sample(sample_stills(folder));
   ASSERT_EQ(results.size(), 10u);  // every still but the neutral
   std::map<std::string, double> detail_sum;
   for (const HeldOutResult& result : results) {
@@ -51,6 +56,25 @@ TEST(EvaluateInSample, EveryStillComesBackAsItselfInsideTheNeutralsRim) {
     EXPECT_GE(sum / double(results.size()), 0.95) << method;
     EXPECT_LE(sum / double(results.size()), 1.05) << method;
   }
+}
+
+// With the outside of the face and its rim from the prototype that dominates (OutsideSource::dominant), each
+// still comes back whole, over the entire face mask (issue 17's bounds): measured SSIM 0.995-0.999, detail
+// 0.96-0.99 for both methods.
+TEST(EvaluateInSample, EveryStillComesBackWholeWithTheOutsideFromTheDominantPrototype) {
+  EvaluationOptions options;
+  options.synthesis.outside = OutsideSource::dominant;
+  testing::TemporaryFolder folder;
+  const auto results = evaluate_in_sample(sample_stills(folder), options);
+  ASSERT_EQ(results.size(), 10u);
+  for (const HeldOutResult& result : results)
+    for (const auto& [method, whole] :
+         {std::pair{"multilayer", result.multilayer}, std::pair{"blendshape", result.blendshape}}) {
+      SCOPED_TRACE(result.name + " " + method);
+      EXPECT_GE(whole.ssim, 0.97);
+      EXPECT_GE(whole.detail_ratio, 0.95);
+      EXPECT_LE(whole.detail_ratio, 1.05);
+    }
 }
 
 TEST(ScoreImage, IsPerfectForTheTruthItself) {

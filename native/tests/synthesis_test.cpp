@@ -83,29 +83,91 @@ TEST(Synthesis, ReproducesEachPrototypeInTheNeutralGeometry) {
   }
 }
 
-TEST(Synthesis, TakesTheFaceSilhouetteFromTheNeutral) {
+TEST(Synthesis, TakesTheFaceSilhouetteFromTheNeutralOrAtItsPointsFromADominantPrototype) {
   // In the outer band of the face mask (jaw line, cheeks against the background) the prototypes' aligned
-  // silhouettes disagree; there the output is mostly the neutral's, at any prototype's points. The rim is
-  // whole cells: on this small model (grid 32) the default is 1 cell, which the feathering (1.5 cells)
-  // half covers; 2 cells, the default's width on full-size stills at grid 64, leave the neutral nearly alone.
+  // silhouettes disagree; halfway between two prototypes the output there is mostly the neutral's, whoever
+  // gives the outside. The rim is whole cells: on this small model (grid 32) the default is 1 cell, which
+  // the feathering (1.5 cells) half covers; 2 cells, the default's width on full-size stills at grid 64,
+  // leave the neutral nearly alone. At a prototype's own points, where it dominates every region, the band
+  // is still the neutral's by default, and its own with OutsideSource::dominant.
   const Model& model = *shared_model();
   const cv::Mat band = face_band(model, 0.0, 0.03);
   const cv::Mat neutral = aligned_prototype(model, model.neutral_index);
-  SynthesisOptions options;
-  options.post_warp = false;
+  SynthesisOptions options, dominant;
+  options.post_warp = dominant.post_warp = false;
+  dominant.outside = OutsideSource::dominant;
   const Synthesizer rimless(shared_model(), 1.5, 0.0), two_cells(shared_model(), 1.5, 0.14);
-  for (const auto& [synthesizer_used, most] :
-       {std::pair{&rimless, 1.0}, std::pair{&synthesizer(), 0.35}, std::pair{&two_cells, 0.15}})
-    for (int i = 0; i < int(model.prototypes.size()); ++i) {
-      if (i == model.neutral_index) continue;
+  std::vector<int> others;
+  for (int i = 0; i < int(model.prototypes.size()); ++i)
+    if (i != model.neutral_index) others.push_back(i);
+  for (size_t k = 0; k < others.size(); ++k) {
+    const int a = others[k], b = others[(k + 1) % others.size()];
+    const std::string pair = model.prototypes[size_t(a)].name + " and " + model.prototypes[size_t(b)].name;
+    const Points halfway = 0.5 * (model.prototypes[size_t(a)].points + model.prototypes[size_t(b)].points);
+    const double prototype_change = 0.5 * (mean_abs_difference(aligned_prototype(model, a), neutral, band) +
+                                           mean_abs_difference(aligned_prototype(model, b), neutral, band));
+    ASSERT_GT(prototype_change, 0.01) << pair;
+    for (const SynthesisOptions& used_options : {options, dominant})
+      for (const auto& [synthesizer_used, most] :
+           {std::pair{&rimless, 1.0}, std::pair{&synthesizer(), 0.3}, std::pair{&two_cells, 0.12}}) {
+        cv::Mat out;
+        synthesizer_used->synthesize(halfway, used_options, out);
+        const double change = mean_abs_difference(out, neutral, band) / prototype_change;
+        if (synthesizer_used == &rimless) EXPECT_GT(change, 0.4) << pair;  // the ghost (0.44-0.48)
+        else EXPECT_LT(change, most) << pair << ", rim " << most;
+      }
+    const Points& own_points = model.prototypes[size_t(a)].points;
+    const double own_change = mean_abs_difference(aligned_prototype(model, a), neutral, band);
+    for (const auto& [synthesizer_used, most] : {std::pair{&synthesizer(), 0.35}, std::pair{&two_cells, 0.15}}) {
       cv::Mat out;
-      synthesizer_used->synthesize(model.prototypes[size_t(i)].points, options, out);
-      const double prototype_change = mean_abs_difference(aligned_prototype(model, i), neutral, band);
-      ASSERT_GT(prototype_change, 0.01) << model.prototypes[size_t(i)].name;
-      const double change = mean_abs_difference(out, neutral, band) / prototype_change;
-      if (synthesizer_used == &rimless) EXPECT_GT(change, 0.45) << model.prototypes[size_t(i)].name;  // the ghost
-      else EXPECT_LT(change, most) << model.prototypes[size_t(i)].name << ", rim " << most;
+      synthesizer_used->synthesize(own_points, options, out);
+      EXPECT_LT(mean_abs_difference(out, neutral, band) / own_change, most) << model.prototypes[size_t(a)].name;
     }
+    cv::Mat own;
+    synthesizer().synthesize(own_points, dominant, own);
+    EXPECT_LT(mean_abs_difference(own, aligned_prototype(model, a), band) / own_change, 0.1)
+        << model.prototypes[size_t(a)].name;
+  }
+}
+
+TEST(Synthesis, ExtendsTheNeutralsFrameEdgeWhereTheHeadUncoversIt) {
+  // A dominant prototype's aligned frame edge is not the neutral's (here the bottom rows: collar and sweater
+  // where alignment put them; a laugh's hair at the top on the full-size stills). Where the post-warp moves the
+  // head up and uncovers the frame's bottom, the outside extends the neutral's edge there, as with the
+  // neutral's outside, not that prototype's; above it, the prototype gives the outside.
+  const Model& model = *shared_model();
+  const cv::Mat neutral = aligned_prototype(model, model.neutral_index);
+  const int height = model.image_size.height, width = model.image_size.width;
+  const cv::Rect bottom(0, height - 3, width, 3);
+  int chosen = -1;
+  double most = 0;  // the prototype whose aligned bottom rows differ most from the neutral's
+  for (int i = 0; i < int(model.prototypes.size()); ++i) {
+    if (i == model.neutral_index) continue;
+    const double change = mean_abs_difference(aligned_prototype(model, i)(bottom), neutral(bottom), cv::Mat());
+    if (change > most) most = change, chosen = i;
+  }
+  ASSERT_GT(most, 0.05);
+  Points moved = model.prototypes[size_t(chosen)].points;
+  moved.col(1).array() -= 0.35 * height;  // the head a third of the frame higher
+  SynthesisOptions dominant;
+  dominant.outside = OutsideSource::dominant;
+  cv::Mat own_edge, neutral_edge;
+  synthesizer().synthesize(moved, dominant, own_edge);
+  synthesizer().synthesize(moved, {}, neutral_edge);
+  // Output rows below where the post-warp puts the neutral frame's bottom row (and the edge fill's 4 px fade):
+  // every position there reads past the frame.
+  Points edge(width, 2);
+  for (int x = 0; x < width; ++x) edge.row(x) << x, height - 1;
+  const int first = int(std::ceil(post_warp_positions(model, moved, edge).col(1).maxCoeff())) + 5;
+  ASSERT_LT(first, height - 10);
+  const cv::Rect uncovered(0, first, width, height - first);
+  const cv::Rect above(0, int(0.5 * height), width, int(0.2 * height));
+  const double uncovered_change = mean_abs_difference(own_edge(uncovered), neutral_edge(uncovered), cv::Mat());
+  const double above_change = mean_abs_difference(own_edge(above), neutral_edge(above), cv::Mat());
+  std::printf("%s, head moved up: dominant against neutral outside %.4f uncovered, %.4f above\n",
+              model.prototypes[size_t(chosen)].name.c_str(), uncovered_change, above_change);
+  EXPECT_LT(uncovered_change, 0.005);
+  EXPECT_GT(above_change, 0.02);
 }
 
 TEST(Synthesis, MultilayerKeepsMoreDetailThanBlendShape) {
@@ -225,11 +287,13 @@ TEST(Synthesis, KeepsTheFloatRangeOfDisplacementMaps) {
   EXPECT_GT(high, 5.0);
   EXPECT_LT(cv::mean(cv::abs(out - maps[0]), model->face_mask)[0], 0.05);
   // No rim for float maps (no silhouette in UV space): the default is the rimless synthesis, to the bit,
-  // while a photo's rim would change this frame.
+  // while a photo's rim would change this frame (between two prototypes: at one's own points the rim is its
+  // own).
+  const Points between = 0.5 * (model->prototypes[2].points + model->prototypes[1].points);
   cv::Mat by_default, rimless, with_rim;
-  displacement.synthesize(model->prototypes[2].points, no_warp, by_default);
-  Synthesizer(model, 1.5, 0.0).synthesize(model->prototypes[2].points, no_warp, rimless);
-  Synthesizer(model, 1.5, kPhotoRimFraction).synthesize(model->prototypes[2].points, no_warp, with_rim);
+  displacement.synthesize(between, no_warp, by_default);
+  Synthesizer(model, 1.5, 0.0).synthesize(between, no_warp, rimless);
+  Synthesizer(model, 1.5, kPhotoRimFraction).synthesize(between, no_warp, with_rim);
   EXPECT_EQ(cv::norm(by_default, rimless, cv::NORM_INF), 0.0);
   EXPECT_GT(cv::norm(with_rim, rimless, cv::NORM_INF), 0.1);
   testing::TemporaryFolder written;

@@ -39,12 +39,12 @@ ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Ma
 struct HeldOutResult {
   std::string name;
   ImageScores multilayer, blendshape;
-  // The same inside the face, away from the band where the neutral shows through (Synthesizer::
-  // neutral_band_pixels: the mask eroded by it); unset when nothing is left of the mask.
+  // The same inside the face, away from the band where the outside's source (the neutral by default) shows
+  // through (Synthesizer::neutral_band_pixels: the mask eroded by it); unset when nothing is left of the mask.
   std::optional<ImageScores> multilayer_inside, blendshape_inside;
   cv::Mat truth, multilayer_image, blendshape_image;  // H by W by C, CV_32F (truth colour-matched)
   cv::Mat mask;                                        // H by W CV_8U: the held-out face
-  cv::Mat inside_mask;                                 // H by W CV_8U: mask eroded by the neutral's band
+  cv::Mat inside_mask;                                 // H by W CV_8U: mask eroded by that band
   bool measurements = false;                           // float maps (displacements): not colour-matched
 };
 

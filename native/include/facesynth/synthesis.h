@@ -17,12 +17,21 @@
 //      jaw line, cheeks against the background, hairline. Why: alignment matches the feature points, not
 //      the silhouette a turned head shows, and the prototypes' jaw lines lie up to 30 px apart after it;
 //      blended, they left a grey ghost of background across the cheek (sample stills, held-out laugh). The
-//      post-warp then moves the neutral's silhouette to the new points. Cost: at a prototype's own points
-//      the rim (and the outside) show the neutral's, not the prototype's: 0.05 of in-sample face SSIM on the
-//      sample stills (0.93 -> 0.98 with no rim). Taking them from a prototype that dominates the whole face
-//      was tried (in-sample 0.997) and dropped: where the head moves, the post-warp reads past the texture's
-//      edge, and a prototype's aligned edge is its frame's edge extended (hair smeared above the head), and
-//      keeping the frame's edge the neutral's shows the equalised background's colour step instead.
+//      post-warp then moves the neutral's silhouette to the new points. Cost: at a prototype's own points the
+//      rim and the outside are the neutral's, not the prototype's — in-sample face SSIM 0.86-0.95 on the five
+//      real sets against 0.985-0.997 inside the band (evaluate_in_sample).
+//      `outside` = OutsideSource::dominant hands them instead to the prototype that dominates the whole face
+//      (the mean of its region weights past `threshold`, through the maximum-effect switch), so a prototype
+//      synthesised at its own points comes back whole: in-sample face SSIM 0.976-0.997 on the five sets,
+//      detail 0.95-0.98, both methods; leave-one-out, where a held-out face seldom has one prototype
+//      dominating, SSIM within 0.002 of the default. Not the default because the way there dissolves two
+//      silhouettes: while the dominant share rises (its mean weight 0.60-0.70) the neutral's and the
+//      prototype's hair, ears and collar show through each other — for a tenth of the way from franck's
+//      neutral to his laugh, around 65 % of it. Where the post-warp moves the head and reads past the frame,
+//      it extends the neutral's frame edge for the dominant share (remap_planes with FrameEdges), not the
+//      prototype's: a laugh's aligned top edge is hair, which rose above his moved head as a plume; and the
+//      prototypes' colours are equalised on the face only (align_to_neutral: the skin's curves had turned
+//      his blue background cyan).
 //   4. High bands (the high-pass layer and every level's layer): per grid cell k of region R, the expected
 //      deviations Sigma_f = Σ_i w_i^R σ(P_i^f, k) (eq. 11) are matched by each prototype's σ(P_i^f, k) over
 //      the layer's orientations jointly, d_i = Σ_f |Sigma_f − σ_i^f| / Σ_f Sigma_f, and the closest prototype's
@@ -33,7 +42,7 @@
 //      `selection_softness` (relative σ distance; ≈ argmin away from near-ties) and the threshold switch a
 //      smoothstep `threshold_softness` wide — so a smooth path of points gives a smooth sequence of images,
 //      with no frame depending on the one before. Neighbouring cells cross-fade over the half-cell around their
-//      border (a C1 ramp), so tiles show no blocks. Outside the face the neutral is taken, through the same feathering.
+//      border (a C1 ramp), so tiles show no blocks. Outside the face the outside's source (step 3) is taken.
 //      Spatial coherence (not in the paper): the relative distances are averaged over the face cells within
 //      `selection_smoothing` cells (default 2, a 5 by 5 neighbourhood) before the softmin, so neighbours pick
 //      the same prototype unless the match clearly differs. Per-cell choices spliced misaligned strong edges
@@ -76,6 +85,7 @@
 #include <facesynth/model.h>
 #include <facesynth/uv_maps.h>
 #include <facesynth/region_weights.h>
+#include <facesynth/warp.h>
 
 #include <Eigen/Core>
 #include <memory>
@@ -85,6 +95,10 @@
 namespace facesynth {
 
 enum class SynthesisMethod { multilayer, blendshape };
+
+// Who gives the outside of the face and its rim (step 3): always the neutral, or the prototype that
+// dominates the whole face when one does.
+enum class OutsideSource { neutral, dominant };
 
 struct SynthesisOptions {
   SynthesisMethod method = SynthesisMethod::multilayer;
@@ -98,6 +112,8 @@ struct SynthesisOptions {
   int restored_levels = 2;           // of those, the finest this many energy-restored (step 4b; more: all)
   double restore_limit = 2.0;        // largest gain of the energy restoration (>= 1)
   bool post_warp = true;             // false: the expression texture in the neutral geometry (paper Fig. 7)
+  OutsideSource outside = OutsideSource::neutral;  // step 3: neutral (no ghost between prototypes) or dominant
+                                                   // (a prototype at its own points comes back whole)
   double weight_floor = 0.02;         // soft threshold of the region weights (step 2), in [0, 1)
   RegionWeightOptions weights;
 };
@@ -125,10 +141,10 @@ class Synthesizer {
 
   const Model& model() const { return *model_; }
 
-  // How far in from the face's border the neutral shows through a synthesis (step 3: the rim's cells plus
-  // 2σ of the feathering, where the outside's weight has fallen to about 2 %), in pixels of the neutral's
-  // frame. Inside it a prototype synthesised at its own points comes back as itself (evaluate_in_sample's
-  // inside scores); the band keeps the neutral's silhouette.
+  // How far in from the face's border the outside's source shows through a synthesis (step 3: the rim's
+  // cells plus 2σ of the feathering, where the outside's weight has fallen to about 2 %), in pixels of the
+  // neutral's frame. Inside it a prototype synthesised at its own points comes back as itself
+  // (evaluate_in_sample's inside scores); by default the band keeps the neutral's silhouette.
   int neutral_band_pixels() const { return neutral_band_pixels_; }
 
   // Region weights synthesis uses for `points`, steps 1-2: R by m. Points: N by model().point_dimensions() —
@@ -157,6 +173,11 @@ class Synthesizer {
   std::shared_ptr<const GutterPadding> padding_;  // UV maps, else null
   std::shared_ptr<const SeamStitcher> stitcher_;  // UV maps with seams, else null
   int neutral_band_pixels_ = 0;
+  // Photos: the neutral's planes' (and half chroma's) frame edges, which the post-warp extends where a dominant
+  // prototype's would be hair (step 3); made on first use, so the default outside costs nothing.
+  struct NeutralEdges;
+  std::shared_ptr<NeutralEdges> neutral_edges_;
+  const NeutralEdges& neutral_edges() const;
 };
 
 // Where the post-warp to `points` (N by 2, as synthesize takes them) moves positions of the neutral's frame

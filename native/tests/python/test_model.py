@@ -98,6 +98,11 @@ def test_synthesize_into_a_preallocated_buffer(model):
     assert np.array_equal(spelled, image)
     paper = model.synthesize(points, blended_levels=0, restored_levels=0, selection_smoothing=0)
     assert np.abs(paper - image).max() > 0.01
+    # Who gives the outside of the face: between prototypes nobody dominates, so the neutral either way; at a
+    # prototype's own points 'dominant' hands it to that prototype.
+    assert np.array_equal(model.synthesize(points, outside="dominant"), image)
+    own = model.prototype_points[2]
+    assert np.abs(model.synthesize(own, outside="dominant") - model.synthesize(own)).max() > 0.05
     weights = model.weights(points)
     assert weights.shape == (len(model.region_points), 4)
     assert np.allclose(weights.sum(axis=1), 1) and weights.min() >= 0
@@ -151,6 +156,8 @@ def test_synthesize_rejects_bad_arguments(model):
         model.synthesize(points, out=np.zeros(model.shape[::-1], np.float32).transpose(2, 1, 0))
     with pytest.raises(ValueError, match="restore_limit must be a finite gain >= 1"):
         model.synthesize(points, restore_limit=0.5)
+    with pytest.raises(ValueError, match="outside must be 'neutral' or 'dominant', got 'mirror'"):
+        model.synthesize(points, outside="mirror")
     with pytest.raises(ValueError, match="blended_levels and restored_levels must be >= 0"):
         model.synthesize(points, blended_levels=-1)
     nan_points = points.copy()
