@@ -101,10 +101,10 @@ class CellWeights {
 
 // Per grid cell of a high layer g (0 .. L-2), the tiles to take (eq. 11-12, §4.5 and the stability rule of
 // synthesis.h): a softmin over the σ distance of the candidates, blended with the dominant prototype.
-// sigma: [cell][sub-band f][prototype] (Synthesizer::sigma_), contiguous per cell.
+// sigma: [cell][sub-band f][prototype] (Synthesizer::sigma_), contiguous per cell; outside: the face's
+// outside and rim (outside_mix).
 CellWeights cell_picks(const Model& m, const std::vector<float>& sigma, const Eigen::MatrixXd& w,
-                                          int g, const SynthesisOptions& options) {
-  const OutsideMix outside = outside_mix(m, w, options);
+                       const OutsideMix& outside, int g, const SynthesisOptions& options) {
   const int G = m.grid, prototypes = int(m.prototypes.size()), per_layer = m.layout.orientations;
   const size_t P = static_cast<size_t>(prototypes);
   const size_t bands = sigma.size() / size_t(G * G) / P;
@@ -383,8 +383,7 @@ class WeightedLayer {
 // or a dominant prototype: outside_mix) outside the face (f: Synthesizer::cell_feather_),
 // soft-thresholded at kCellWeightFloor.
 CellWeights blend_weights(const Model& m, const std::vector<cv::Mat>& cell_feather, const Eigen::MatrixXd& w,
-                          const SynthesisOptions& options) {
-  const OutsideMix outside = outside_mix(m, w, options);
+                          const OutsideMix& outside) {
   const int G = m.grid, regions = m.segmentation.region_count;
   const size_t P = m.prototypes.size();
   CellWeights cells(size_t(G * G));
@@ -635,12 +634,13 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   std::vector<CellWeights> own(static_cast<size_t>(L));
   std::vector<const CellWeights*> cell_weights(static_cast<size_t>(L));
   std::vector<bool> tiles(static_cast<size_t>(L));
-  const CellWeights blended = blend_weights(m, cell_feather_, w, options);
+  const OutsideMix outside = outside_mix(m, w, options);
+  const CellWeights blended = blend_weights(m, cell_feather_, w, outside);
   for (int g = 0; g < L; ++g) {
     tiles[size_t(g)] = multilayer && g < L - 1 - blended_levels;
     cell_weights[size_t(g)] = &own[size_t(g)];
     if (tiles[size_t(g)]) {
-      own[size_t(g)] = cell_picks(m, sigma_, w, g, options);
+      own[size_t(g)] = cell_picks(m, sigma_, w, outside, g, options);
     } else if (multilayer && g < L - 1 - blended_levels + restored_levels) {
       own[size_t(g)] = blended;
       restore_energy(covariance_[size_t(g)], size_t(prototypes), options.restore_limit, own[size_t(g)]);
@@ -726,23 +726,19 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   // Past the frame's edge, where the post-warp uncovers it, the outside's source is extended: the neutral's
   // edge for its share (step 3), not a dominant prototype's hair (a laugh moved down grew a plume above the
   // head from it).
-  const double share = outside_mix(m, w, options).share;
+  const auto extended_edges = [&](const std::vector<cv::Mat>& planes, bool half) {
+    const FrameEdges own_edges = frame_edges(planes);
+    if (outside.share == 0) return own_edges;
+    const NeutralEdges& neutral = neutral_edges();
+    return mix_frame_edges(own_edges, half ? neutral.half_planes : neutral.planes, outside.share);
+  };
   if (!colour) {
-    if (share > 0) {
-      std::vector<cv::Mat> no_half_targets;
-      remap_planes(full, {}, map, mix_frame_edges(frame_edges(full), neutral_edges().planes, share), FrameEdges{}, out,
-                   no_half_targets);
-    } else {
-      remap_planes(full, map, out);
-    }
+    std::vector<cv::Mat> no_half_targets;
+    remap_planes(full, {}, map, extended_edges(full, false), FrameEdges{}, out, no_half_targets);
     return;
   }
-  if (share > 0)
-    remap_planes(full, work.chroma, map, mix_frame_edges(frame_edges(full), neutral_edges().planes, share),
-                 mix_frame_edges(frame_edges(work.chroma), neutral_edges().half_planes, share), work.warped_luma,
-                 work.warped_chroma);
-  else
-    remap_planes(full, work.chroma, map, work.warped_luma, work.warped_chroma);
+  remap_planes(full, work.chroma, map, extended_edges(full, false), extended_edges(work.chroma, true),
+               work.warped_luma, work.warped_chroma);
   merge_luma_chroma(work.warped_luma, work.warped_chroma, out);
 }
 
