@@ -1210,6 +1210,10 @@ void check_planes(const std::vector<cv::Mat>& planes, const cv::Mat& target) {
 }  // namespace
 
 FrameEdges frame_edges(const std::vector<cv::Mat>& planes) {
+  if (planes.empty()) throw InvalidArgument("frame edges: no planes");
+  for (const cv::Mat& plane : planes)
+    if (plane.type() != CV_32FC1 || plane.empty() || plane.size() != planes.front().size())
+      throw InvalidArgument("frame edges: planes must be non-empty CV_32FC1 of one size");
   FrameEdges edges{planes.front().size(), {}};
   const int width = edges.size.width, height = edges.size.height;
   for (const cv::Mat& plane : planes) {
@@ -1253,7 +1257,6 @@ void remap_planes(const std::vector<cv::Mat>& planes, const BandedWarpMap& map, 
 
 void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>& half_planes, const BandedWarpMap& map,
                   cv::Mat& target, std::vector<cv::Mat>& half_targets) {
-  check_planes(planes, target);
   const FrameEdges half_edges = half_planes.empty() ? FrameEdges{} : frame_edges(half_planes);
   remap_planes(planes, half_planes, map, frame_edges(planes), half_edges, target, half_targets);
 }
@@ -1264,8 +1267,10 @@ void remap_planes(const std::vector<cv::Mat>& planes, const std::vector<cv::Mat>
   check_planes(planes, target);
   const auto check_edges = [](const FrameEdges& e, const std::vector<cv::Mat>& of) {
     if (of.empty()) return;
-    if (e.size != of.front().size() || e.lines.size() != 4 * of.size())
-      throw InvalidArgument("remap: the frame edges must be those of planes of the source's size and count");
+    bool fits = e.size == of.front().size() && e.lines.size() == 4 * of.size();
+    for (size_t k = 0; fits && k < e.lines.size(); ++k)
+      fits = e.lines[k].size() == size_t(k % 4 < 2 ? e.size.width : e.size.height);
+    if (!fits) throw InvalidArgument("remap: the frame edges must be those of planes of the source's size and count");
   };
   check_edges(edges, planes);
   check_edges(half_edges, half_planes);

@@ -515,6 +515,12 @@ TEST(BandedWarpMap, ExtendsTheFrameEdgesItIsGivenPastTheSource) {
   EXPECT_THROW(remap_planes(planes, half_planes, bands, frame_edges(half_planes), frame_edges(half_planes), given,
                             given_half),
                InvalidArgument);  // edges of another size
+  FrameEdges short_line = frame_edges(planes);
+  short_line.lines[2].pop_back();
+  EXPECT_THROW(remap_planes(planes, half_planes, bands, short_line, frame_edges(half_planes), given, given_half),
+               InvalidArgument);  // a left column one pixel short
+  EXPECT_THROW(frame_edges({cv::Mat(size, CV_8UC1, cv::Scalar(0))}), InvalidArgument);  // not float
+  EXPECT_THROW(frame_edges({}), InvalidArgument);
 }
 
 TEST(RemapImage, OnePlaneGivesEachChannelOfThreeToTheBit) {

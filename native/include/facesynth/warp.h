@@ -179,7 +179,7 @@ struct FrameEdges {
   cv::Size size;
   std::vector<std::vector<float>> lines;
 };
-// The edges of `planes` (C >= 1, each H by W CV_32FC1).
+// The edges of `planes` (C >= 1, each H by W CV_32FC1; InvalidArgument otherwise).
 FrameEdges frame_edges(const std::vector<cv::Mat>& planes);
 // a + share (b - a), line by line (a and b of one size and plane count).
 FrameEdges mix_frame_edges(const FrameEdges& a, const FrameEdges& b, double share);
