@@ -85,9 +85,9 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   // The truth's colours through the tone curves alignment gives this photo (align_to_neutral's, fitted on it
   // in the neutral geometry; on its face, as alignment applies them), so that a model reproducing it exactly
   // scores 1 (a curve fitted on the photo in its own geometry, over its own skin, is another curve: in-sample
-  // detail ratios moved by up to 0.03 with it); with equalisation off they are identities. Float maps (displacements) are measurements, kept as they
-  // are by the analysis too, and scored on their own scale: SSIM's constants and PSNR's peak take the truth's
-  // range inside the face, not 1.
+  // detail ratios moved by up to 0.03 with it); with equalisation off they are identities. Float maps
+  // (displacements) are measurements, kept as they are by the analysis too, and scored on their own scale:
+  // SSIM's constants and PSNR's peak take the truth's range inside the face, not 1.
   const bool measurements = result.measurements = held.source_depth == CV_32F;
   double data_range = 1.0;
   if (measurements) {
