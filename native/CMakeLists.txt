@@ -1,11 +1,15 @@
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+# Only OpenCV's core and imgproc: image files go through libpng, libjpeg, libtiff and OpenEXR directly, since
+# imgcodecs links GDAL, poppler and a hundred more libraries the add-on's zip would have to carry.
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 find_package(dlib REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 2 REQUIRED CONFIG)
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
+find_package(TIFF 4.5 REQUIRED)  # 4.5: per-handle error handlers (TIFFOpenOptions)
+find_package(OpenEXR 3 REQUIRED CONFIG)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 
@@ -14,10 +18,12 @@ add_library(facesynth_core STATIC
   src/alignment.cpp
   src/colour.cpp
   src/evaluation.cpp
+  src/exr_codec.cpp
   src/face_layout.cpp
   src/fft.cpp
   src/file_io.cpp
   src/image_decoders.cpp
+  src/image_encoders.cpp
   src/image_io.cpp
   src/landmark_detector.cpp
   src/model.cpp
@@ -28,6 +34,7 @@ add_library(facesynth_core STATIC
   src/segmentation.cpp
   src/steerable_pyramid.cpp
   src/synthesis.cpp
+  src/tiff_codec.cpp
   src/uv_analysis.cpp
   src/uv_maps.cpp
   src/uv_prototype_set.cpp
@@ -42,7 +49,8 @@ target_compile_options(facesynth_core PRIVATE -Wall -Wextra -ffp-contract=off
 target_compile_definitions(facesynth_core PUBLIC FACESYNTH_VERSION="${PROJECT_VERSION}")
 target_link_libraries(facesynth_core
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
-  PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F ZLIB::ZLIB PNG::PNG JPEG::JPEG)
+  PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F ZLIB::ZLIB PNG::PNG JPEG::JPEG TIFF::TIFF
+          OpenEXR::OpenEXR)
 
 # --- the command-line tool -------------------------------------------------------------------------------------
 add_executable(facesynth cli/main.cpp)

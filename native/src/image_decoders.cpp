@@ -12,18 +12,6 @@
 namespace facesynth::detail {
 namespace {
 
-std::string size_text(long long width, long long height) {
-  return std::to_string(width) + " by " + std::to_string(height);
-}
-
-void check_pixel_count(long long width, long long height, const std::filesystem::path& path, long long max_pixels) {
-  if (width <= 0 || height <= 0)
-    throw FileError(path, "header declares an empty image (" + size_text(width, height) + ")");
-  if (width > max_pixels / height)
-    throw FileError(path, "header declares " + size_text(width, height) + " pixels, over the limit of " +
-                              std::to_string(max_pixels) + " pixels (refused before decoding)");
-}
-
 // --- PNG ---------------------------------------------------------------------------------------------------
 // libpng reports errors through a callback that must not return; it longjmps back to decode_png. Only plain
 // data lives in the frames it jumps over.
@@ -84,7 +72,19 @@ uint32_t little_u32(const unsigned char* p) { return p[0] | p[1] << 8 | p[2] << 
 int32_t little_i32(const unsigned char* p) { return static_cast<int32_t>(little_u32(p)); }
 uint64_t little_u64(const unsigned char* p) { return little_u32(p) | uint64_t(little_u32(p + 4)) << 32; }
 
+std::string size_text(long long width, long long height) {
+  return std::to_string(width) + " by " + std::to_string(height);
+}
+
 }  // namespace
+
+void check_pixel_count(long long width, long long height, const std::filesystem::path& path, long long max_pixels) {
+  if (width <= 0 || height <= 0)
+    throw FileError(path, "header declares an empty image (" + size_text(width, height) + ")");
+  if (width > max_pixels / height)
+    throw FileError(path, "header declares " + size_text(width, height) + " pixels, over the limit of " +
+                              std::to_string(max_pixels) + " pixels (refused before decoding)");
+}
 
 ImageFormat sniff_image_format(std::string_view bytes) {
   auto starts = [&](std::string_view signature) { return bytes.substr(0, signature.size()) == signature; };

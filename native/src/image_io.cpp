@@ -3,29 +3,16 @@
 #include <facesynth/image_io.h>
 
 #include "image_decoders.h"
+#include "image_encoders.h"
 
 #include <algorithm>
 #include <cctype>
-#include <cstdlib>
-#include <mutex>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
-#include <vector>
 
 namespace facesynth {
 namespace fs = std::filesystem;
 namespace {
-
-// OpenCV reads these once, on first use: a pixel limit it checks against the header before allocating, and
-// the switch that enables its OpenEXR codec. A value the user set already is left alone.
-void configure_codecs() {
-  static std::once_flag once;
-  std::call_once(once, [] {
-    ::setenv("CV_IO_MAX_IMAGE_PIXELS", std::to_string(kMaxImagePixels).c_str(), 0);
-    ::setenv("OPENCV_IO_ENABLE_OPENEXR", "1", 0);
-  });
-}
 
 std::string lower_extension(const fs::path& path) {
   std::string extension = path.extension().string();
@@ -37,7 +24,6 @@ std::string lower_extension(const fs::path& path) {
 }  // namespace
 
 ImageFile read_image(const fs::path& path) {
-  configure_codecs();
   std::error_code error;
   if (!fs::is_regular_file(path, error)) throw FileError(path, fs::exists(path) ? "not a regular file" : "no such file");
   // A file cannot hold more than 8 bytes per pixel-channel even uncompressed; the cap keeps a hostile file
@@ -45,29 +31,17 @@ ImageFile read_image(const fs::path& path) {
   const std::string bytes = read_file(path, static_cast<std::uintmax_t>(kMaxImagePixels) * 16);
   const detail::ImageFormat format = detail::sniff_image_format(bytes);
   cv::Mat raw;
-  try {
-    switch (format) {
-      case detail::ImageFormat::kPng: raw = detail::decode_png(bytes, path, kMaxImagePixels); break;
-      case detail::ImageFormat::kJpeg: raw = detail::decode_jpeg(bytes, path, kMaxImagePixels); break;
-      case detail::ImageFormat::kExr:  // OpenCV's EXR codec reads files only (from memory it writes a temporary)
-        detail::check_exr_header(bytes, path, kMaxImagePixels);
-        raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-        break;
-      case detail::ImageFormat::kTiff:  // decoded from the bytes already read, not read a second time
-        raw = cv::imdecode(cv::Mat(1, int(bytes.size()), CV_8UC1, const_cast<char*>(bytes.data())), cv::IMREAD_UNCHANGED);
-        break;
-      case detail::ImageFormat::kUnknown:
-        throw FileError(path, bytes.empty() ? "empty file" : "not a PNG, JPEG, TIFF or EXR image (unknown signature)");
-    }
-  } catch (const cv::Exception& failure) {
-    const bool too_large = failure.err.find("CV_IO_MAX_IMAGE_PIXELS") != std::string::npos;
-    throw FileError(path, too_large ? "header declares more than " + std::to_string(kMaxImagePixels) +
-                                          " pixels (refused before decoding)"
-                                    : "cannot decode image (" + failure.err + ")");
+  switch (format) {
+    case detail::ImageFormat::kPng: raw = detail::decode_png(bytes, path, kMaxImagePixels); break;
+    case detail::ImageFormat::kJpeg: raw = detail::decode_jpeg(bytes, path, kMaxImagePixels); break;
+    case detail::ImageFormat::kTiff: raw = detail::decode_tiff(bytes, path, kMaxImagePixels); break;
+    case detail::ImageFormat::kExr:
+      detail::check_exr_header(bytes, path, kMaxImagePixels);
+      raw = detail::decode_exr(bytes, path);
+      break;
+    case detail::ImageFormat::kUnknown:
+      throw FileError(path, bytes.empty() ? "empty file" : "not a PNG, JPEG, TIFF or EXR image (unknown signature)");
   }
-  if (raw.empty()) throw FileError(path, "cannot decode image: truncated or corrupt");
-  // OpenCV's TIFF and EXR codecs return BGR(A); the PNG and JPEG decoders above return RGB already.
-  const bool bgr = format == detail::ImageFormat::kTiff || format == detail::ImageFormat::kExr;
   ImageFile file;
   double scale = 1.0;
   switch (raw.depth()) {
@@ -80,8 +54,8 @@ ImageFile read_image(const fs::path& path) {
   switch (raw.channels()) {
     case 1: converted = raw; break;
     case 2: cv::extractChannel(raw, converted, 0); break;  // gray + alpha
-    case 3: if (bgr) cv::cvtColor(raw, converted, cv::COLOR_BGR2RGB); else converted = raw; break;
-    case 4: cv::cvtColor(raw, converted, bgr ? cv::COLOR_BGRA2RGB : cv::COLOR_RGBA2RGB); break;
+    case 3: converted = raw; break;
+    case 4: cv::cvtColor(raw, converted, cv::COLOR_RGBA2RGB); break;
     default: throw FileError(path, "unsupported channel count " + std::to_string(raw.channels()));
   }
   converted.convertTo(file.pixels, CV_MAKETYPE(CV_32F, converted.channels()), scale);
@@ -91,7 +65,6 @@ ImageFile read_image(const fs::path& path) {
 int default_depth_for(const fs::path& path) { return lower_extension(path) == ".exr" ? CV_32F : CV_8U; }
 
 void write_image(const fs::path& path, const cv::Mat& pixels, int depth) {
-  configure_codecs();
   if (pixels.empty() || pixels.depth() != CV_32F || (pixels.channels() != 1 && pixels.channels() != 3))
     throw InvalidArgument(path.string() + ": write_image takes a non-empty float32 image with 1 or 3 channels");
   const std::string extension = lower_extension(path);
@@ -102,22 +75,14 @@ void write_image(const fs::path& path, const cv::Mat& pixels, int depth) {
   if ((exr && depth != CV_32F) || (jpeg && depth != CV_8U) || (png && depth == CV_32F) ||
       (depth != CV_8U && depth != CV_16U && depth != CV_32F))
     throw InvalidArgument(path.string() + ": that bit depth cannot be written in this format");
-  cv::Mat bgr;
-  if (pixels.channels() == 3) cv::cvtColor(pixels, bgr, cv::COLOR_RGB2BGR); else bgr = pixels;
   cv::Mat encoded;
-  if (depth == CV_32F) encoded = bgr;
-  else bgr.convertTo(encoded, CV_MAKETYPE(depth, bgr.channels()), depth == CV_8U ? 255.0 : 65535.0);  // saturates
+  if (depth == CV_32F) encoded = pixels.isContinuous() ? pixels : pixels.clone();
+  else pixels.convertTo(encoded, CV_MAKETYPE(depth, pixels.channels()), depth == CV_8U ? 255.0 : 65535.0);  // saturates
   write_atomically(path, [&](const fs::path& temporary) {
-    bool written = false;
-    try {
-      // OpenCV stores float RGB TIFF as lossy SGILOG by default: ask for uncompressed samples instead.
-      std::vector<int> parameters;
-      if (tiff && depth == CV_32F) parameters = {cv::IMWRITE_TIFF_COMPRESSION, 1};
-      written = cv::imwrite(temporary.string(), encoded, parameters);
-    } catch (const cv::Exception& failure) {
-      throw FileError(path, "cannot encode image (" + failure.err + ")");
-    }
-    if (!written) throw FileError(path, "cannot write image");
+    if (png) detail::encode_png(encoded, temporary);
+    else if (jpeg) detail::encode_jpeg(encoded, temporary);
+    else if (tiff) detail::encode_tiff(encoded, temporary);
+    else detail::encode_exr(encoded, temporary);
   });
 }
 

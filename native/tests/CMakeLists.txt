@@ -28,7 +28,8 @@ add_executable(facesynth_tests
   warp_test.cpp
 )
 find_package(ZLIB REQUIRED)
-target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main ZLIB::ZLIB)
+target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main ZLIB::ZLIB
+  TIFF::TIFF)
 target_compile_definitions(facesynth_tests PRIVATE FACESYNTH_SAMPLE_FACES="${FACESYNTH_SAMPLE_FACES}")
 target_include_directories(facesynth_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 gtest_discover_tests(facesynth_tests DISCOVERY_TIMEOUT 60)

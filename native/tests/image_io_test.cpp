@@ -2,8 +2,12 @@
 #include <facesynth/file_io.h>
 #include <facesynth/image_io.h>
 
+#include <algorithm>
+#include <cstring>
 #include <fstream>
+#include <tiffio.h>
 #include <tuple>
+#include <vector>
 #include <zlib.h>
 
 #include "test_support.h"
@@ -128,7 +132,7 @@ TEST(ImageIo, NamesTheFileForMissingTruncatedCorruptAndHugeImages) {
   put_little_endian(huge_exr, window + 11 + 6 + 4 + 8, 99999, 4);   // xMax
   put_little_endian(huge_exr, window + 11 + 6 + 4 + 12, 99999, 4);  // yMax
   expect_file_error(file("huge.exr", huge_exr), "header declares 100000 by 100000 pixels");
-  // TIFF goes through OpenCV, which checks the same limit from the header.
+  // TIFF: libtiff reads the header, facesynth checks the same limit.
   write_image(folder.path() / "big.tif", cv::Mat(2, 70000, CV_32FC1, 0.5f), CV_8U);
   std::string huge_tiff = read_file(folder.path() / "big.tif", 1 << 24);
   const std::string width_tag("\x00\x01\x04\x00", 4);  // ImageWidth, type LONG (little-endian file)
@@ -138,7 +142,68 @@ TEST(ImageIo, NamesTheFileForMissingTruncatedCorruptAndHugeImages) {
   huge_tiff[height_at + 2] = 4;  // now LONG
   put_little_endian(huge_tiff, height_at + 8, 70000, 4);
   ASSERT_NE(huge_tiff.find(width_tag), std::string::npos);
-  expect_file_error(file("huge.tif", huge_tiff), "more than 268435456 pixels");
+  expect_file_error(file("huge.tif", huge_tiff), "header declares 70000 by 70000 pixels, over the limit of 268435456");
+  expect_file_error(file("cut.tif", tiff.substr(0, tiff.size() / 2)), "corrupt TIFF");
+  expect_file_error(file("cut-header.tif", tiff.substr(0, 6)), "corrupt TIFF");
+}
+
+// TIFFs as other programs write them, through libtiff itself: 16-bit RGB in tiles, a palette, CMYK.
+TEST(ImageIo, ReadsTiledPalettedAndCmykTiffs) {
+  testing::TemporaryFolder folder;
+  const auto write = [&](const std::string& name, uint16_t photometric, uint16_t channels, uint16_t bits,
+                         bool tiled, const std::vector<unsigned char>& bytes) {
+    const auto path = folder.path() / name;
+    TIFF* tiff = TIFFOpen(path.string().c_str(), "w");
+    TIFFSetField(tiff, TIFFTAG_IMAGEWIDTH, 20u);
+    TIFFSetField(tiff, TIFFTAG_IMAGELENGTH, 18u);
+    TIFFSetField(tiff, TIFFTAG_SAMPLESPERPIXEL, channels);
+    TIFFSetField(tiff, TIFFTAG_BITSPERSAMPLE, bits);
+    TIFFSetField(tiff, TIFFTAG_PHOTOMETRIC, photometric);
+    TIFFSetField(tiff, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+    std::vector<uint16_t> map(256, 0);
+    for (int i = 0; i < 256; ++i) map[i] = static_cast<uint16_t>(257 * (255 - i));
+    if (photometric == PHOTOMETRIC_PALETTE) TIFFSetField(tiff, TIFFTAG_COLORMAP, map.data(), map.data(), map.data());
+    const size_t row_bytes = 20 * channels * bits / 8;
+    if (tiled) {  // 16 by 16 tiles: the right and bottom ones are partly outside the image
+      TIFFSetField(tiff, TIFFTAG_TILEWIDTH, 16u);
+      TIFFSetField(tiff, TIFFTAG_TILELENGTH, 16u);
+      std::vector<unsigned char> tile(TIFFTileSize(tiff));
+      const size_t pixel_bytes = channels * bits / 8;
+      for (uint32_t y0 = 0; y0 < 18; y0 += 16)
+        for (uint32_t x0 = 0; x0 < 20; x0 += 16) {
+          std::fill(tile.begin(), tile.end(), 0);
+          for (uint32_t y = y0; y < std::min(18u, y0 + 16); ++y)
+            for (uint32_t x = x0; x < std::min(20u, x0 + 16); ++x)
+              std::copy_n(&bytes[y * row_bytes + x * pixel_bytes], pixel_bytes,
+                          &tile[((y - y0) * 16 + (x - x0)) * pixel_bytes]);
+          TIFFWriteTile(tiff, tile.data(), x0, y0, 0, 0);
+        }
+    } else {
+      for (uint32_t y = 0; y < 18; ++y) TIFFWriteScanline(tiff, const_cast<unsigned char*>(&bytes[y * row_bytes]), y, 0);
+    }
+    TIFFClose(tiff);
+    return read_image(path);
+  };
+  std::vector<unsigned char> rgb16(18 * 20 * 6);
+  for (size_t i = 0; i < rgb16.size() / 2; ++i) {
+    const uint16_t value = static_cast<uint16_t>(i * 97);
+    std::memcpy(&rgb16[2 * i], &value, 2);
+  }
+  const ImageFile tiled = write("tiled.tif", PHOTOMETRIC_RGB, 3, 16, true, rgb16);
+  ASSERT_EQ(tiled.source_depth, CV_16U);
+  ASSERT_EQ(tiled.pixels.size(), cv::Size(20, 18));
+  for (int y : {0, 17})
+    for (int x : {0, 15, 16, 19})
+      for (int c = 0; c < 3; ++c)
+        EXPECT_FLOAT_EQ(tiled.pixels.at<cv::Vec3f>(y, x)[c], static_cast<uint16_t>(((y * 20 + x) * 3 + c) * 97) / 65535.0f);
+  std::vector<unsigned char> indices(18 * 20);
+  for (size_t i = 0; i < indices.size(); ++i) indices[i] = static_cast<unsigned char>(i % 200);
+  const ImageFile palette = write("palette.tif", PHOTOMETRIC_PALETTE, 1, 8, false, indices);
+  ASSERT_EQ(palette.pixels.channels(), 3);
+  EXPECT_FLOAT_EQ(palette.pixels.at<cv::Vec3f>(2, 5)[1], (255 - (2 * 20 + 5)) / 255.0f);
+  const std::vector<unsigned char> cmyk(18 * 20 * 4, 0);  // no ink: white
+  const ImageFile separated = write("cmyk.tif", PHOTOMETRIC_SEPARATED, 4, 8, false, cmyk);
+  EXPECT_FLOAT_EQ(separated.pixels.at<cv::Vec3f>(3, 3)[0], 1.0f);
 }
 
 TEST(ImageIo, ReadsPalettedAndGrayAlphaPngs) {
