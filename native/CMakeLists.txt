@@ -1,7 +1,19 @@
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 # Only OpenCV's core and imgproc: image files go through libpng, libjpeg, libtiff and OpenEXR directly, since
 # imgcodecs links GDAL, poppler and a hundred more libraries the add-on's zip would have to carry.
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
+find_package(OpenCV 4 QUIET COMPONENTS core imgproc)
+if(NOT OpenCV_FOUND)
+  # Debian's libopencv-core-dev and libopencv-imgproc-dev alone have no CMake package (libopencv-dev has, and
+  # pulls every OpenCV module with VTK, GDAL and Qt): their headers and two libraries are all the core needs.
+  find_path(OpenCV_INCLUDE_DIRS opencv2/core.hpp PATH_SUFFIXES opencv4 REQUIRED)
+  find_library(OpenCV_core_LIBRARY opencv_core REQUIRED)
+  find_library(OpenCV_imgproc_LIBRARY opencv_imgproc REQUIRED)
+  add_library(facesynth_opencv INTERFACE)
+  target_include_directories(facesynth_opencv INTERFACE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(facesynth_opencv INTERFACE ${OpenCV_imgproc_LIBRARY} ${OpenCV_core_LIBRARY})
+  set(OpenCV_LIBS facesynth_opencv)
+  message(STATUS "OpenCV core and imgproc: ${OpenCV_INCLUDE_DIRS}, ${OpenCV_core_LIBRARY}")
+endif()
 find_package(dlib REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 2 REQUIRED CONFIG)
