@@ -33,7 +33,10 @@ no_faces = work / "no_faces"
 no_faces.mkdir()
 for name in ("coffee", "chelsea"):  # a cup of coffee, a cat: no human face
     shutil.copy(TEST_PHOTOS / f"{name}.png", no_faces / f"{name}.png")
-fails("chelsea.png: no face found", directory=str(no_faces))
+# Where dlib's model is not installed (a Blender-only system), the message says how to get feature points.
+dlib_model = pathlib.Path(os.environ.get("FACESYNTH_SHAPE_PREDICTOR") or
+                          "/usr/share/dlib/shape_predictor_68_face_landmarks.dat")
+fails("chelsea.png: no face found" if dlib_model.is_file() else "give the photos .pts files", directory=str(no_faces))
 check(bpy.context.scene.facesynth.point_count == 0, "a failed Set up left a rig")
 
 check(bpy.ops.facesynth.setup(use_sample=True) == {"FINISHED"}, "Set up failed")

@@ -6,18 +6,19 @@ import sys
 import bpy
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blend_support import ADDON, check, enable_addon, install_addon  # noqa: E402
+from blend_support import addon_folder, check, enable_addon, install_addon  # noqa: E402
 
 install_addon(enable=False)
-installed = pathlib.Path(bpy.utils.user_resource("SCRIPTS", path="addons")) / ADDON
-libraries = list((installed / "facesynth").glob("_facesynth*.so"))
-check(len(libraries) == 1, f"expected one native library in {installed}, found {libraries}")
+installed = addon_folder()
+libraries = list((installed / "facesynth").glob(f"_facesynth.cpython-{sys.version_info[0]}{sys.version_info[1]}-*.so"))
+check(len(libraries) == 1, f"expected one native library for this Python in {installed}, found {libraries}")
 libraries[0].write_bytes(b"this is not a shared library\n")
 
 module = enable_addon()  # no traceback on enable
 check(module.native.core is None, "a broken native module loaded")
 reason = module.native.error
-check("ImportError" in reason and "_facesynth" in reason and "package-addon" in reason, f"unhelpful reason: {reason!r}")
+check("ImportError" in reason and "_facesynth" in reason and "install the FaceSynth zip again" in reason,
+      f"unhelpful reason: {reason!r}")
 check(hasattr(bpy.types, "VIEW3D_PT_facesynth") and hasattr(bpy.types.Scene, "facesynth"), "add-on not registered")
 for name in ("setup", "update", "apply_pose", "reset", "keyframe_points"):
     check(not getattr(bpy.ops.facesynth, name).poll(), f"facesynth.{name} available without the native module")

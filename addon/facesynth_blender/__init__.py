@@ -14,26 +14,34 @@ bl_info = {
 
 if "bpy" in locals():  # a reload (F3 > Reload Scripts) re-imports the modules in order
     import importlib
-    for _module in (native, cache, rig, runtime, bake, properties, operators, panels, handlers):  # noqa: F821
+    for _module in (native, status, *_full):  # noqa: F821
         importlib.reload(_module)
 
 import bpy  # noqa: E402
 
-from . import bake, cache, handlers, native, operators, panels, properties, rig, runtime  # noqa: E402,F401
+from . import native, status  # noqa: E402  (numpy-free: they explain what is missing)
 
-classes = properties.classes + operators.classes + panels.classes
+native.load()
+if native.has_numpy:  # the rest needs numpy; without it only the panel saying what to install registers
+    from . import bake, cache, handlers, operators, panels, properties, rig, runtime  # noqa: E402,F401
+    _full = (cache, rig, runtime, bake, properties, operators, panels, handlers)
+    classes = (status.FaceSynthPreferences,) + properties.classes + operators.classes + panels.classes
+else:
+    _full = ()
+    classes = status.classes_without_numpy
 
 
 def register():
-    native.load()
     for cls in classes:
         bpy.utils.register_class(cls)
-    properties.register()
-    handlers.register()
+    if _full:
+        properties.register()
+        handlers.register()
 
 
 def unregister():
-    handlers.unregister()
-    properties.unregister()
+    if _full:
+        handlers.unregister()
+        properties.unregister()
     for cls in reversed(classes):
         bpy.utils.unregister_class(cls)

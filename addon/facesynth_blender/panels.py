@@ -1,23 +1,8 @@
-"""The FaceSynth tab of the 3D viewport's sidebar, and the add-on's preferences. When the native module did
-not load, both say why with an ERROR icon."""
+"""The FaceSynth tab of the 3D viewport's sidebar. When the native module did not load, it says why with an
+ERROR icon (status.py)."""
 import bpy
 
-from . import native, operators, rig, runtime
-
-
-def _draw_native_error(layout):
-    box = layout.box()
-    box.alert = True
-    box.label(text="Native module not loaded", icon="ERROR")
-    column = box.column(align=True)
-    words, line = native.error.split(), ""
-    for word in words:  # wrap: a label is one line
-        if len(line) + len(word) > 48:
-            column.label(text=line)
-            line = ""
-        line = f"{line} {word}".strip()
-    if line:
-        column.label(text=line)
+from . import native, operators, rig, runtime, status
 
 
 class _FaceSynthPanel:
@@ -41,7 +26,7 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
     def draw(self, context):
         layout = self.layout
         if native.core is None:
-            _draw_native_error(layout)
+            status.draw_native_error(layout)
             return
         settings = context.scene.facesynth
         column = layout.column()
@@ -125,15 +110,4 @@ class VIEW3D_PT_facesynth_bake(_FaceSynthSubpanel, bpy.types.Panel):
             column.operator("facesynth.use_live", icon="FILE_REFRESH")
 
 
-class FaceSynthPreferences(bpy.types.AddonPreferences):
-    bl_idname = __package__
-
-    def draw(self, context):
-        if native.core is None:
-            _draw_native_error(self.layout)
-        else:
-            self.layout.label(text=f"Native module {native.core.__version__} loaded", icon="CHECKMARK")
-
-
-classes = (VIEW3D_PT_facesynth, VIEW3D_PT_facesynth_poses, VIEW3D_PT_facesynth_advanced, VIEW3D_PT_facesynth_bake,
-           FaceSynthPreferences)
+classes = (VIEW3D_PT_facesynth, VIEW3D_PT_facesynth_poses, VIEW3D_PT_facesynth_advanced, VIEW3D_PT_facesynth_bake)

@@ -7,12 +7,14 @@
 #include <dlib/serialize.h>
 
 #include <mutex>
+#include <cstdlib>
 #include <opencv2/imgproc.hpp>
 
 namespace facesynth {
 
 std::filesystem::path default_shape_predictor_path() {
-  return "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
+  const char* chosen = std::getenv("FACESYNTH_SHAPE_PREDICTOR");
+  return chosen && *chosen ? chosen : "/usr/share/dlib/shape_predictor_68_face_landmarks.dat";
 }
 
 struct LandmarkDetector::Impl {
@@ -24,7 +26,10 @@ struct LandmarkDetector::Impl {
 LandmarkDetector::LandmarkDetector(const std::filesystem::path& shape_predictor) : impl_(std::make_unique<Impl>()) {
   std::error_code error;
   if (!std::filesystem::is_regular_file(shape_predictor, error))
-    throw FileError(shape_predictor, "shape predictor model not found (Debian package libdlib-data installs it)");
+    throw FileError(shape_predictor, "shape predictor model not found, so feature points cannot be found "
+                                     "automatically: give the photos .pts files, or install dlib's 68-point "
+                                     "model (Debian package libdlib-data), or set FACESYNTH_SHAPE_PREDICTOR to "
+                                     "its shape_predictor_68_face_landmarks.dat");
   try {
     dlib::deserialize(shape_predictor.string()) >> impl_->predictor;
   } catch (const std::exception& failure) {

@@ -10,7 +10,8 @@
 
 namespace facesynth {
 
-// Where Debian's libdlib-data installs the 68-point model.
+// dlib's 68-point model (shape_predictor_68_face_landmarks.dat, 100 MB, so not in the add-on's zip):
+// $FACESYNTH_SHAPE_PREDICTOR when set, else where Debian's libdlib-data installs it.
 std::filesystem::path default_shape_predictor_path();
 
 class LandmarkDetector {
