@@ -2,6 +2,8 @@
 
 #include <facesynth/errors.h>
 
+#include "jpeg_errors.h"
+
 #include <csetjmp>
 #include <cstdint>
 #include <cstring>
@@ -44,18 +46,6 @@ struct PngReader {
 };
 
 // --- JPEG --------------------------------------------------------------------------------------------------
-struct JpegErrors {
-  jpeg_error_mgr manager;
-  std::jmp_buf jump;
-  char message[JMSG_LENGTH_MAX];
-};
-
-void jpeg_on_error(j_common_ptr info) {
-  auto* errors = reinterpret_cast<JpegErrors*>(info->err);
-  (*info->err->format_message)(info, errors->message);
-  std::longjmp(errors->jump, 1);
-}
-
 // Level -1 is libjpeg's "corrupt data" warning (premature end of file, bad Huffman code...): libjpeg would fill
 // the rest with gray and carry on; a damaged prototype must be refused instead. Trace levels are ignored.
 void jpeg_on_message(j_common_ptr info, int level) {

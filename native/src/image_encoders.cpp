@@ -4,6 +4,8 @@
 
 #include <facesynth/errors.h>
 
+#include "jpeg_errors.h"
+
 #include <csetjmp>
 #include <cstdio>
 #include <jpeglib.h>
@@ -48,18 +50,6 @@ struct PngWriter {
   png_infop info = nullptr;
   ~PngWriter() { png_destroy_write_struct(&png, info ? &info : nullptr); }
 };
-
-struct JpegErrors {
-  jpeg_error_mgr manager;
-  std::jmp_buf jump;
-  char message[JMSG_LENGTH_MAX];
-};
-
-void jpeg_on_error(j_common_ptr info) {
-  auto* errors = reinterpret_cast<JpegErrors*>(info->err);
-  (*info->err->format_message)(info, errors->message);
-  std::longjmp(errors->jump, 1);
-}
 
 void jpeg_on_message(j_common_ptr, int) {}
 
