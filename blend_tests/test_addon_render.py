@@ -1,4 +1,5 @@
-"""Renders of the photo rig with Cycles: the neutral pose renders as the neutral photo (colour), the face's
+"""Renders of the photo rig with Cycles, set up in Blender's start-up scene as it is (its cube stands at the 3D
+cursor, its camera looks at the cube): the neutral pose renders as the neutral photo (colour), the face's
 features land on the empties, and a farm's `blender -b file.blend -a` / `-f N` (the add-on enabled in the
 profile, not in the file) renders each frame with its own texture, frame N alone the same as in a sequence."""
 import os
@@ -7,18 +8,25 @@ import sys
 
 import bpy
 import numpy as np
+from mathutils import Vector
 from bpy_extras.object_utils import world_to_camera_view
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blend_support import blender, check, empty_scene, install_addon, read_png, render_settings  # noqa: E402
+from blend_support import blender, check, install_addon, read_png, render_settings  # noqa: E402
 
 work = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"])
 addon = install_addon()
 bpy.ops.wm.save_userpref()  # the profile a farm worker starts with: the add-on enabled
-empty_scene()
 scene = bpy.context.scene
+cube = scene.objects.get("Cube")
+check(cube is not None and scene.camera is not None, "not the start-up scene")
 check(bpy.ops.facesynth.setup(use_sample=True) == {"FINISHED"}, "Set up failed")
 settings = scene.facesynth
+cube_front = min((cube.matrix_world @ Vector(corner)).y for corner in cube.bound_box)
+print(f"start-up scene: the plane stands at y = {settings.plane.matrix_world.translation.y:.3f}, the cube's front "
+      f"at {cube_front:.3f}")
+check(settings.plane.matrix_world.translation.y < cube_front, "the plane is not in front of the start-up cube")
+check(scene.camera == settings.camera, "the scene does not render through the rig's camera")
 core = addon.native.core
 model = core.Model.load(bpy.path.abspath(settings.model_path))
 height, width, _ = model.shape
@@ -56,21 +64,35 @@ def projected_empties():
 # The features land on the empties: dlib finds the rendered face's points where the camera sees the empties.
 # A pure head motion (every point moved by one similarity) is reproduced exactly by the warp, so what remains
 # is dlib's own scatter; a prototype's pose adds the warp's round trip (issue 17).
+def dlib_points(name):
+    """dlib's points on a render, or None where dlib's model is not installed (a Blender-only system has the
+    zip's sample .pts, and no libdlib-data)."""
+    try:
+        return core.detect_landmarks(render(name)[..., :3])
+    except OSError as error:
+        if "shape predictor model not found" not in str(error):
+            raise
+        print(f"SKIPPED the features-on-the-empties check: {error}")
+        return None
+
+
 shifted = model.neutral_points + (35.0, -20.0)
 addon.rig.set_points(settings, shifted)
 bpy.context.view_layer.update()
 check(np.abs(projected_empties() - shifted).max() < 0.05, "empties do not project to their image points")
-found = core.detect_landmarks(render("shifted")[..., :3])
-error = np.linalg.norm(found - shifted, axis=1)
-print(f"head moved (35, -20) px: dlib on the render vs the empties: mean {error.mean():.2f} px, "
-      f"95th percentile {np.percentile(error, 95):.2f} px")
-check(error.mean() < 2.0, "the rendered face is not where the empties are")
+found = dlib_points("shifted")
+if found is not None:
+    error = np.linalg.norm(found - shifted, axis=1)
+    print(f"head moved (35, -20) px: dlib on the render vs the empties: mean {error.mean():.2f} px, "
+          f"95th percentile {np.percentile(error, 95):.2f} px")
+    check(error.mean() < 2.0, "the rendered face is not where the empties are")
 check(bpy.ops.facesynth.apply_pose(prototype="franck_03979") == {"FINISHED"}, "pose")
-found = core.detect_landmarks(render("laugh")[..., :3])
-error = np.linalg.norm(found - projected_empties(), axis=1)
-print(f"franck_03979's pose: dlib on the render vs the empties: mean {error.mean():.2f} px, "
-      f"95th percentile {np.percentile(error, 95):.2f} px")
-check(error.mean() < 5.0, "the rendered laugh is not where the empties are")
+found = dlib_points("laugh")
+if found is not None:
+    error = np.linalg.norm(found - projected_empties(), axis=1)
+    print(f"franck_03979's pose: dlib on the render vs the empties: mean {error.mean():.2f} px, "
+          f"95th percentile {np.percentile(error, 95):.2f} px")
+    check(error.mean() < 5.0, "the rendered laugh is not where the empties are")
 
 # A farm: keyframes, a saved file, then other Blender processes with only the profile's add-on.
 scene.frame_start, scene.frame_end = 1, 3

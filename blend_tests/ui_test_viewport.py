@@ -1,6 +1,7 @@
-"""In Blender's real UI (under Xvfb): Set up the sample face through the panel's path (invoke: a worker thread
+"""In Blender's real UI (under Xvfb), from the start-up scene as it is (cube, camera, light): Set up the sample
+face through the panel's path (invoke: a worker thread
 with progress, the UI running meanwhile), then look at the window: the viewport shows the textured plane
-with its empties and the FaceSynth panel, and moving an empty changes what the viewport shows (3.4 needs
+with its empties and the FaceSynth panel — the photo, not the cube it stands in front of — and moving an empty changes what the viewport shows (3.4 needs
 image.update_tag() for that), not only the image's pixels. Screenshots go to FACESYNTH_SCREENSHOTS (or the
 test's folder)."""
 import os
@@ -11,13 +12,13 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blend_support import (check, empty_scene, install_addon, ui_run, ui_screenshot,  # noqa: E402
+from blend_support import (check, install_addon, native_module, ui_run, ui_screenshot,  # noqa: E402
                            ui_show_facesynth_tab, ui_view3d)
 
 shots = pathlib.Path(os.environ.get("FACESYNTH_SCREENSHOTS") or os.environ["FACESYNTH_TEST_DIR"])
 shots.mkdir(parents=True, exist_ok=True)
 addon = install_addon()
-empty_scene()
+check(bpy.data.objects.get("Cube") is not None, "not the start-up scene")
 state = {"step": "setup", "waited": 0.0, "drawn": 0}
 
 # Count the panel's draws (and let any error in them fail the test): proof the panel is on screen.
@@ -63,6 +64,17 @@ def run_step():
         check(space.show_region_ui and not space.overlay.show_relationship_lines, "sidebar closed / parent lines")
         state["first"] = ui_screenshot(shots, "viewport")
         check(state["first"].std() > 0.05, "the viewport screenshot is blank")
+        # The middle of the viewport is the photo's middle (the face), not the start-up cube's grey: the neutral
+        # photo's centre, scaled to the plane's size on screen, against the screenshot's centre.
+        shot = state["first"][..., :3]
+        rows, columns = shot.shape[:2]
+        centre = shot[rows * 2 // 5:rows * 3 // 5, columns * 2 // 5:columns * 3 // 5]
+        photo = native_module().read_image(addon.rig.SAMPLE_FACES / f"{settings.neutral}.jpg")
+        middle = photo[settings.height * 2 // 5:settings.height * 3 // 5, settings.width * 2 // 5:settings.width * 3 // 5]
+        warmth = (centre[..., 0] - centre[..., 2]).mean()
+        print(f"viewport centre: mean red - blue {warmth:.3f} (the photo's centre {(middle[..., 0] - middle[..., 2]).mean():.3f}; "
+              f"a grey cube 0)")
+        check(warmth > 0.5 * (middle[..., 0] - middle[..., 2]).mean(), "the viewport's centre is not the face")
         empties = addon.rig.point_empties(settings)
         step_size = settings.plane.dimensions.y / settings.height
         empties[48].location.x -= 40 * step_size  # a wide smile

@@ -123,7 +123,8 @@ def _grid_mesh(name, columns, rows, plane_w, plane_h):
     mesh.loops.foreach_set("vertex_index", loops.astype(np.int32))
     mesh.polygons.add(len(corner))
     mesh.polygons.foreach_set("loop_start", (4 * np.arange(len(corner))).astype(np.int32))
-    mesh.polygons.foreach_set("loop_total", np.full(len(corner), 4, np.int32))
+    if bpy.app.version < (4, 0, 0):  # 4.0+ derives each face's size from the next face's loop_start (read-only)
+        mesh.polygons.foreach_set("loop_total", np.full(len(corner), 4, np.int32))
     uv = mesh.uv_layers.new(name="UVMap")
     uv.data.foreach_set("uv", np.stack([u.ravel()[loops], v.ravel()[loops]], axis=1).astype(np.float32).ravel())
     mesh.update(calc_edges=True)
@@ -255,9 +256,30 @@ def record(settings, model, kind, stored_model_path, point_count, **objects):
     settings.point_count = point_count
 
 
+SOLID_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "VOLUME", "POINTCLOUD", "CURVES", "GPENCIL"}
+
+
+def clear_location(scene, centre, plane_w, plane_h, exclude=()):
+    """Where a plane_w by plane_h plane standing upright and facing the front view (-Y) goes so that nothing
+    stands in front of it: `centre` (the 3D cursor), moved towards the viewer (-Y) past every visible object
+    whose box overlaps the plane's outline seen from the front (the start-up scene's cube sits at the cursor)."""
+    margin = 0.05 * plane_h
+    front = centre.y
+    for obj in scene.objects:
+        if obj.type not in SOLID_TYPES or obj in exclude or not obj.visible_get():
+            continue
+        corners = [obj.matrix_world @ Vector(corner) for corner in obj.bound_box]
+        xs, ys, zs = ([c[i] for c in corners] for i in range(3))
+        overlaps = (min(xs) < centre.x + plane_w / 2 and max(xs) > centre.x - plane_w / 2 and
+                    min(zs) < centre.z + plane_h / 2 and max(zs) > centre.z - plane_h / 2)
+        if overlaps and min(ys) < front + margin:
+            front = min(front, min(ys) - margin)
+    return Vector((centre.x, front, centre.z))
+
+
 def build(context, model, stored_model_path, directory):
-    """Creates the rig for `model` in the context's scene, at the 3D cursor, standing upright facing the front
-    view (-Y), and points the scene's settings at it."""
+    """Creates the rig for `model` in the context's scene, at the 3D cursor (or in front of whatever stands
+    there), standing upright facing the front view (-Y), and points the scene's settings at it."""
     scene = context.scene
     settings = scene.facesynth
     if has_rig(scene):
@@ -282,7 +304,8 @@ def build(context, model, stored_model_path, directory):
     material.node_tree.nodes["FaceSynth Regions"].image = regions_image
     mesh.materials.append(material)
     plane = bpy.data.objects.new("FaceSynth Plane", mesh)
-    plane.matrix_world = Matrix.Translation(scene.cursor.location) @ Matrix.Rotation(math.pi / 2, 4, "X")
+    location = clear_location(scene, scene.cursor.location, plane_w, plane_h)
+    plane.matrix_world = Matrix.Translation(location) @ Matrix.Rotation(math.pi / 2, 4, "X")
     collection.objects.link(plane)
 
     names = model.point_names
@@ -297,16 +320,19 @@ def build(context, model, stored_model_path, directory):
     camera_data.type = "ORTHO"
     camera_data.ortho_scale = max(plane_w, plane_h)
     camera_data.sensor_fit = "AUTO"
-    camera_data.clip_start, camera_data.clip_end = 0.01, 100.0
     camera = bpy.data.objects.new("FaceSynth Camera", camera_data)
     camera.parent = plane
     camera.location = (0.0, 0.0, 4.0 * plane_h)  # looks down the plane's -Z, at its front face
+    # It sees one plane height either side of the plane: whatever is added later in front of the face, or
+    # stands behind it, stays out of its renders.
+    camera_data.clip_start, camera_data.clip_end = 3.0 * plane_h, 5.0 * plane_h
     collection.objects.link(camera)
     camera.hide_set(True)  # seen head-on its frame lines would cross the face; it renders all the same
-    if scene.camera is None:
-        scene.camera = camera
-        scene.render.resolution_x, scene.render.resolution_y = width, height
-        scene.render.resolution_percentage = 100
+    # The scene renders through the rig's camera, at the neutral's size: F12 after Set up shows the face (the
+    # start-up scene's camera looks at its cube from the side).
+    scene.camera = camera
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
     # Photos render true through the Standard view transform (Filmic would tone-map them).
     scene.view_settings.view_transform = "Standard"
     scene.view_settings.look = "None"
@@ -338,8 +364,30 @@ def frame_in_viewports(context, target, texture=True):
         _frame(context, texture)
     finally:
         context.preferences.view.smooth_view = smooth_view
+    tries = iter(range(20))  # a second at most
+    bpy.app.timers.register(lambda: 0.05 if _show_facesynth_tab() and next(tries, None) is not None else None,
+                            first_interval=0.05)
     if texture:
         target.select_set(False)  # a selected plane draws an orange outline over the photo's edge
+
+
+def _show_facesynth_tab():
+    """Turns every 3D viewport's sidebar to the FaceSynth tab (4.x: Region.active_panel_category; 3.4 has no
+    API for it). Returns whether a sidebar is not there yet: one just opened knows its tabs only once drawn."""
+    pending = False
+    for window in bpy.context.window_manager.windows:
+        for area in window.screen.areas:
+            sidebar = next((r for r in area.regions if r.type == "UI"), None) if area.type == "VIEW_3D" else None
+            if sidebar is None or not hasattr(sidebar, "active_panel_category"):
+                continue
+            try:
+                sidebar.active_panel_category = "FaceSynth"
+            except (TypeError, AttributeError, ValueError):
+                pass
+            if sidebar.active_panel_category != "FaceSynth":
+                pending = True
+                area.tag_redraw()
+    return pending
 
 
 def _frame(context, texture):
@@ -354,12 +402,7 @@ def _frame(context, texture):
             space.overlay.show_relationship_lines = False
             space.show_region_ui = True
             region = next((r for r in area.regions if r.type == "WINDOW"), None)
-            sidebar = next((r for r in area.regions if r.type == "UI"), None)
-            if sidebar is not None and hasattr(sidebar, "active_panel_category"):
-                try:
-                    sidebar.active_panel_category = "FaceSynth"
-                except (TypeError, AttributeError):
-                    pass
+            area.tag_redraw()
             if region is None:
                 continue
             with context.temp_override(window=window, area=area, region=region):
