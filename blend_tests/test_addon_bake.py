@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blend_support import blender, check, empty_scene, image_pixels, install_addon, read_png, render_settings  # noqa
+from blend_support import ADDON, blender, check, empty_scene, image_pixels, install_addon, read_png, render_settings  # noqa
 
 work = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"]) / "project"
 work.mkdir()
@@ -61,7 +61,7 @@ scene.render.filepath = "//baked_####"
 bpy.ops.wm.save_mainfile()
 # --factory-startup: the profile's add-ons are off; the expression proves it before the render.
 blender("--factory-startup", str(work / "bake.blend"), "--python-expr",
-        "import addon_utils, sys; sys.exit(3) if addon_utils.check('facesynth_blender')[1] else None", "-f", "2")
+        f"import addon_utils, sys; sys.exit(3) if addon_utils.check({ADDON!r})[1] else None", "-f", "2")
 baked_render = read_png(work / "baked_0002.png")
 difference = np.abs(baked_render - live_render).max()
 print(f"frame 2 rendered from the baked sequence without the add-on vs the live rig: max difference {difference}")

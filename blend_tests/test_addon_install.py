@@ -25,7 +25,11 @@ for key in ("schema_version", "id", "name", "tagline", "version", "type", "maint
             "blender_version_min"):
     check(key in manifest, f"blender_manifest.toml lacks {key}")
 check(manifest["type"] == "add-on" and manifest["id"].isidentifier(), "manifest type or id")
-check(tuple(int(n) for n in manifest["version"].split(".")) == module.bl_info["version"],
+# bl_info read from the file: Blender 4.2+ takes an extension's from its manifest and drops the module's.
+import ast  # noqa: E402
+bl_info = next(ast.literal_eval(node.value) for node in ast.parse((installed / "__init__.py").read_text()).body
+               if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == "bl_info")
+check(tuple(int(n) for n in manifest["version"].split(".")) == bl_info["version"],
       "manifest and bl_info versions differ")
 check(manifest["blender_version_min"].count(".") == 2, "blender_version_min needs three numbers")
 for text in [manifest["tagline"], *manifest.get("permissions", {}).values()]:

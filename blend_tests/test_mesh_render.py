@@ -11,7 +11,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 sys.path.insert(0, str(pathlib.Path(__file__).parent.parent / "scripts"))
-from blend_support import blender, check, empty_scene, install_addon, read_png, render_settings  # noqa: E402
+from blend_support import ADDON, blender, check, empty_scene, install_addon, read_png, render_settings  # noqa: E402
 from procedural_mesh import face_scene  # noqa: E402
 
 work = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"]) / "project"
@@ -91,7 +91,7 @@ scene.render.filepath = "//baked_####"
 bpy.ops.wm.save_mainfile()
 # --factory-startup: the profile's add-ons are off; the expression proves it before the render.
 blender("--factory-startup", str(work / "farm.blend"), "--python-expr",
-        "import addon_utils, sys; sys.exit(3) if addon_utils.check('facesynth_blender')[1] else None", "-a")
+        f"import addon_utils, sys; sys.exit(3) if addon_utils.check({ADDON!r})[1] else None", "-a")
 for frame in (1, 2, 3):
     baked = read_png(work / f"baked_{frame:04d}.png")[..., :3]
     gap = np.abs(baked - frames[frame - 1]).max()

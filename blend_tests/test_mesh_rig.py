@@ -11,13 +11,13 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
 sys.path.insert(0, str(pathlib.Path(__file__).parent.parent / "scripts"))
-from blend_support import check, empty_scene, install_addon  # noqa: E402
+from blend_support import check, empty_scene, install_addon, native_module  # noqa: E402
 from procedural_mesh import DEPTH, EXPRESSIONS, grid_mesh, offsets, with_keys  # noqa: E402
 
 work = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"])
 install_addon()
 empty_scene()
-core = sys.modules["facesynth_blender.native"].core
+core = native_module()
 def select_only(*objects):
     for o in bpy.context.scene.objects:
         o.select_set(False)

@@ -1,5 +1,6 @@
 """Analysis and synthesis from Blender's Python: a model of three sample stills, a synthesised expression written
 into a Blender image through a preallocated buffer, with progress reported while the GIL is released."""
+# needs: build/python
 import pathlib
 import shutil
 import sys

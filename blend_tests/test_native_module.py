@@ -1,4 +1,5 @@
 """The native module loads in Blender's embedded Python and works on pixels that come from bpy."""
+# needs: build/python
 import pathlib
 import sys
 import tempfile

@@ -22,7 +22,7 @@ def install_addon(zip_path):
 
 
 def empty_scene():
-    """The factory scene without its objects (its cube would hide the plane)."""
+    """The factory scene without its objects: the demo's renders and the benchmarks show the rig alone."""
     for obj in list(bpy.data.objects):
         bpy.data.objects.remove(obj)
 
