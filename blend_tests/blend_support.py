@@ -187,9 +187,10 @@ def ui_run(run_step, first_interval=2.0):
             interval = run_step()
         except Exception:
             traceback.print_exc()
-            print("UI TEST FAILED")
+            print("UI TEST FAILED", flush=True)
             os._exit(1)
         if interval is None:
+            sys.stdout.flush()  # os._exit does not flush: the test's figures would not reach its log
             os._exit(0)
         return interval
 
