@@ -44,6 +44,24 @@ scene = bpy.context.scene
 settings = scene.facesynth
 good = image_pixels(settings.image)
 
+# An empty dragged to infinity: Update and the frame handler refuse it, naming the point and the limit, and
+# the texture stays (it used to become a flat grey frame).
+far = addon.rig.read_points(scene)
+far[5] = (1e30, -1e30)
+addon.rig.set_points(settings, far)
+try:
+    bpy.ops.facesynth.update()
+    check(False, "Update with a point at (1e30, -1e30) did not fail")
+except RuntimeError as error:
+    check("point 5" in str(error) and "lies far outside the 720 by 576 image" in str(error), f"unclear: {error}")
+    print(f"as expected: {str(error).strip()}")
+scene.frame_set(2)
+message = addon.runtime.message(scene)
+check(message is not None and "lies far outside" in message, f"the panel's message: {message}")
+check(np.array_equal(image_pixels(settings.image), good), "a refused frame changed the texture")
+check(bpy.ops.facesynth.reset() == {"FINISHED"}, "Reset to Neutral")
+scene.frame_set(1)
+
 # A damaged model file: Update reports the module's message, a frame change logs once, the texture stays.
 model_file = pathlib.Path(bpy.path.abspath(settings.model_path))
 data = bytearray(model_file.read_bytes())

@@ -382,6 +382,8 @@ int run_synthesize(const CommandLine& args) {
   if (points.rows() != model->neutral_points.rows())
     throw InvalidArgument(*points_path + ": has " + std::to_string(points.rows()) + " points, the model has " +
                           std::to_string(model->neutral_points.rows()));
+  if (model->kind != ModelKind::uv_map)
+    check_near_frame(points, model->image_size.width, model->image_size.height, *points_path);
   const Synthesizer synthesizer(model, kDefaultFeatherCells, args.detail.rim_fraction);
   cv::Mat image;
   synthesizer.synthesize(points, options, image);

@@ -4,6 +4,8 @@
 
 #include <charconv>
 #include <cmath>
+#include <sstream>
+#include <string>
 #include <vector>
 
 namespace facesynth {
@@ -117,6 +119,20 @@ void check_finite(const Eigen::Ref<const Eigen::MatrixXd>& points, const std::st
   for (Eigen::Index i = 0; i < points.rows(); ++i)
     if (!points.row(i).allFinite())
       throw InvalidArgument(what + ": point " + std::to_string(i) + " has a non-finite coordinate");
+}
+
+void check_near_frame(const Eigen::Ref<const Eigen::MatrixXd>& points, int frame_width, int frame_height,
+                      const std::string& what) {
+  const double w = frame_width, h = frame_height, t = kOutsideFrameTolerance;
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    const double x = points(i, 0), y = points(i, 1);
+    if (x >= -t * w && x <= (1 + t) * w && y >= -t * h && y <= (1 + t) * h) continue;
+    std::ostringstream message;
+    message << what << ": point " << i << " (" << x << ", " << y << ") lies far outside the " << frame_width
+            << " by " << frame_height << " image (more than half its size beyond an edge: x in [" << -t * w
+            << ", " << (1 + t) * w << "], y in [" << -t * h << ", " << (1 + t) * h << "])";
+    throw InvalidArgument(message.str());
+  }
 }
 
 }  // namespace facesynth

@@ -29,20 +29,11 @@ int point_index(const nlohmann::json& value, int point_count, const fs::path& so
   return value.get<int>();
 }
 
-// Points outside the image by more than this fraction of its size are refused: a typo, not a face.
-constexpr double kOutsideTolerance = 0.5;
-
 void validate_points(const Prototype& prototype, const fs::path& points_source) {
   const Points& p = prototype.points;
   const std::string where = points_source.string();
   check_finite(p, where);
-  const double w = prototype.image.cols, h = prototype.image.rows;
-  for (Eigen::Index i = 0; i < p.rows(); ++i)
-    if (p(i, 0) < -kOutsideTolerance * w || p(i, 0) > (1 + kOutsideTolerance) * w ||
-        p(i, 1) < -kOutsideTolerance * h || p(i, 1) > (1 + kOutsideTolerance) * h)
-      throw InvalidArgument(where + ": point " + std::to_string(i) + " (" + std::to_string(p(i, 0)) + ", " +
-                            std::to_string(p(i, 1)) + ") lies far outside the " + std::to_string(int(w)) + " by " +
-                            std::to_string(int(h)) + " image");
+  check_near_frame(p, prototype.image.cols, prototype.image.rows, where);
   // Coincident points are legitimate (dlib puts a closed mouth's inner lips on the same pixel of a small
   // image); the warp merges them. Only a set without area is refused.
   if (p.rows() < 3) throw InvalidArgument(where + ": needs at least 3 points, has " + std::to_string(p.rows()));

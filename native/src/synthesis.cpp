@@ -582,6 +582,7 @@ Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const Synthe
                           m.description() + ": it takes " + std::to_string(m.point_count()) + " by " +
                           std::to_string(m.point_dimensions()) + ")");
   check_finite(points, "synthesis points");
+  if (m.kind != ModelKind::uv_map) check_near_frame(points, m.image_size.width, m.image_size.height, "synthesis points");
   if (!(options.weight_floor >= 0 && options.weight_floor < 1))
     throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
   std::vector<Eigen::MatrixXd> prototype_points;
@@ -752,6 +753,7 @@ Points post_warp_positions(const Model& model, const Points& points, const Point
   if (points.rows() != model.point_count() || points.cols() != 2)
     throw InvalidArgument("post_warp_positions: points must be " + std::to_string(model.point_count()) + " by 2");
   check_finite(points, "post-warp points");
+  check_near_frame(points, model.image_size.width, model.image_size.height, "post-warp points");
   return alignment_warp_positions(points, model.neutral_points, model.image_size, model.options.alignment, positions);
 }
 

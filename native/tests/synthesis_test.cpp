@@ -308,6 +308,20 @@ TEST(Synthesis, RefusesBadPoints) {
   Points bad = model.neutral_points;
   bad(3, 0) = std::nan("");
   EXPECT_THROW(synthesizer().synthesize(bad, {}, out), InvalidArgument);
+  // A .pts typo or an empty dragged away: refused, naming the point and the limit, not a flat grey frame.
+  Points far = model.neutral_points;
+  far.row(5) << 1e30, -1e30;
+  try {
+    synthesizer().synthesize(far, {}, out);
+    ADD_FAILURE() << "a point at (1e30, -1e30) was synthesised";
+  } catch (const InvalidArgument& refused) {
+    EXPECT_NE(std::string(refused.what()).find("point 5 (1e+30, -1e+30) lies far outside the"), std::string::npos)
+        << refused.what();
+    EXPECT_NE(std::string(refused.what()).find("x in ["), std::string::npos) << refused.what();
+  }
+  // A head moved partly out of the frame is a face, not a typo.
+  const Points shifted = model.neutral_points.rowwise() + Eigen::RowVector2d(0.3 * model.image_size.width, 0);
+  EXPECT_NO_THROW(synthesizer().synthesize(shifted, {}, out));
 }
 
 TEST(Synthesis, RefusesBadOptions) {

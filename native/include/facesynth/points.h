@@ -44,4 +44,13 @@ Points mirror_points(const Points& points, int image_width, const std::vector<st
 // points: N by D (image points N by 2, a mesh's feature vertices N by 3).
 void check_finite(const Eigen::Ref<const Eigen::MatrixXd>& points, const std::string& what);
 
+// How far beyond a frame's edge a point may lie, as a fraction of the frame's size: a chin or a forehead can
+// leave the frame; farther is a typo (or an empty dragged away), not a face.
+constexpr double kOutsideFrameTolerance = 0.5;
+
+// Throws InvalidArgument naming the first point (and `what`) that lies more than kOutsideFrameTolerance of
+// the frame's size beyond one of its edges. points: N by 2 image points, finite; frame: the image's size.
+void check_near_frame(const Eigen::Ref<const Eigen::MatrixXd>& points, int frame_width, int frame_height,
+                      const std::string& what);
+
 }  // namespace facesynth

@@ -310,6 +310,14 @@ def target_nan(w):
     return expect(w.synthesize(w.tmp / "target.pts", points), ValueError, "finite")
 
 
+@case
+def target_far_outside(w):
+    points = facesynth.Model.load(w.good_model).neutral_points.copy()
+    points[5] = (1e30, -1e30)  # a .pts typo, an empty dragged to infinity
+    facesynth.write_pts(w.tmp / "target.pts", points)
+    return expect(w.synthesize(w.tmp / "target.pts", points), ValueError, "point 5 (1e+30, -1e+30) lies far outside")
+
+
 # --- model files -------------------------------------------------------------------------------------------
 @case
 def model_not_a_model(w):
