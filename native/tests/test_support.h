@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -15,8 +16,9 @@ namespace facesynth::testing {
 
 inline std::filesystem::path sample_faces_folder() { return FACESYNTH_SAMPLE_FACES; }
 
-// The 11 franck_*.jpg stills (720 by 576, one man talking); a missing folder fails the test loudly, since
-// scripts/test runs scripts/install-deps first.
+// The 11 franck_*.jpg stills (720 by 576, one man talking). Missing ones fail the calling test with one clear
+// message — an exception, which GoogleTest reports as the test's failure — and never hand back a short list
+// that the test would then index past its end (scripts/test runs scripts/install-deps first).
 inline std::vector<std::filesystem::path> sample_faces() {
   std::vector<std::filesystem::path> paths;
   std::error_code error;
@@ -24,7 +26,9 @@ inline std::vector<std::filesystem::path> sample_faces() {
     if (entry.path().filename().string().rfind("franck_", 0) == 0 && entry.path().extension() == ".jpg")
       paths.push_back(entry.path());
   std::sort(paths.begin(), paths.end());
-  EXPECT_EQ(paths.size(), 11u) << "sample faces missing in " << sample_faces_folder() << ": run scripts/install-deps";
+  if (paths.size() != 11)
+    throw std::runtime_error("sample faces missing: " + std::to_string(paths.size()) + " of the 11 franck_*.jpg in " +
+                             sample_faces_folder().string() + " (run scripts/install-deps)");
   return paths;
 }
 
