@@ -1,85 +1,22 @@
 // Online synthesis (paper §4.2-4.5, Fig. 1 right): new feature points in, the expression image out.
 //
-//   1. Head motion: a similarity fit of the new points to the neutral's removes it; the rest is expression.
-//   2. Weights: per region, eq. (10) (region_weights.h), then soft-thresholded, w_i' ∝ max(0, w_i − floor)
-//      with floor `weight_floor` (0.02): the regulariser that makes eq. 10 unique leaves many weights of a
-//      percent or less, each costing a full pass over a prototype's layers when blending; the soft
-//      threshold (unlike a hard one) keeps the weights continuous in the points (the floor is capped at
-//      half the region's largest weight, so that one always survives). UV maps anchor the ridge at the
-//      neutral (RegionWeightOptions::anchor), so ties go to the neutral.
-//   3. Lowest band (the lowpass layer, model.h): blended per pixel with W_i(x) = Σ_R f_R(x) w_i^R, where f_R
-//      are the region maps feathered by a Gaussian of `feather_cells` cells and normalised to sum to one,
-//      so region borders never show (eq. 9). Regions are unions of grid cells, so f_R is computed per cell
-//      and interpolated linearly between cell centres (a Gaussian of 1.5 cells is smooth at that scale).
-//      The face's rim (not in the paper; photos only): face cells within `rim_fraction` (0.07) of the face's size
-//      (√ of the face mask's area, rounded to whole cells: 2 cells on the sample stills and yalefaces at
-//      the default grid) from the outside count as outside, so the neutral alone gives the silhouette —
-//      jaw line, cheeks against the background, hairline. Why: alignment matches the feature points, not
-//      the silhouette a turned head shows, and the prototypes' jaw lines lie up to 30 px apart after it;
-//      blended, they left a grey ghost of background across the cheek (sample stills, held-out laugh). The
-//      post-warp then moves the neutral's silhouette to the new points. Cost: at a prototype's own points the
-//      rim and the outside are the neutral's, not the prototype's — in-sample face SSIM 0.86-0.95 on the five
-//      real sets against 0.985-0.997 inside the band (evaluate_in_sample).
-//      `outside` = OutsideSource::dominant hands them instead to the prototype that dominates the whole face
-//      (the mean of its region weights past `threshold`, through the maximum-effect switch), so a prototype
-//      synthesised at its own points comes back whole: in-sample face SSIM 0.976-0.997 on the five sets,
-//      detail 0.95-0.98, both methods; leave-one-out, where a held-out face seldom has one prototype
-//      dominating, SSIM within 0.002 of the default. Not the default because the way there dissolves two
-//      silhouettes: while the dominant share rises (its mean weight 0.60-0.70) the neutral's and the
-//      prototype's hair, ears and collar show through each other — for a tenth of the way from franck's
-//      neutral to his laugh, around 65 % of it. Where the post-warp moves the head and reads past the frame,
-//      it extends the neutral's frame edge for the dominant share (remap_planes with FrameEdges), not the
-//      prototype's: a laugh's aligned top edge is hair, which rose above his moved head as a plume; and the
-//      prototypes' colours are equalised on the face only (align_to_neutral: the skin's curves had turned
-//      his blue background cyan).
-//   4. High bands (the high-pass layer and every level's layer): per grid cell k of region R, the expected
-//      deviations Sigma_f = Σ_i w_i^R σ(P_i^f, k) (eq. 11) are matched by each prototype's σ(P_i^f, k) over
-//      the layer's orientations jointly, d_i = Σ_f |Sigma_f − σ_i^f| / Σ_f Sigma_f, and the closest prototype's
-//      layer is taken there (eq. 12). Orientations of a level are chosen together so a wrinkle is never
-//      spliced from two prototypes. When the region's largest weight exceeds `threshold` (0.65, §4.5) the
-//      dominant prototype's layer is taken instead (maximum-effect enhancement).
-//      Temporal stability rule: both choices are made continuous — the match is a softmin with temperature
-//      `selection_softness` (relative σ distance; ≈ argmin away from near-ties) and the threshold switch a
-//      smoothstep `threshold_softness` wide — so a smooth path of points gives a smooth sequence of images,
-//      with no frame depending on the one before. Neighbouring cells cross-fade over the half-cell around their
-//      border (a C1 ramp), so tiles show no blocks. Outside the face the outside's source (step 3) is taken.
-//      Spatial coherence (not in the paper): the relative distances are averaged over the face cells within
-//      `selection_smoothing` cells (default 2, a 5 by 5 neighbourhood) before the softmin, so neighbours pick
-//      the same prototype unless the match clearly differs. Per-cell choices spliced misaligned strong edges
-//      (a nose ridge on 3-D scans) into visible steps; averaged, the splices are rare (leave-one-out on
-//      yalefaces subject01: detail ratio 0.85 -> 0.89, SSIM and blurred SSIM within 0.002).
-//   4b. Energy-restored blending of mid levels (not in the paper; the default): the pyramid's coarsest
-//      `blended_levels` levels are blended like the lowpass instead of picked, and the finest
-//      `restored_levels` of those are then scaled, per face cell, up to the deviation eq. 11 expects,
-//      gain(k) = clamp(Sigma(k) / σ_blend(k), 1, restore_limit), with Sigma(k) = Σ_i W_i(k) s_i(k), s_i the
-//      RMS of prototype i's level (luminance) and σ_blend(k)² = Σ_ij W_i(k) W_j(k) C_ij(k) from the cell
-//      covariances C of the prototypes' levels (precomputed, smoothed over a Gaussian of one cell, so the
-//      gain costs no pass over pixels); the gain scales the cell's blend weights, so it is interpolated like
-//      them and applies to every channel. Why: any detail that is not
-//      aligned with the truth lowers SSIM (its structure term falls with the added uncorrelated variance),
-//      and tiles picked from other expressions are exactly that at the mid levels, where the shading of
-//      folds lives; a blend keeps what the prototypes share, and the gain gives back the contrast averaging
-//      took. The high-pass residual (pores, fine creases) stays picked by eq. 12. Leave-one-out on yalefaces
-//      01/02/05 (SSIM gap to blend shape / blurred SSIM difference / detail ratio): the paper's setting
-//      (blended_levels 0) 0.025-0.028 / -0.011..-0.012 / 0.86-0.91; the default 0.011-0.015 /
-//      -0.001..-0.003 / 0.86-0.90 (blend shape's detail ratio 0.72-0.74). On stock-emotions-a (1024 by 1280,
-//      skin texture that no alignment lines up) the gap stays 0.029 and blurred SSIM -0.008 (paper: -0.012).
-//      The paper's setting: blended_levels = 0, restored_levels = 0.
-//   All layers of one size are added row by row together (each row of the sums stays in cache). The per-cell
-//   weights are interpolated separably: each grid row's weights along the width are built once, and a pixel
-//   row blends the two grid rows around it, so only the prototypes those use are read.
-//   5. The layers are summed (the pyramid collapsed: collapse is linear) in the neutral geometry — each row of
-//      a size's sum written from the upsampled sum below, then its layers added — and the result is
-//      post-warped to the new points through the exact inverse of the warp that would align a prototype
-//      with those points (alignment.h post_warp_bands), head pose included, resampled once with Lanczos-4:
-//      a prototype synthesised at its own points comes back from where alignment took it.
-//
-// Method "blendshape" (Zhang et al.): the same per-pixel weights W_i(x) blend every layer — i.e. the whole
-// aligned images — then the same post-warp.
-// Colour (model.h, colour.h): the layers hold the luminance; the chroma, at half size, is blended with the
-// lowpass's weights W_i(x) by both methods and post-warped at half size through the 2 by 2 means of the
-// same map, then upsampled and recombined. So detail (a luminance signal) never shifts hue, and a colour
-// frame reads and resamples 1.5 planes, not 3 (1024² from 22 prototypes, one core: 36 -> 26 ms).
+// For N target points (image models: N by 2 image points; UV maps: N by 3 positions in the mesh's frame):
+//   1. head motion is removed by a similarity fit of the points to the neutral's;
+//   2. per region, convex weights by eq. (10) (region_weights.h), soft-thresholded at `weight_floor`;
+//   3. the lowest band (the lowpass layer) is blended per pixel with the regions' feathered weights
+//      (eq. 9); the face's rim and outside come from the neutral, or with OutsideSource::dominant from the
+//      prototype that dominates the whole face;
+//   4. the high bands are picked per grid cell by matching standard deviations (eqs. 11-12), or taken from
+//      the dominant prototype past `threshold` (§4.5), continuously in the points; the coarsest
+//      `blended_levels` levels are blended instead, their finest `restored_levels` energy-restored;
+//   5. the pyramid is collapsed in the neutral's geometry and post-warped to the points (the exact inverse
+//      of the alignment warp, Lanczos-4); colour: half-size chroma blended with the lowpass's weights.
+// Method "blendshape" (Zhang et al.): the same weights blend every layer, then the same post-warp.
+// Output: H by W by C float32 (the model's size and channels), or Blender's RGBA layout.
+// Errors: InvalidArgument for points of the wrong count or shape, non-finite or far outside the frame
+// (points.h), and for options out of range.
+// Cost: about 25 ms a frame at 1024² RGB from 22 prototypes on one core (synthesis_bench).
+// Why each step is as it is, and what each choice measured: docs/design-notes.md, "Synthesis".
 #pragma once
 
 #include <facesynth/model.h>

@@ -145,18 +145,11 @@ ThinPlateSpline warp_spline(const Points& target_points, const Points& source_po
                             const WarpOptions& options);
 
 // Resamples `source` (H' by W' by C, CV_32F) through `map` (H by W, CV_32FC2) into `target` (H by W by C) with
-// Lanczos-4 (8 by 8 taps): bilinear keeps only about half of a face's high-frequency energy over a warp and
-// back, and detail is what facesynth exists to keep. facesynth's own implementation: the kernel tabulated at
-// 1024 sub-pixel phases (OpenCV's INTER_LANCZOS4 uses 32), an AVX2 build bit-identical to the portable
-// one, rows in parallel. Boundary: taps beyond the source's edge mirror it (BORDER_REFLECT_101, so edge
-// pixels keep their values). A position outside the source, d px beyond its nearest edge, reads that edge
-// line averaged over [c - d, c + d] around its nearest edge point c (off a corner, the row's and the
-// column's averages mixed by the two distances), faded in from the Lanczos value at c over the first 4 px.
-// Where a post-warp moves the head and uncovers the frame's edge, the edge's colours (background, clothes)
-// extend outwards ever smoother. Mirroring the positions copied what lies inside back out (a head moved
-// 56 px down grew a second tuft of hair at the frame's top); the nearest edge point alone repeated each
-// edge pixel as a streak.
-// `target` must not alias `source`; a preallocated target of the right size and type is written in place.
+// Lanczos-4 (8 by 8 taps, the kernel tabulated at 1024 sub-pixel phases; an AVX2 build bit-identical to the
+// portable one; rows in parallel). Taps beyond the source's edge mirror it; a position outside the source
+// reads its nearest edge line, ever smoother with the distance. `target` must not alias `source`; a
+// preallocated target of the right size and type is written in place. Why Lanczos-4, and why this
+// boundary: docs/design-notes.md, "Resampling".
 void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
 
 // remap_image for a source held as C planes (each H' by W' CV_32FC1, C >= 1): target H by W by C, interleaved.
