@@ -5,26 +5,18 @@ pixels the live image holds. PNG: the synthesized values as the photos encode th
 mesh rig's frames are its maps' signed offsets (EXR only), shown through the Displace texture. Each file is
 written atomically by the native module, so a cancelled bake leaves only complete files."""
 import pathlib
-import re
 
 import bpy
 import numpy as np
 
-from . import mesh_rig, rig, runtime
+from . import mesh_rig, rig, rig_maths, runtime
 
 FORMATS = {".exr": 32, ".png": None}  # None: the operator's PNG bit depth
 
 
 def frame_path(filepath, frame):
-    """`//bake/face_####.exr` at frame 7 -> /abs/bake/face_0007.exr: the last run of '#' is the frame number,
-    zero-padded to its length; a path without one gets `_####` before the extension."""
-    path = bpy.path.abspath(filepath)
-    if "#" not in pathlib.Path(path).name:
-        stem, suffix = path[:len(path) - len(pathlib.Path(path).suffix)], pathlib.Path(path).suffix
-        path = f"{stem}_####{suffix}"
-    runs = list(re.finditer(r"#+", path))
-    last = runs[-1]
-    return pathlib.Path(path[:last.start()] + str(frame).zfill(last.end() - last.start()) + path[last.end():])
+    """`//bake/face_####.exr` at frame 7 -> /abs/bake/face_0007.exr (rig_maths.numbered_path)."""
+    return rig_maths.numbered_path(bpy.path.abspath(filepath), frame)
 
 
 def check_filepath(filepath):

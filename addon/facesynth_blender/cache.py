@@ -2,25 +2,14 @@
 folder moves as one), or in the system's temporary folder for an unsaved file. A model's file name carries a
 key of the folder's contents and the analysis options, so a changed photo, .pts or option analyses again and
 an unchanged set is reused."""
-import hashlib
 import pathlib
 import tempfile
 
 import bpy
 
+from .rig_maths import folder_key
+
 CACHE_FOLDER = "facesynth_cache"
-
-
-def folder_key(directory, options, version):
-    """SHA-256 (16 hex digits) of every file's name and bytes in `directory`, the options and the core's version."""
-    digest = hashlib.sha256(f"facesynth {version} {sorted(options.items())}".encode())
-    for path in sorted(pathlib.Path(directory).iterdir()):
-        if path.is_file():
-            digest.update(path.name.encode() + b"\0")
-            with open(path, "rb") as file:
-                for block in iter(lambda: file.read(1 << 20), b""):
-                    digest.update(block)
-    return digest.hexdigest()[:16]
 
 
 def model_path(directory, options, version):

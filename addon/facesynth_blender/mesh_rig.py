@@ -15,7 +15,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
-from . import cache, native, rig
+from . import cache, native, rig, rig_maths
 
 VERTEX_GROUP = "FaceSynth points"
 VERTEX_PROPERTY = "facesynth_vertex"   # an empty's vertex index
@@ -129,20 +129,13 @@ def feature_vertices(obj, offsets, neutral):
             raise RuntimeError(f"'{obj.name}': the vertex group '{VERTEX_GROUP}' has {len(chosen)} vertices; "
                                f"feature points need at least {MIN_FEATURE_VERTICES}")
         return chosen
-    motion = np.max([np.linalg.norm(o, axis=1) for o in offsets], axis=0)
-    if motion.max() <= 0:
+    chosen = rig_maths.spread_moving_vertices(offsets, neutral, FEATURE_COUNT, MOVING_FRACTION)
+    if not chosen:
         raise RuntimeError(f"'{obj.name}': no expression moves any vertex")
-    candidates = np.flatnonzero(motion >= MOVING_FRACTION * motion.max())
-    chosen = [int(candidates[np.argmax(motion[candidates])])]
-    distance = np.linalg.norm(neutral[candidates] - neutral[chosen[0]], axis=1)
-    while len(chosen) < min(FEATURE_COUNT, len(candidates)):
-        pick = int(np.argmax(distance))
-        chosen.append(int(candidates[pick]))
-        distance = np.minimum(distance, np.linalg.norm(neutral[candidates] - neutral[candidates[pick]], axis=1))
     if len(chosen) < MIN_FEATURE_VERTICES:
         raise RuntimeError(f"'{obj.name}': only {len(chosen)} vertices move; paint a vertex group '{VERTEX_GROUP}' "
                            f"of at least {MIN_FEATURE_VERTICES} vertices")
-    return sorted(chosen)
+    return chosen
 
 
 def prototype_set(context, obj, resolution, folder, uv_layout="MESH"):

@@ -1,6 +1,7 @@
 """The rig in Blender's data: an image plane showing the synthesized image, one empty per feature point on
 its surface, and a camera framing it. Image coordinates (x right, y down, pixel centres at integers, as the
-native module takes them) map to the plane's local XY (y up); the plane is PLANE_HEIGHT tall."""
+native module takes them) map to the plane's local XY (y up); the plane is rig_maths.PLANE_HEIGHT tall (the
+coordinate maths is Blender-free, in rig_maths)."""
 import math
 import pathlib
 
@@ -8,34 +9,14 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-PLANE_HEIGHT = 2.0
+from .rig_maths import grid_rest_positions, image_to_local, local_to_image, plane_size, region_pixels
+
 COLLECTION = "FaceSynth"
 POINT_PROPERTY = "facesynth_point"  # an empty's point index
 SAMPLE_FACES = pathlib.Path(__file__).parent / "sample_faces"  # bundled by scripts/package-addon
 MESH_CELL = 8          # pixels per quad of the plane (the mesh post-warp bends it)
 MESH_MAX_CELLS = 256
 EMPTY_SIZE = 0.012                   # of the plane's height: a dot over an eye corner, easy to pick
-
-
-def plane_size(width, height):
-    return PLANE_HEIGHT * width / height, PLANE_HEIGHT
-
-
-def image_to_local(points, width, height):
-    """(N, 2) image coordinates -> (N, 2) plane-local XY."""
-    plane_w, plane_h = plane_size(width, height)
-    local = np.empty((len(points), 2))
-    local[:, 0] = ((points[:, 0] + 0.5) / width - 0.5) * plane_w
-    local[:, 1] = (0.5 - (points[:, 1] + 0.5) / height) * plane_h
-    return local
-
-
-def local_to_image(local, width, height):
-    plane_w, plane_h = plane_size(width, height)
-    points = np.empty((len(local), 2))
-    points[:, 0] = (local[:, 0] / plane_w + 0.5) * width - 0.5
-    points[:, 1] = (0.5 - local[:, 1] / plane_h) * height - 0.5
-    return points
 
 
 def point_empties(settings):
@@ -134,8 +115,7 @@ def _grid_mesh(name, columns, rows, plane_w, plane_h):
 
 def rest_positions(settings):
     """The plane's vertices before any mesh post-warp, as (V, 2) image coordinates (the neutral's frame)."""
-    u, v = np.meshgrid(np.linspace(0, 1, settings.grid_columns + 1), np.linspace(0, 1, settings.grid_rows + 1))
-    return np.stack([u.ravel() * settings.width - 0.5, (1 - v.ravel()) * settings.height - 0.5], axis=1)
+    return grid_rest_positions(settings.grid_columns, settings.grid_rows, settings.width, settings.height)
 
 
 def deform_plane(settings, positions):
@@ -187,20 +167,6 @@ def _material(name, image):
     links.new(emission.outputs[0], output.inputs["Surface"])
     nodes.active = texture  # Solid mode's Texture colour shows the active image node
     return material
-
-
-def region_pixels(labels):
-    """(H, W) region labels -> RGBA in Blender's layout: one colour per region, alpha 0.5 on the face, 0 off it."""
-    count = int(labels.max()) + 1
-    golden = (np.arange(max(count, 1)) * 0.618034) % 1.0  # well-spread hues
-    hue = golden[:, None] * 6.0
-    palette = np.clip(np.abs(((hue + np.array([0.0, 4.0, 2.0])) % 6.0) - 3.0) - 1.0, 0, 1) ** 2.2
-    flipped = labels[::-1]
-    rgba = np.zeros(flipped.shape + (4,), np.float32)
-    inside = flipped >= 0
-    rgba[inside, :3] = palette[flipped[inside]]
-    rgba[inside, 3] = 0.5
-    return rgba
 
 
 def set_regions_overlay(settings, visible):

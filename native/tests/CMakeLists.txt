@@ -40,3 +40,8 @@ if(FACESYNTH_BUILD_PYTHON)
   set_tests_properties(python_module PROPERTIES
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;FACESYNTH_SAMPLE_FACES=${FACESYNTH_SAMPLE_FACES};FACESYNTH_TEST_PHOTOS=${FACESYNTH_TEST_PHOTOS};FACESYNTH_CLI=${CMAKE_BINARY_DIR}/bin/facesynth")
 endif()
+
+# The add-on's Blender-free maths (addon/facesynth_blender/rig_maths.py), outside Blender: numpy only.
+find_package(Python3 3.9 REQUIRED COMPONENTS Interpreter)
+add_test(NAME addon_maths
+         COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/addon/tests)
