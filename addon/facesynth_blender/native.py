@@ -35,8 +35,8 @@ def _explain(exception):
         return (f"This Blender embeds Python {PYTHON}; this FaceSynth zip has native modules for Python "
                 f"{' and '.join(pythons)} only. Install a FaceSynth zip built for Python {PYTHON}")
     if "GLIBC_" in str(exception):
-        return (f"{text}. This system's C library is older than the one FaceSynth was built against "
-                f"(glibc 2.36, Debian 12): use a newer system or a zip built on an older one")
+        return (f"{text}. This system's C library is older than the one this module was built against (the "
+                f"Python 3.11 module needs glibc 2.36, Debian 12's; the 3.13 one 2.41, Debian 13's)")
     return f"{text}. Remove FaceSynth and install the FaceSynth zip again; if this persists, report this message"
 
 
