@@ -13,6 +13,7 @@
 #include <ImfOutputFile.h>
 #include <cstring>
 #include <exception>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -108,8 +109,8 @@ void encode_exr(const cv::Mat& pixels, const std::filesystem::path& path) {
                                         sizeof(float) * names.size(), pixels.step));
     file.setFrameBuffer(frame);
     file.writePixels(pixels.rows);
-  } catch (const std::exception& failure) {
-    throw FileError(path, std::string("cannot write EXR: ") + failure.what());
+  } catch (const std::exception& failure) {  // OpenEXR's own (Iex) and the standard library's
+    throw std::runtime_error(std::string("EXR encoder: ") + failure.what());
   }
 }
 

@@ -2,15 +2,16 @@
 // report errors through callbacks that must not return; they longjmp back here, over plain data only.
 #include "image_encoders.h"
 
-#include <facesynth/errors.h>
-
 #include "jpeg_errors.h"
 
+#include <cerrno>
 #include <csetjmp>
 #include <cstdio>
+#include <cstring>
 #include <jpeglib.h>
 #include <memory>
 #include <png.h>
+#include <stdexcept>
 #include <string>
 
 namespace facesynth::detail {
@@ -23,14 +24,15 @@ using File = std::unique_ptr<std::FILE, FileClose>;
 
 File open_for_writing(const std::filesystem::path& path) {
   File file(std::fopen(path.string().c_str(), "wb"));
-  if (!file) throw FileError(path, "cannot create the file");
+  if (!file) throw std::runtime_error(std::string("cannot create the file: ") + std::strerror(errno));
   return file;
 }
 
 // Flushes and closes, so a full disk surfaces here rather than as a silently short file.
-void close_checked(File file, const std::filesystem::path& path) {
+void close_checked(File file) {
   const bool written = std::fflush(file.get()) == 0 && !std::ferror(file.get());
-  if (std::fclose(file.release()) != 0 || !written) throw FileError(path, "cannot write the file (disk full?)");
+  if (std::fclose(file.release()) != 0 || !written)
+    throw std::runtime_error("the file could not be written whole (disk full?)");
 }
 
 struct PngErrors {
@@ -66,8 +68,8 @@ void encode_png(const cv::Mat& pixels, const std::filesystem::path& path) {
   PngWriter writer;
   writer.png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &errors, png_on_error, png_on_warning);
   if (writer.png) writer.info = png_create_info_struct(writer.png);
-  if (!writer.png || !writer.info) throw FileError(path, "out of memory starting the PNG encoder");
-  if (setjmp(png_jmpbuf(writer.png))) throw FileError(path, std::string("cannot write PNG: ") + errors.message);
+  if (!writer.png || !writer.info) throw std::runtime_error("out of memory starting the PNG encoder");
+  if (setjmp(png_jmpbuf(writer.png))) throw std::runtime_error(std::string("PNG encoder: ") + errors.message);
   png_init_io(writer.png, file.get());
   png_set_compression_level(writer.png, 1);
   png_set_IHDR(writer.png, writer.info, static_cast<png_uint_32>(pixels.cols), static_cast<png_uint_32>(pixels.rows),
@@ -77,7 +79,7 @@ void encode_png(const cv::Mat& pixels, const std::filesystem::path& path) {
   if (pixels.depth() == CV_16U) png_set_swap(writer.png);  // cv::Mat is native-endian, PNG big-endian
   for (int y = 0; y < pixels.rows; ++y) png_write_row(writer.png, pixels.ptr<png_byte>(y));
   png_write_end(writer.png, nullptr);
-  close_checked(std::move(file), path);
+  close_checked(std::move(file));
 }
 
 void encode_jpeg(const cv::Mat& pixels, const std::filesystem::path& path) {
@@ -87,7 +89,7 @@ void encode_jpeg(const cv::Mat& pixels, const std::filesystem::path& path) {
   writer.info.err = jpeg_std_error(&errors.manager);
   errors.manager.error_exit = jpeg_on_error;
   errors.manager.emit_message = jpeg_on_message;
-  if (setjmp(errors.jump)) throw FileError(path, std::string("cannot write JPEG: ") + errors.message);
+  if (setjmp(errors.jump)) throw std::runtime_error(std::string("JPEG encoder: ") + errors.message);
   jpeg_create_compress(&writer.info);
   jpeg_stdio_dest(&writer.info, file.get());
   writer.info.image_width = static_cast<JDIMENSION>(pixels.cols);
@@ -102,7 +104,7 @@ void encode_jpeg(const cv::Mat& pixels, const std::filesystem::path& path) {
     jpeg_write_scanlines(&writer.info, &row, 1);
   }
   jpeg_finish_compress(&writer.info);
-  close_checked(std::move(file), path);
+  close_checked(std::move(file));
 }
 
 }  // namespace facesynth::detail

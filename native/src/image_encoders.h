@@ -1,6 +1,7 @@
 // The encoders behind write_image (private to the core), over libpng, libjpeg, libtiff and OpenEXR directly.
-// Each writes `pixels` (H by W by 1 or 3, gray or RGB order) to `path` (write_image hands them the temporary
-// of an atomic write) and throws FileError naming `path` on any failure.
+// Each writes `pixels` (H by W by 1 or 3, gray or RGB order, any row stride) to `path` — write_image hands
+// them the temporary of an atomic write — and throws std::runtime_error saying what failed, which the atomic
+// write turns into a FileError naming the file the user asked for, not the temporary.
 #pragma once
 
 #include <filesystem>

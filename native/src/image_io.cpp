@@ -76,7 +76,7 @@ void write_image(const fs::path& path, const cv::Mat& pixels, int depth) {
       (depth != CV_8U && depth != CV_16U && depth != CV_32F))
     throw InvalidArgument(path.string() + ": that bit depth cannot be written in this format");
   cv::Mat encoded;
-  if (depth == CV_32F) encoded = pixels.isContinuous() ? pixels : pixels.clone();
+  if (depth == CV_32F) encoded = pixels;  // the encoders take any row stride
   else pixels.convertTo(encoded, CV_MAKETYPE(depth, pixels.channels()), depth == CV_8U ? 255.0 : 65535.0);  // saturates
   write_atomically(path, [&](const fs::path& temporary) {
     if (png) detail::encode_png(encoded, temporary);

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <tiffio.h>
 #include <vector>
@@ -21,6 +22,8 @@ namespace {
 // The first error libtiff reports on a handle; warnings (unknown tags and the like) are benign and dropped.
 struct TiffMessages {
   std::string error;
+  // libtiff's first error, or `otherwise` when it reported none.
+  std::string problem(const char* otherwise) const { return error.empty() ? otherwise : error; }
 };
 
 int on_tiff_error(TIFF*, void* user_data, const char* module, const char* format, va_list arguments) {
@@ -92,7 +95,7 @@ T field(TIFF* tiff, ttag_t tag) {
 cv::Mat read_samples(TIFF* tiff, int width, int height, int channels, int depth, const TiffMessages& messages,
                      const std::filesystem::path& path) {
   cv::Mat pixels(height, width, CV_MAKETYPE(depth, channels));
-  auto failed = [&] { return FileError(path, "corrupt TIFF: " + (messages.error.empty() ? "unreadable data" : messages.error)); };
+  auto failed = [&] { return FileError(path, "corrupt TIFF: " + messages.problem("unreadable data")); };
   if (!TIFFIsTiled(tiff)) {
     for (int y = 0; y < height; ++y)
       if (TIFFReadScanline(tiff, pixels.ptr(y), static_cast<uint32_t>(y), 0) < 0) throw failed();
@@ -122,7 +125,7 @@ cv::Mat read_as_rgba(TIFF* tiff, int width, int height, const TiffMessages& mess
   std::vector<uint32_t> raster(static_cast<size_t>(width) * static_cast<size_t>(height));
   if (!TIFFReadRGBAImageOriented(tiff, static_cast<uint32_t>(width), static_cast<uint32_t>(height), raster.data(),
                                  ORIENTATION_TOPLEFT, 1))
-    throw FileError(path, "corrupt TIFF: " + (messages.error.empty() ? "unreadable data" : messages.error));
+    throw FileError(path, "corrupt TIFF: " + messages.problem("unreadable data"));
   cv::Mat pixels(height, width, CV_8UC4);
   for (int y = 0; y < height; ++y) {
     unsigned char* out = pixels.ptr(y);
@@ -145,7 +148,7 @@ cv::Mat decode_tiff(std::string_view bytes, const std::filesystem::path& path, l
   MemorySource source{bytes};
   TiffHandle tiff(TIFFClientOpenExt(path.string().c_str(), "rm", &source, memory_read, memory_write, memory_seek,
                                     memory_close, memory_size, no_map, no_unmap, options.get()));
-  if (!tiff) throw FileError(path, "corrupt TIFF: " + (messages.error.empty() ? "unreadable header" : messages.error));
+  if (!tiff) throw FileError(path, "corrupt TIFF: " + messages.problem("unreadable header"));
   const auto width = field<uint32_t>(tiff.get(), TIFFTAG_IMAGEWIDTH);
   const auto height = field<uint32_t>(tiff.get(), TIFFTAG_IMAGELENGTH);
   check_pixel_count(width, height, path, max_pixels);
@@ -172,7 +175,7 @@ void encode_tiff(const cv::Mat& pixels, const std::filesystem::path& path) {
   TiffMessages messages;
   const OpenOptions options = quiet_options(messages, 0);
   TiffHandle tiff(TIFFOpenExt(path.string().c_str(), "w", options.get()));
-  auto failed = [&] { return FileError(path, "cannot write TIFF: " + (messages.error.empty() ? "libtiff failed" : messages.error)); };
+  auto failed = [&] { return std::runtime_error("TIFF encoder: " + messages.problem("libtiff failed")); };
   if (!tiff) throw failed();
   const bool float_samples = pixels.depth() == CV_32F;
   TIFFSetField(tiff.get(), TIFFTAG_IMAGEWIDTH, static_cast<uint32_t>(pixels.cols));

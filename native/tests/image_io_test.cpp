@@ -252,6 +252,17 @@ TEST(ImageIo, RefusesUnwritableRequests) {
   EXPECT_THROW(write_image(folder.path() / "x.png", image, CV_32F), InvalidArgument);
   EXPECT_THROW(write_image(folder.path() / "missing" / "x.png", image), FileError);
   EXPECT_THROW(write_image(folder.path() / "x.png", cv::Mat(4, 4, CV_8UC3)), InvalidArgument);
+  // An encoder's failure (libjpeg's largest side is 65500) names the file asked for, not the atomic write's
+  // temporary, and leaves nothing behind.
+  try {
+    write_image(folder.path() / "wide.jpg", cv::Mat(1, 70000, CV_32FC1, 0.5f));
+    ADD_FAILURE() << "a 70000-wide JPEG was written";
+  } catch (const FileError& failure) {
+    EXPECT_EQ(failure.path(), folder.path() / "wide.jpg");
+    EXPECT_NE(std::string(failure.what()).find("JPEG encoder"), std::string::npos) << failure.what();
+    EXPECT_EQ(std::string(failure.what()).find(".facesynth-"), std::string::npos) << failure.what();
+  }
+  EXPECT_TRUE(std::filesystem::is_empty(folder.path()));
 }
 
 }  // namespace
