@@ -101,7 +101,8 @@ cv::Mat read_samples(TIFF* tiff, int width, int height, int channels, int depth,
       if (TIFFReadScanline(tiff, pixels.ptr(y), static_cast<uint32_t>(y), 0) < 0) throw failed();
     return pixels;
   }
-  const auto tile_width = field<uint32_t>(tiff, TIFFTAG_TILEWIDTH), tile_height = field<uint32_t>(tiff, TIFFTAG_TILELENGTH);
+  const auto tile_width = field<uint32_t>(tiff, TIFFTAG_TILEWIDTH);
+  const auto tile_height = field<uint32_t>(tiff, TIFFTAG_TILELENGTH);
   const tmsize_t tile_bytes = TIFFTileSize(tiff);
   if (tile_width == 0 || tile_height == 0 || tile_bytes <= 0) throw failed();
   std::vector<unsigned char> tile(static_cast<size_t>(tile_bytes));
@@ -144,7 +145,8 @@ cv::Mat read_as_rgba(TIFF* tiff, int width, int height, const TiffMessages& mess
 
 cv::Mat decode_tiff(std::string_view bytes, const std::filesystem::path& path, long long max_pixels) {
   TiffMessages messages;
-  const OpenOptions options = quiet_options(messages, static_cast<tmsize_t>(std::min<long long>(max_pixels * 16, 1LL << 32)));
+  const auto max_allocation = static_cast<tmsize_t>(std::min<long long>(max_pixels * 16, 1LL << 32));
+  const OpenOptions options = quiet_options(messages, max_allocation);
   MemorySource source{bytes};
   TiffHandle tiff(TIFFClientOpenExt(path.string().c_str(), "rm", &source, memory_read, memory_write, memory_seek,
                                     memory_close, memory_size, no_map, no_unmap, options.get()));
