@@ -225,21 +225,21 @@ def record(settings, model, kind, stored_model_path, point_count, **objects):
 SOLID_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "VOLUME", "POINTCLOUD", "CURVES", "GPENCIL"}
 
 
-def clear_location(scene, centre, plane_w, plane_h, exclude=()):
+def clear_location(scene, centre, plane_w, plane_h):
     """Where a plane_w by plane_h plane standing upright and facing the front view (-Y) goes so that nothing
     stands in front of it: `centre` (the 3D cursor), moved towards the viewer (-Y) past every visible object
     whose box overlaps the plane's outline seen from the front (the start-up scene's cube sits at the cursor)."""
     margin = 0.05 * plane_h
     front = centre.y
     for obj in scene.objects:
-        if obj.type not in SOLID_TYPES or obj in exclude or not obj.visible_get():
+        if obj.type not in SOLID_TYPES or not obj.visible_get():
             continue
         corners = [obj.matrix_world @ Vector(corner) for corner in obj.bound_box]
         xs, ys, zs = ([c[i] for c in corners] for i in range(3))
         overlaps = (min(xs) < centre.x + plane_w / 2 and max(xs) > centre.x - plane_w / 2 and
                     min(zs) < centre.z + plane_h / 2 and max(zs) > centre.z - plane_h / 2)
         if overlaps and min(ys) < front + margin:
-            front = min(front, min(ys) - margin)
+            front = min(ys) - margin
     return Vector((centre.x, front, centre.z))
 
 
