@@ -50,7 +50,9 @@ add_library(facesynth_core STATIC
   src/uv_analysis.cpp
   src/uv_maps.cpp
   src/uv_prototype_set.cpp
-  src/warp.cpp
+  src/lanczos_remap.cpp
+  src/thin_plate_spline.cpp
+  src/warp_map.cpp
 )
 target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # GCC 12 reports a false -Wstringop-overread inside Eigen's umeyama (Eigen bug 2597).

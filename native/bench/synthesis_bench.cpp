@@ -91,11 +91,11 @@ void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model
     cv::randu(plane, 0.0, 1.0);
     return plane;
   };
-  const std::vector<cv::Mat> luma{random_plane(model->image_size)};
-  std::vector<std::vector<cv::Mat>> chroma;
+  const cv::Mat luma = random_plane(model->image_size);
+  std::vector<cv::Mat> chroma;
   cv::Mat half_map, out, chroma_out;
   if (model->channels == 3) {
-    for (int k = 0; k < 2; ++k) chroma.push_back({random_plane(chroma_size(model->image_size))});
+    for (int k = 0; k < 2; ++k) chroma.push_back(random_plane(chroma_size(model->image_size)));
     cv::resize(map, half_map, chroma_size(model->image_size), 0, 0, cv::INTER_AREA);  // 2 by 2 means
     half_map = 0.5 * half_map - cv::Scalar(0.25, 0.25);
   }
@@ -104,8 +104,8 @@ void post_warp_halves(benchmark::State& state, const std::shared_ptr<const Model
       whole_post_warp_map(*model, points, map);  // in place
       benchmark::DoNotOptimize(map.data);
     } else {
-      remap_planes(luma, map, out);
-      for (const std::vector<cv::Mat>& plane : chroma) remap_planes(plane, half_map, chroma_out);
+      remap_image(luma, map, out);
+      for (const cv::Mat& plane : chroma) remap_image(plane, half_map, chroma_out);
       benchmark::DoNotOptimize(out.data);
     }
   }

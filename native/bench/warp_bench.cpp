@@ -46,7 +46,7 @@ void BM_Remap(benchmark::State& state) {
 }
 
 // Planes resampled through a head-pose-like map (3 degrees, 2 % zoom: every tap phase differs from its
-// neighbour's, as in a real post-warp), at 1024 by 1024: arg = plane count.
+// neighbour's, as in a real post-warp), at 1024 by 1024: arg = channels (remap_image splits them into planes first).
 const cv::Size kPlaneSize(1024, 1024);
 
 cv::Mat head_pose_map() {
@@ -61,12 +61,12 @@ cv::Mat head_pose_map() {
 }
 
 void BM_RemapPlanes(benchmark::State& state) {
-  std::vector<cv::Mat> planes(size_t(state.range(0)));
-  for (cv::Mat& plane : planes) plane.create(kPlaneSize, CV_32FC1), cv::randu(plane, 0.0, 1.0);
+  cv::Mat image(kPlaneSize, CV_32FC(int(state.range(0))));
+  cv::randu(image, 0.0, 1.0);
   const cv::Mat map = head_pose_map();
   cv::Mat out;
   for (auto _ : state) {
-    facesynth::remap_planes(planes, map, out);
+    facesynth::remap_image(image, map, out);
     benchmark::DoNotOptimize(out.data);
   }
 }
@@ -77,18 +77,17 @@ void BM_RemapPlanes(benchmark::State& state) {
 void BM_RemapLumaAndHalfChroma(benchmark::State& state) {
   const cv::Size half(kPlaneSize.width / 2, kPlaneSize.height / 2);
   // Each plane on its own: one plane takes the remap's fastest path (four pixels per kernel call).
-  std::vector<cv::Mat> luma(1), chroma_u(1), chroma_v(1);
-  luma[0].create(kPlaneSize, CV_32FC1), cv::randu(luma[0], 0.0, 1.0);
-  for (cv::Mat* plane : {&chroma_u[0], &chroma_v[0]}) plane->create(half, CV_32FC1), cv::randu(*plane, 0.0, 1.0);
+  cv::Mat luma(kPlaneSize, CV_32FC1), chroma_u(half, CV_32FC1), chroma_v(half, CV_32FC1);
+  for (cv::Mat* plane : {&luma, &chroma_u, &chroma_v}) cv::randu(*plane, 0.0, 1.0);
   const cv::Mat map = head_pose_map();
   cv::Mat half_map;
   cv::resize(map, half_map, half, 0, 0, cv::INTER_NEAREST);
   half_map *= 0.5;
   cv::Mat luma_out, u_out, v_out;
   for (auto _ : state) {
-    if (state.range(0) & 1) facesynth::remap_planes(luma, map, luma_out);
-    if (state.range(0) & 2) facesynth::remap_planes(chroma_u, half_map, u_out);
-    if (state.range(0) & 2) facesynth::remap_planes(chroma_v, half_map, v_out);
+    if (state.range(0) & 1) facesynth::remap_image(luma, map, luma_out);
+    if (state.range(0) & 2) facesynth::remap_image(chroma_u, half_map, u_out);
+    if (state.range(0) & 2) facesynth::remap_image(chroma_v, half_map, v_out);
     benchmark::DoNotOptimize(luma_out.data);
     benchmark::DoNotOptimize(v_out.data);
   }

@@ -4,6 +4,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "transitive_groups.h"
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -62,13 +64,17 @@ WarpPairs warp_pairs(const Points& points, const Points& neutral_points, cv::Siz
   const Points frame = border_points(size, options.border_anchors_per_side);
   const Points neutral_all = with_forehead_points(neutral_points);
   const Points prototype_all = with_forehead_points(points);
-  pairs.target.resize(neutral_all.rows() + frame.rows(), 2);
-  pairs.source.resize(pairs.target.rows(), 2);
-  pairs.target << neutral_all, frame;
-  pairs.source << prototype_all, apply_similarity(invert_similarity(pairs.head_pose), frame);
+  Points target(neutral_all.rows() + frame.rows(), 2), source(neutral_all.rows() + frame.rows(), 2);
+  target << neutral_all, frame;
+  source << prototype_all, apply_similarity(invert_similarity(pairs.head_pose), frame);
+  const double merge_distance =
+      options.merge_fraction * (neutral_points.colwise().maxCoeff() - neutral_points.colwise().minCoeff()).norm();
+  if (merge_distance > 0) {
+    merge_close_points(target, source, merge_distance, options.merge_stretch, pairs.target, pairs.source);
+  } else {
+    pairs.target = std::move(target), pairs.source = std::move(source);
+  }
   pairs.options = options.warp;
-  pairs.options.merge_distance = options.merge_fraction *
-                                 (neutral_points.colwise().maxCoeff() - neutral_points.colwise().minCoeff()).norm();
   return pairs;
 }
 
@@ -80,12 +86,6 @@ void alignment_warp(const Points& points, const Points& neutral_points, cv::Size
   warp.head_pose = pairs.head_pose;
   warp.points = apply_similarity(warp.head_pose, points);
   warp_map(pairs.target, pairs.source, size, pairs.options, warp.map);
-}
-
-BandedWarpMap alignment_warp_bands(const Points& points, const Points& neutral_points, cv::Size size,
-                                   const AlignmentOptions& options) {
-  const WarpPairs pairs = warp_pairs(points, neutral_points, size, options);
-  return BandedWarpMap(pairs.target, pairs.source, size, pairs.options);
 }
 
 BandedWarpMap post_warp_bands(const Points& points, const Points& neutral_points, cv::Size size,
@@ -113,6 +113,52 @@ cv::Mat motion_field(const AlignmentWarp& warp) {
     }
   }
   return motion;
+}
+
+void merge_close_points(const Points& target, const Points& source, double min_distance, double max_stretch,
+                        Points& merged_target, Points& merged_source) {
+  if (target.rows() != source.rows()) throw InvalidArgument("merge_close_points: point counts differ");
+  const Eigen::Index n = target.rows();
+  // Groups: "close on one side and stretched by more than max_stretch", transitively.
+  const std::vector<Eigen::Index> root = detail::transitive_groups(n, [&](Eigen::Index i, Eigen::Index j) {
+    const double a = (target.row(i) - target.row(j)).norm(), b = (source.row(i) - source.row(j)).norm();
+    const double shorter = std::min(a, b), longer = std::max(a, b);
+    return shorter < min_distance && longer > max_stretch * shorter;
+  });
+  std::vector<Eigen::Index> group_of(static_cast<size_t>(n), -1), group_size;
+  std::vector<Eigen::RowVector2d> target_sum, source_sum;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Eigen::Index& group = group_of[size_t(root[size_t(i)])];
+    if (group < 0) {
+      group = static_cast<Eigen::Index>(group_size.size());
+      group_size.push_back(0);
+      target_sum.emplace_back(0, 0);
+      source_sum.emplace_back(0, 0);
+    }
+    ++group_size[size_t(group)];
+    target_sum[size_t(group)] += target.row(i);
+    source_sum[size_t(group)] += source.row(i);
+  }
+  const Eigen::Index m = static_cast<Eigen::Index>(group_size.size());
+  merged_target.resize(m, 2);
+  merged_source.resize(m, 2);
+  for (Eigen::Index g = 0; g < m; ++g) {
+    merged_target.row(g) = target_sum[size_t(g)] / double(group_size[size_t(g)]);
+    merged_source.row(g) = source_sum[size_t(g)] / double(group_size[size_t(g)]);
+  }
+}
+
+Points border_points(cv::Size size, int count_per_side) {
+  if (count_per_side < 2) throw InvalidArgument("border points: count_per_side must be >= 2");
+  const double w = size.width - 1, h = size.height - 1;
+  const Eigen::Vector2d corners[5] = {{0, 0}, {w, 0}, {w, h}, {0, h}, {0, 0}};
+  Points points(4 * count_per_side, 2);
+  for (int side = 0; side < 4; ++side)
+    for (int i = 0; i < count_per_side; ++i) {
+      const double t = double(i) / count_per_side;
+      points.row(side * count_per_side + i) = ((1 - t) * corners[side] + t * corners[side + 1]).transpose();
+    }
+  return points;
 }
 
 AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, const cv::Mat& neutral_image,

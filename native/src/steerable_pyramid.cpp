@@ -9,9 +9,6 @@
 #include <mutex>
 #include <string>
 #include <tuple>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 
 #include "cpu_features.h"
 #include "fft.h"
@@ -441,7 +438,7 @@ void odd_row_portable(const float* const* above, const float* const* below, cons
   }
 }
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#if FACESYNTH_X86_SIMD
 __attribute__((target("avx2"))) void odd_row_avx2(const float* const* above, const float* const* below,
                                                   const float* taps, int begin, int n, bool accumulate, float* out) {
   __m256 t[kHalfTaps];
@@ -468,7 +465,7 @@ void interleave_row_portable(const float* p, const float* taps, int n, float* ou
   }
 }
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#if FACESYNTH_X86_SIMD
 __attribute__((target("avx2"))) void interleave_row_avx2(const float* p, const float* taps, int n, float* out) {
   __m256 t[kHalfTaps];
   for (int k = 0; k < kHalfTaps; ++k) t[k] = _mm256_set1_ps(taps[k]);
@@ -488,19 +485,11 @@ __attribute__((target("avx2"))) void interleave_row_avx2(const float* p, const f
 
 using InterleaveRow = void (*)(const float*, const float*, int, float*);
 InterleaveRow interleave_row_kernel() {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (detail::has_avx2_fma_f16c()) return interleave_row_avx2;
-#endif
-  return interleave_row_portable;
+  return detail::fastest_build<InterleaveRow>(interleave_row_portable, FACESYNTH_X86_BUILD(interleave_row_avx2));
 }
 
 using OddRow = void (*)(const float* const*, const float* const*, const float*, int, int, bool, float*);
-OddRow odd_row_kernel() {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-  if (detail::has_avx2_fma_f16c()) return odd_row_avx2;
-#endif
-  return odd_row_portable;
-}
+OddRow odd_row_kernel() { return detail::fastest_build<OddRow>(odd_row_portable, FACESYNTH_X86_BUILD(odd_row_avx2)); }
 }  // namespace
 
 void TwiceUpsampler::prepare(const cv::Mat& coarse) {

@@ -4,9 +4,6 @@
 #include <facesynth/synthesis.h>
 
 #include <cmath>
-#if defined(__x86_64__)
-#include <immintrin.h>
-#endif
 #include <limits>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
@@ -209,7 +206,7 @@ void add_weighted(float* dst, const cv::float16_t* src, const float* above, cons
 }
 }  // namespace portable
 
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#if FACESYNTH_X86_SIMD
 namespace avx2 {
 __attribute__((target("avx2,f16c"))) inline __m256 load_half(const cv::float16_t* p) {
   return _mm256_cvtph_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));  // IEEE half, as cv::float16_t
@@ -238,12 +235,8 @@ struct Loops {
 };
 
 const Loops& loops() {
-  static const Loops chosen = [] {
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-    if (detail::has_avx2_fma_f16c()) return Loops{avx2::add_weighted};
-#endif
-    return Loops{portable::add_weighted};
-  }();
+  static const Loops chosen{detail::fastest_build<decltype(Loops::add_weighted)>(
+      portable::add_weighted, FACESYNTH_X86_BUILD(avx2::add_weighted))};
   return chosen;
 }
 

@@ -25,7 +25,9 @@ add_executable(facesynth_tests
   synthesis_test.cpp
   uv_analysis_test.cpp
   uv_maps_test.cpp
-  warp_test.cpp
+  lanczos_remap_test.cpp
+  thin_plate_spline_test.cpp
+  warp_map_test.cpp
 )
 find_package(ZLIB REQUIRED)
 target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main ZLIB::ZLIB

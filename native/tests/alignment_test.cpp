@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "test_support.h"
+#include "warp_test_support.h"
 
 namespace facesynth {
 namespace {
@@ -170,6 +171,48 @@ TEST(ToneCurves, FittedOnOneImageMapAnotherAsMatchHistogramsWould) {
   cv::Mat gray(10, 10, CV_32FC1, cv::Scalar(0.5));
   EXPECT_THROW(apply_tone_curves(curves, gray), InvalidArgument);
 }
+
+TEST(MergeClosePoints, KeepsAClosedMouthOpeningFromFoldingTheWarp) {
+  // Inner lips 1.4 px apart in one face, 22 px apart in the other: without merging the TPS folds.
+  const cv::Size size(200, 200);
+  Points target = border_points(size, 4), source = target;
+  Points mouth_target(4, 2), mouth_source(4, 2);
+  mouth_target << 80, 100, 120, 100, 100, 99.3, 100, 100.7;
+  mouth_source << 80, 100, 120, 100, 100, 89, 100, 111;
+  Points all_target(target.rows() + 4, 2), all_source(target.rows() + 4, 2);
+  all_target << target, mouth_target;
+  all_source << source, mouth_source;
+  WarpOptions unguarded;
+  unguarded.fold_guard = false;  // this test is about merging alone
+  Points t, s;
+  merge_close_points(all_target, all_source, 4, 3, t, s);
+  cv::Mat folded, smooth;
+  warp_map(all_target, all_source, size, unguarded, folded);
+  warp_map(t, s, size, unguarded, smooth);
+  EXPECT_LT(testing::smallest_jacobian(folded), 0.0);
+  EXPECT_GT(testing::smallest_jacobian(smooth), 0.0);
+  ASSERT_EQ(t.rows(), all_target.rows() - 1);
+  EXPECT_NEAR(t(t.rows() - 1, 1), 100.0, 1e-9);  // the merged pair sits at its mean, on both sides
+  EXPECT_NEAR(s(s.rows() - 1, 1), 100.0, 1e-9);
+  // Close pairs that keep their distance are left alone.
+  merge_close_points(all_target, all_target.array() + 5.0, 4, 3, t, s);
+  EXPECT_EQ(t.rows(), all_target.rows());
+}
+
+
+TEST(BorderPoints, CoverTheFrameCornersOnce) {
+  const Points points = border_points({101, 51}, 4);
+  ASSERT_EQ(points.rows(), 16);
+  int corners = 0;
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    const bool x_edge = points(i, 0) == 0 || points(i, 0) == 100, y_edge = points(i, 1) == 0 || points(i, 1) == 50;
+    EXPECT_TRUE(x_edge || y_edge);
+    corners += x_edge && y_edge;
+  }
+  EXPECT_EQ(corners, 4);
+  EXPECT_THROW(border_points({10, 10}, 1), InvalidArgument);
+}
+
 
 }  // namespace
 }  // namespace facesynth

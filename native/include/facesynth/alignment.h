@@ -22,12 +22,28 @@ Points apply_similarity(const Similarity& transform, const Points& points);
 Similarity invert_similarity(const Similarity& transform);
 
 struct AlignmentOptions {
-  WarpOptions warp;                 // its merge_distance is set from merge_fraction
+  WarpOptions warp;
   double merge_fraction = 0.02;     // point pairs closer than this fraction of the face's bounding-box
-                                    // diagonal (on either face) are merged before warping: see warp.h
+                                    // diagonal (on either face) are merged before warping (merge_close_points)
+  double merge_stretch = 3.0;       // ... when their distance changes more than this many times
   int border_anchors_per_side = 6;  // frame border pinned to the head-motion similarity
   bool equalize_colours = true;
 };
+
+// Point pairs that nearly coincide on one side but not the other (a closed mouth's inner lips, 1 px apart,
+// that open to 20 px in another expression; a blink) ask a smooth warp for a near-infinite stretch, which
+// folds it. This merges every pair closer than `min_distance` pixels on one side whose distance changes by
+// more than `max_stretch` times between the sides (groups merged transitively) into one pair: the mean
+// target and the mean source. Close pairs that move together (lip corners in a smile) are kept.
+//   target, source: N by 2; merged_target, merged_source (out): M by 2 (M <= N), in order of first appearance.
+// Errors: InvalidArgument when the counts differ.
+void merge_close_points(const Points& target, const Points& source, double min_distance, double max_stretch,
+                        Points& merged_target, Points& merged_source);
+
+// `count_per_side` points evenly spaced along each side of a width by height image, corners included
+// (4 * count_per_side points by 2; count_per_side >= 2, InvalidArgument otherwise). Alignment pins them so the
+// frame border follows the head-motion similarity rather than the face.
+Points border_points(cv::Size size, int count_per_side);
 
 // A per-channel tone curve (match_histograms below): knots x (increasing) to y, linear between them and slope
 // 1 beyond the ends; no knots is the identity.
@@ -59,10 +75,6 @@ AlignmentWarp alignment_warp(const Points& points, const Points& neutral_points,
 // costs its page faults on every frame).
 void alignment_warp(const Points& points, const Points& neutral_points, cv::Size neutral_size,
                     const AlignmentOptions& options, AlignmentWarp& warp);
-
-// alignment_warp's map as bands (warp.h), without the head pose and points.
-BandedWarpMap alignment_warp_bands(const Points& points, const Points& neutral_points, cv::Size neutral_size,
-                                   const AlignmentOptions& options);
 
 // The post-warp to a target face's `points` (N by 2): for each pixel of a neutral_size frame, where to read
 // in the neutral geometry. It is the exact inverse (BandedWarpMap::inverse) of alignment_warp(points,
