@@ -46,6 +46,7 @@ add_library(facesynth_core STATIC
   src/segmentation.cpp
   src/steerable_pyramid.cpp
   src/synthesis.cpp
+  src/synthesis_options.cpp
   src/tiff_codec.cpp
   src/uv_analysis.cpp
   src/uv_maps.cpp

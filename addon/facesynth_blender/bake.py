@@ -9,7 +9,7 @@ import pathlib
 import bpy
 import numpy as np
 
-from . import mesh_rig, rig, rig_maths, runtime
+from . import mesh_rig, rig, rig_maths, runtime, synthesis_options
 
 FORMATS = {".exr": 32, ".png": None}  # None: the operator's PNG bit depth
 
@@ -61,7 +61,7 @@ def bake_frame(scene, filepath, frame, png_bits, writer):
     settings = scene.facesynth
     model = runtime.load_model(settings)
     points = rig.read_points(scene, bpy.context.evaluated_depsgraph_get())
-    options = dict(runtime.frame_options(settings), post_warp=True)
+    options = dict(synthesis_options.keywords(settings), post_warp=True)
     path = frame_path(filepath, frame)
     path.parent.mkdir(parents=True, exist_ok=True)
     if settings.rig_kind == "MESH":  # the map's raw offsets (the mesh's local frame), top row first

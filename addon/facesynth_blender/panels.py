@@ -2,7 +2,17 @@
 ERROR icon (status.py)."""
 import bpy
 
-from . import native, operators, rig, runtime, status
+from . import native, operators, rig, runtime, status, synthesis_options
+
+
+def _option_rows(column, settings, shown):
+    """The synthesis options whose names `shown` accepts, in the module's order (choices as a row of buttons)."""
+    for row in synthesis_options.ROWS:
+        if shown(row["name"]):
+            if row["type"] == "choice":
+                column.row().prop(settings, row["name"], expand=True)
+            else:
+                column.prop(settings, row["name"])
 
 
 class _FaceSynthPanel:
@@ -49,8 +59,7 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
             box.alert = True
             box.label(text=problem, icon="ERROR")
         column = layout.column()
-        column.row().prop(settings, "method", expand=True)
-        column.prop(settings, "threshold")
+        _option_rows(column, settings, lambda name: name in synthesis_options.MAIN_PANEL)
         if settings.rig_kind == "MESH":
             column.label(text=f"Mesh: {settings.mesh.name if settings.mesh else '?'}", icon="MESH_DATA")
         else:
@@ -88,9 +97,7 @@ class VIEW3D_PT_facesynth_advanced(_FaceSynthSubpanel, bpy.types.Panel):
     def draw(self, context):
         settings = context.scene.facesynth
         column = self.layout.column()
-        for name in ("candidate_weight", "selection_smoothing", "blended_levels", "restored_levels", "restore_limit"):
-            column.prop(settings, name)
-        column.row().prop(settings, "outside", expand=True)
+        _option_rows(column, settings, lambda name: name not in synthesis_options.MAIN_PANEL)
         column.prop(settings, "model_path", text="Model")
 
 

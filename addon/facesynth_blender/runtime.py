@@ -8,7 +8,7 @@ import time
 import bpy
 import numpy as np
 
-from . import cache, native, rig
+from . import cache, native, rig, synthesis_options
 
 _models = {}      # absolute model path -> ((mtime, size), Model)
 _last = {}        # scene name -> key of the frame its image holds
@@ -59,13 +59,6 @@ def load_model(settings):
         cached = (stamp, native.core.Model.load(path))
         _models[path] = cached
     return cached[1]
-
-
-def frame_options(settings):
-    return dict(method=settings.method.lower(), threshold=settings.threshold, post_warp=settings.warp == "PIXELS",
-                candidate_weight=settings.candidate_weight, selection_smoothing=settings.selection_smoothing,
-                blended_levels=settings.blended_levels, restored_levels=settings.restored_levels,
-                restore_limit=settings.restore_limit, outside=settings.outside.lower())
 
 
 def bends_plane(settings):
@@ -228,7 +221,7 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
         raise RuntimeError(f"{settings.model_path}: the model has {model.n_points} points, the rig "
                            f"{settings.point_count}; press Set up again")
     points = rig.read_points(scene, depsgraph)
-    options = frame_options(settings)
+    options = synthesis_options.keywords(settings)
     key = (id(model), points.tobytes(), tuple(sorted(options.items())), settings.image.name)
     if not force and _last.get(scene.name) == key:
         return False

@@ -66,49 +66,55 @@ CLI::Validator in_range(double low, double high = std::numeric_limits<double>::i
       limit);
 }
 
-// The detail-synthesis options synthesize and evaluate share (synthesis.h); unset: the model kind's default.
+// The synthesis options as flags, one per row of synthesis_option_fields() (synthesis_options.h): --name VALUE,
+// or --no-name for a boolean that defaults to true. Unset: the model's default (recommended_synthesis_options).
 struct DetailOptions {
-  std::optional<double> threshold, candidate_weight, restore_limit, rim_fraction;
-  std::optional<int> selection_smoothing, blended_levels, restored_levels;
-  std::string outside = "neutral";
+  std::map<std::string, std::string> given;  // option name -> its value as typed (map nodes: stable for CLI11)
 
-  void add_to(CLI::App& command) {
-    const SynthesisOptions defaults;
-    command.add_option("--threshold", threshold, "Maximum-effect enhancement τ: a region whose dominant prototype "
-                       "weighs more takes its detail (default " + number_text(defaults.threshold) + ")")
-        ->check(in_range(0, 1))->group("Detail options (synthesis.h)");
-    command.add_option("--candidate-weight", candidate_weight, "Weight of the candidates' own region weights in the "
-                       "σ match (default " + number_text(defaults.candidate_weight) + ")")
-        ->check(in_range(0))->group("Detail options (synthesis.h)");
-    command.add_option("--selection-smoothing", selection_smoothing, "Cells around each cell whose σ distances are "
-                       "averaged (default " + std::to_string(defaults.selection_smoothing) + ")")
-        ->check(in_range(0, 16))->group("Detail options (synthesis.h)");
-    command.add_option("--blended-levels", blended_levels, "Coarsest levels blended by the region weights, not picked "
-                       "(default " + std::to_string(defaults.blended_levels) + " for photos, 1 for UV maps; 0 with "
-                       "--restored-levels 0: the paper's tile choice at every level)")
-        ->check(in_range(0, 16))->group("Detail options (synthesis.h)");
-    command.add_option("--restored-levels", restored_levels, "Blended levels whose energy is restored (default " +
-                       std::to_string(defaults.restored_levels) + " for photos, 1 for UV maps)")
-        ->check(in_range(0, 16))->group("Detail options (synthesis.h)");
-    command.add_option("--restore-limit", restore_limit, "Largest energy gain of a restored level (default " +
-                       number_text(defaults.restore_limit) + ")")
-        ->check(in_range(1))->group("Detail options (synthesis.h)");
-    command.add_option("--rim-fraction", rim_fraction, "The face's rim taken from the neutral, of the face's size "
-                       "(default " + number_text(kPhotoRimFraction) + " for photos, 0 for float maps; 0: no rim)")
-        ->check(in_range(0, 0.5))->group("Detail options (synthesis.h)");
-    command.add_option("--outside", outside, "Who gives the outside of the face and its rim: neutral (default: "
-                       "no ghost of two silhouettes on the way between prototypes) or dominant (the prototype that "
-                       "dominates the whole face, which then comes back whole at its own points)")
-        ->check(CLI::IsMember({"neutral", "dominant"}))->group("Detail options (synthesis.h)");
+  void add_to(CLI::App& command, const std::vector<std::string>& left_out = {}) {
+    for (const SynthesisOptionField& field : synthesis_option_fields()) {
+      if (std::find(left_out.begin(), left_out.end(), field.name) != left_out.end()) continue;
+      std::string flag = field.name;
+      std::replace(flag.begin(), flag.end(), '_', '-');
+      const std::string group = "Synthesis options (synthesis_options.h)";
+      if (field.type == OptionType::boolean) {
+        command.add_flag_callback("--no-" + flag, [this, &field] { given[field.name] = "false"; },
+                                  field.label + " off (on by default): " + field.help)->group(group);
+        continue;
+      }
+      std::string help = field.help, type_name;
+      if (field.type == OptionType::choice) {
+        for (const OptionChoice& choice : field.choices) {
+          help += "; " + choice.name + ": " + choice.help;
+          type_name += (type_name.empty() ? "{" : ",") + choice.name;
+        }
+        type_name += "}";
+      } else {
+        type_name = std::string(field.type == OptionType::integer ? "INT" : "FLOAT") + " " +
+                    (std::isinf(field.high) ? ">= " + number_text(field.low)
+                                            : "in [" + number_text(field.low) + ", " + number_text(field.high) + "]");
+      }
+      help += " (default " + field.text(field.default_value()) + (field.varies.empty() ? "" : ", " + field.varies) + ")";
+      command.add_option("--" + flag, given[field.name], help)
+          ->type_name(type_name)
+          ->check(CLI::Validator(
+              [&field](std::string& text) -> std::string {
+                try {
+                  field.parse(text);
+                  return "";
+                } catch (const InvalidArgument& problem) {  // the flag already names the option
+                  const std::string why = problem.what();
+                  return why.rfind(field.name + " ", 0) == 0 ? why.substr(field.name.size() + 1) : why;
+                }
+              },
+              ""))
+          ->group(group);
+    }
   }
+  // The options given, over `options` (the model's defaults).
   void apply(SynthesisOptions& options) const {
-    if (threshold) options.threshold = *threshold;
-    if (candidate_weight) options.candidate_weight = *candidate_weight;
-    if (selection_smoothing) options.selection_smoothing = *selection_smoothing;
-    if (blended_levels) options.blended_levels = *blended_levels;
-    if (restored_levels) options.restored_levels = *restored_levels;
-    if (restore_limit) options.restore_limit = *restore_limit;
-    options.outside = outside == "dominant" ? OutsideSource::dominant : OutsideSource::neutral;
+    for (const auto& [name, text] : given)
+      if (!text.empty()) set_synthesis_option(options, name, synthesis_option_field(name).parse(text));
   }
 };
 
@@ -116,9 +122,9 @@ struct DetailOptions {
 struct CommandLine {
   std::vector<std::string> inputs;  // the positional arguments
   std::optional<std::string> out, neutral, shape_predictor, points, regions_image, bits;
-  std::string regions = "auto", method = "multilayer";
+  std::string regions = "auto";
   std::optional<int> grid, levels, orientations;
-  bool in_place = false, no_equalize = false, no_post_warp = false, json = false, in_sample = false;
+  bool in_place = false, no_equalize = false, json = false, in_sample = false;
   DetailOptions detail;
 };
 
@@ -369,13 +375,10 @@ Eigen::MatrixXd read_positions_json(const fs::path& path) {
 int run_synthesize(const CommandLine& args) {
   const auto& points_path = args.points;
   const auto& out = args.out;
-  const std::string& method = args.method;
   check_destination(*out);
   const auto model = std::make_shared<const Model>(load_model(args.inputs[0]));
   SynthesisOptions options = recommended_synthesis_options(*model);  // the detail defaults of the model's kind
-  if (method == "blendshape") options.method = SynthesisMethod::blendshape;
   args.detail.apply(options);
-  options.post_warp = !args.no_post_warp;
   // Photos: an iBUG .pts; UV maps: a JSON array of the feature vertices' [x, y, z].
   const Eigen::MatrixXd points =
       model->kind == ModelKind::uv_map ? read_positions_json(*points_path) : Eigen::MatrixXd(read_pts(*points_path));
@@ -384,7 +387,7 @@ int run_synthesize(const CommandLine& args) {
                           std::to_string(model->neutral_points.rows()));
   if (model->kind != ModelKind::uv_map)
     check_near_frame(points, model->image_size.width, model->image_size.height, *points_path);
-  const Synthesizer synthesizer(model, kDefaultFeatherCells, args.detail.rim_fraction);
+  const Synthesizer synthesizer(model);
   cv::Mat image;
   synthesizer.synthesize(points, options, image);
   const fs::path target(*out);
@@ -397,7 +400,7 @@ int run_synthesize(const CommandLine& args) {
       for (Eigen::Index i = 0; i < w.cols(); ++i) region.push_back(w(r, i));
       weights.push_back(region);
     }
-    std::cout << nlohmann::json{{"output", target.string()}, {"method", method}, {"region_weights", weights}}.dump(2)
+    std::cout << nlohmann::json{{"output", target.string()}, {"method", synthesis_option_field("method").text(double(options.method))}, {"region_weights", weights}}.dump(2)
               << "\n";
   }
   return 0;
@@ -411,7 +414,6 @@ int run_evaluate(const CommandLine& args) {
   EvaluationOptions options;
   options.analysis.alignment.equalize_colours = !args.no_equalize;
   args.detail.apply(options.synthesis);
-  options.rim_fraction = args.detail.rim_fraction;
   const auto results = args.in_sample ? evaluate_in_sample(set, options, progress_printer())
                                       : evaluate_leave_one_out(set, options, progress_printer());
   write_evaluation_report(results, *out, args.in_sample);
@@ -554,12 +556,8 @@ int main(int argc, char** argv) {
   one_input(synthesize, "MODEL", "A model file (analyze)");
   synthesize->add_option("--points", args.points, "TARGET.pts (photos) or TARGET.json (UV maps)")->required();
   synthesize->add_option("-o", args.out, "The image (or map) to write")->required();
-  synthesize->add_option("--method", args.method, "multilayer (the paper's) or blendshape")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"multilayer", "blendshape"}));
   args.detail.add_to(*synthesize);
   synthesize->add_option("--bits", args.bits, "Sample depth: 8, 16 or 32 (float)")->check(CLI::IsMember({"8", "16", "32"}));
-  synthesize->add_flag("--no-post-warp", args.no_post_warp, "Keep the neutral's geometry (no warp to the points)");
   json(synthesize, "Print the output and the region weights as JSON");
 
   CLI::App* evaluate = command("evaluate", "leave-one-out (or in-sample) evaluation of both methods on a prototype set",
@@ -572,7 +570,7 @@ int main(int argc, char** argv) {
   evaluate->add_flag("--in-sample", args.in_sample, "One model of the whole set, each prototype at its own points "
                      "(what the model reproduces; ideally itself) instead of leave-one-out");
   no_equalize(evaluate);
-  args.detail.add_to(*evaluate);
+  args.detail.add_to(*evaluate, {"method", "post_warp"});  // both methods are scored, post-warped
   json(evaluate, "Print report.json instead of report.md");
 
   CLI::App* info = command("info", "sizes, prototypes, regions and memory of a model",

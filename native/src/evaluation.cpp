@@ -106,7 +106,7 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   synthesizer.synthesize(scaled, blendshape, result.blendshape_image);
   result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range);
   result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range);
-  const int band = synthesizer.neutral_band_pixels();
+  const int band = synthesizer.neutral_band_pixels(options.synthesis);
   if (band > 0)
     cv::erode(result.mask, result.inside_mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1)));
   else
@@ -139,7 +139,7 @@ std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const
     rest.prototypes.erase(rest.prototypes.begin() + long(t));
     if (rest.neutral_index > t) --rest.neutral_index;
     const auto model = std::make_shared<const Model>(analyze(rest, options.analysis));
-    const Synthesizer synthesizer(model, kDefaultFeatherCells, options.rim_fraction);
+    const Synthesizer synthesizer(model);
     results.push_back(score_prototype(held, set.neutral(), synthesizer, options));
     ++fold;
   }
@@ -152,7 +152,7 @@ std::vector<HeldOutResult> evaluate_in_sample(const PrototypeSet& set, const Eva
   require_three(set, "the in-sample evaluation");
   if (progress) progress(0.0, "analyse the whole set");
   const auto model = std::make_shared<const Model>(analyze(set, options.analysis));
-  const Synthesizer synthesizer(model, kDefaultFeatherCells, options.rim_fraction);
+  const Synthesizer synthesizer(model);
   std::vector<HeldOutResult> results;
   for (size_t t = 0; t < set.prototypes.size(); ++t) {
     if (t == set.neutral_index) continue;

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <limits>
+#include <map>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
 
@@ -482,15 +483,16 @@ constexpr int kGutterPaddingTexels = 3;
 
 }  // namespace
 
-Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cells, std::optional<double> rim)
-    : model_(std::move(model)) {
+struct Synthesizer::FeatheringCache {
+  std::mutex mutex;
+  std::map<int, std::unique_ptr<const Feathering>> by_rim_cells;  // node-based: references stay valid
+};
+
+Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cells)
+    : model_(std::move(model)), feather_cells_(feather_cells), feathering_(std::make_shared<FeatheringCache>()) {
   if (!model_) throw InvalidArgument("synthesizer: no model");
   if (!(feather_cells > 0)) throw InvalidArgument("synthesizer: feather_cells must be > 0");
-  const double rim_fraction = rim ? *rim : model_->source_depth == CV_32F ? 0.0 : kPhotoRimFraction;
-  if (!(rim_fraction >= 0 && rim_fraction <= 0.5))
-    throw InvalidArgument("synthesizer: rim_fraction must be in [0, 0.5] (of the face's size)");
   const Model& m = *model_;
-  const int regions = m.segmentation.region_count;
   // σ of every high sub-band, laid out [cell][sub-band][prototype] so a cell's match reads one block.
   const int cells = m.grid * m.grid, bands = m.layout.subband_count() - 1, count = int(m.prototypes.size());
   sigma_.resize(size_t(cells) * size_t(bands) * size_t(count));
@@ -509,16 +511,38 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   const int L = m.layout.layer_count();
   covariance_.resize(size_t(L));
   for (int g = 1; g < L - 1; ++g) covariance_[size_t(g)] = cell_covariances(m, g);
+  feathering(SynthesisOptions{});  // the default rim's, made now
+  neutral_edges_ = std::make_shared<NeutralEdges>();
+  if (m.kind == ModelKind::uv_map) {
+    padding_ = std::make_shared<const GutterPadding>(m.face_mask, kGutterPaddingTexels);
+    if (m.seams.rows() > 0)
+      stitcher_ = std::make_shared<const SeamStitcher>(m.seams, m.face_mask,
+                                                       std::max(1.5, 0.5 * m.image_size.width / double(m.grid)));
+  }
+}
+
+int Synthesizer::rim_cells(const SynthesisOptions& options) const {
+  const Model& m = *model_;
+  const double rim_fraction = options.rim_fraction.value_or(m.source_depth == CV_32F ? 0.0 : kPhotoRimFraction);
+  if (const std::string why = synthesis_option_field("rim_fraction").problem(rim_fraction); !why.empty())
+    throw InvalidArgument("synthesis: " + why);
+  const double face_px = std::sqrt(double(cv::countNonZero(m.face_mask)));
+  const double cell_px = std::sqrt(double(m.image_size.area())) / m.grid;
+  return int(std::lround(rim_fraction * face_px / cell_px));
+}
+
+Synthesizer::Feathering Synthesizer::make_feathering(int rim_cells) const {
   // The region maps f_R at cell resolution (plus outside the face), feathered by a Gaussian and normalised
   // to sum to one: interpolated linearly between cell centres, they give the blend weights W_i(x).
+  const Model& m = *model_;
+  const int regions = m.segmentation.region_count;
   cv::Mat cell_labels = m.segmentation.cell_labels.reshape(1, m.grid), total = cv::Mat::zeros(m.grid, m.grid, CV_32F);
   cv::Mat outside;
   cv::compare(cell_labels, -1, outside, cv::CMP_EQ);
   // The rim (step 3 of synthesis.h): face cells this close to the outside count as outside.
-  const double face_px = std::sqrt(double(cv::countNonZero(m.face_mask)));
   const double cell_px = std::sqrt(double(m.image_size.area())) / m.grid;
-  const int rim_cells = int(std::lround(rim_fraction * face_px / cell_px));
-  neutral_band_pixels_ = int(std::lround((rim_cells + 2 * feather_cells) * cell_px));
+  Feathering feathering;
+  feathering.band_pixels = int(std::lround((rim_cells + 2 * feather_cells_) * cell_px));
   if (rim_cells > 0)
     cv::dilate(outside, outside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rim_cells + 1, 2 * rim_cells + 1)));
   for (int r = 0; r <= regions; ++r) {
@@ -530,19 +554,23 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
       indicator = outside;  // convertTo below makes a float copy
     }
     indicator.convertTo(indicator, CV_32F, 1.0 / 255);
-    cv::GaussianBlur(indicator, indicator, cv::Size(0, 0), feather_cells, 0, cv::BORDER_REPLICATE);
+    cv::GaussianBlur(indicator, indicator, cv::Size(0, 0), feather_cells_, 0, cv::BORDER_REPLICATE);
     total += indicator;
-    cell_feather_.push_back(indicator);
+    feathering.maps.push_back(indicator);
   }
-  for (cv::Mat& map : cell_feather_) map /= total;
-  neutral_edges_ = std::make_shared<NeutralEdges>();
-  if (m.kind == ModelKind::uv_map) {
-    padding_ = std::make_shared<const GutterPadding>(m.face_mask, kGutterPaddingTexels);
-    if (m.seams.rows() > 0)
-      stitcher_ = std::make_shared<const SeamStitcher>(m.seams, m.face_mask,
-                                                       std::max(1.5, 0.5 * m.image_size.width / double(m.grid)));
-  }
+  for (cv::Mat& map : feathering.maps) map /= total;
+  return feathering;
 }
+
+const Synthesizer::Feathering& Synthesizer::feathering(const SynthesisOptions& options) const {
+  const int cells = rim_cells(options);
+  const std::lock_guard<std::mutex> lock(feathering_->mutex);
+  std::unique_ptr<const Feathering>& entry = feathering_->by_rim_cells[cells];
+  if (!entry) entry = std::make_unique<const Feathering>(make_feathering(cells));
+  return *entry;
+}
+
+int Synthesizer::neutral_band_pixels(const SynthesisOptions& options) const { return feathering(options).band_pixels; }
 
 struct Synthesizer::NeutralEdges {
   std::once_flag made;
@@ -576,8 +604,7 @@ Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const Synthe
                           std::to_string(m.point_dimensions()) + ")");
   check_finite(points, "synthesis points");
   if (m.kind != ModelKind::uv_map) check_near_frame(points, m.image_size.width, m.image_size.height, "synthesis points");
-  if (!(options.weight_floor >= 0 && options.weight_floor < 1))
-    throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
+  check_synthesis_options(options);
   std::vector<Eigen::MatrixXd> prototype_points;
   Eigen::MatrixXd w;
   if (m.kind == ModelKind::uv_map) {
@@ -599,10 +626,7 @@ Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const Synthe
 
 void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptions& options, cv::Mat& out) const {
   const Model& m = *model_;
-  if (options.blended_levels < 0 || options.restored_levels < 0)
-    throw InvalidArgument("synthesis: blended_levels and restored_levels must be >= 0");
-  if (!(options.restore_limit >= 1 && std::isfinite(options.restore_limit)))
-    throw InvalidArgument("synthesis: restore_limit must be a finite gain >= 1, got " + std::to_string(options.restore_limit));
+  check_synthesis_options(options);
   // Counts beyond the model's levels mean all of them.
   const int blended_levels = std::min(options.blended_levels, m.layout.levels);
   const int restored_levels = std::min(options.restored_levels, blended_levels);
@@ -629,7 +653,7 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   std::vector<const CellWeights*> cell_weights(static_cast<size_t>(L));
   std::vector<bool> tiles(static_cast<size_t>(L));
   const OutsideMix outside = outside_mix(m, w, options);
-  const CellWeights blended = blend_weights(m, cell_feather_, w, outside);
+  const CellWeights blended = blend_weights(m, feathering(options).maps, w, outside);
   for (int g = 0; g < L; ++g) {
     tiles[size_t(g)] = multilayer && g < L - 1 - blended_levels;
     cell_weights[size_t(g)] = &own[size_t(g)];
@@ -734,12 +758,6 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   remap_planes(full, work.chroma, map, extended_edges(full, false), extended_edges(work.chroma, true),
                work.warped_luma, work.warped_chroma);
   merge_luma_chroma(work.warped_luma, work.warped_chroma, out);
-}
-
-SynthesisOptions recommended_synthesis_options(const Model& model) {
-  SynthesisOptions options;
-  if (model.kind == ModelKind::uv_map) options.blended_levels = 1, options.restored_levels = 1;
-  return options;
 }
 
 Points post_warp_positions(const Model& model, const Points& points, const Points& positions) {

@@ -22,6 +22,7 @@ add_executable(facesynth_tests
   region_weights_test.cpp
   segmentation_test.cpp
   steerable_pyramid_test.cpp
+  synthesis_options_test.cpp
   synthesis_test.cpp
   uv_analysis_test.cpp
   uv_maps_test.cpp

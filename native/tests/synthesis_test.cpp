@@ -69,14 +69,15 @@ cv::Mat face_band(const Model& model, double near, double far) {
 TEST(Synthesis, ReproducesEachPrototypeInTheNeutralGeometry) {
   // Over the whole face without the rim; inside it with the rim (which shows the neutral's skin).
   const Model& model = *shared_model();
-  const Synthesizer rimless(shared_model(), 1.5, 0.0);
   const cv::Mat inside = face_band(model, 0.15, 1.0);
   SynthesisOptions options;
   options.post_warp = false;
+  SynthesisOptions rimless = options;
+  rimless.rim_fraction = 0.0;
   for (int i = 0; i < int(model.prototypes.size()); ++i) {
     cv::Mat out, out_rimless;
     synthesizer().synthesize(model.prototypes[size_t(i)].points, options, out);
-    rimless.synthesize(model.prototypes[size_t(i)].points, options, out_rimless);
+    synthesizer().synthesize(model.prototypes[size_t(i)].points, rimless, out_rimless);
     const cv::Mat aligned = aligned_prototype(model, i);
     EXPECT_LT(mean_abs_difference(out_rimless, aligned, model.face_mask), 0.02) << model.prototypes[size_t(i)].name;
     EXPECT_LT(mean_abs_difference(out, aligned, inside), 0.02) << model.prototypes[size_t(i)].name;
@@ -96,7 +97,7 @@ TEST(Synthesis, TakesTheFaceSilhouetteFromTheNeutralOrAtItsPointsFromADominantPr
   SynthesisOptions options, dominant;
   options.post_warp = dominant.post_warp = false;
   dominant.outside = OutsideSource::dominant;
-  const Synthesizer rimless(shared_model(), 1.5, 0.0), two_cells(shared_model(), 1.5, 0.14);
+  const std::optional<double> rimless = 0.0, by_default = std::nullopt, two_cells = 0.14;  // rim fractions
   std::vector<int> others;
   for (int i = 0; i < int(model.prototypes.size()); ++i)
     if (i != model.neutral_index) others.push_back(i);
@@ -107,20 +108,23 @@ TEST(Synthesis, TakesTheFaceSilhouetteFromTheNeutralOrAtItsPointsFromADominantPr
     const double prototype_change = 0.5 * (mean_abs_difference(aligned_prototype(model, a), neutral, band) +
                                            mean_abs_difference(aligned_prototype(model, b), neutral, band));
     ASSERT_GT(prototype_change, 0.01) << pair;
-    for (const SynthesisOptions& used_options : {options, dominant})
-      for (const auto& [synthesizer_used, most] :
-           {std::pair{&rimless, 1.0}, std::pair{&synthesizer(), 0.3}, std::pair{&two_cells, 0.12}}) {
+    for (const SynthesisOptions& outside_options : {options, dominant})
+      for (const auto& [rim, most] : {std::pair{rimless, 1.0}, std::pair{by_default, 0.3}, std::pair{two_cells, 0.12}}) {
+        SynthesisOptions used_options = outside_options;
+        used_options.rim_fraction = rim;
         cv::Mat out;
-        synthesizer_used->synthesize(halfway, used_options, out);
+        synthesizer().synthesize(halfway, used_options, out);
         const double change = mean_abs_difference(out, neutral, band) / prototype_change;
-        if (synthesizer_used == &rimless) EXPECT_GT(change, 0.4) << pair;  // the ghost (0.44-0.48)
+        if (rim == rimless) EXPECT_GT(change, 0.4) << pair;  // the ghost (0.44-0.48)
         else EXPECT_LT(change, most) << pair << ", rim " << most;
       }
     const Points& own_points = model.prototypes[size_t(a)].points;
     const double own_change = mean_abs_difference(aligned_prototype(model, a), neutral, band);
-    for (const auto& [synthesizer_used, most] : {std::pair{&synthesizer(), 0.35}, std::pair{&two_cells, 0.15}}) {
+    for (const auto& [rim, most] : {std::pair{by_default, 0.35}, std::pair{two_cells, 0.15}}) {
+      SynthesisOptions used_options = options;
+      used_options.rim_fraction = rim;
       cv::Mat out;
-      synthesizer_used->synthesize(own_points, options, out);
+      synthesizer().synthesize(own_points, used_options, out);
       EXPECT_LT(mean_abs_difference(out, neutral, band) / own_change, most) << model.prototypes[size_t(a)].name;
     }
     cv::Mat own;
@@ -292,8 +296,11 @@ TEST(Synthesis, KeepsTheFloatRangeOfDisplacementMaps) {
   const Points between = 0.5 * (model->prototypes[2].points + model->prototypes[1].points);
   cv::Mat by_default, rimless, with_rim;
   displacement.synthesize(between, no_warp, by_default);
-  Synthesizer(model, 1.5, 0.0).synthesize(between, no_warp, rimless);
-  Synthesizer(model, 1.5, kPhotoRimFraction).synthesize(between, no_warp, with_rim);
+  SynthesisOptions no_rim = no_warp, photo_rim = no_warp;
+  no_rim.rim_fraction = 0.0, photo_rim.rim_fraction = kPhotoRimFraction;
+  const Synthesizer synthesizer(model);
+  synthesizer.synthesize(between, no_rim, rimless);
+  synthesizer.synthesize(between, photo_rim, with_rim);
   EXPECT_EQ(cv::norm(by_default, rimless, cv::NORM_INF), 0.0);
   EXPECT_GT(cv::norm(with_rim, rimless, cv::NORM_INF), 0.1);
   testing::TemporaryFolder written;
@@ -336,7 +343,7 @@ TEST(Synthesis, RefusesBadOptions) {
   EXPECT_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.restored_levels = -1; }), out), InvalidArgument);
   EXPECT_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.restore_limit = 0.5; }), out), InvalidArgument);
   EXPECT_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.weight_floor = 1.0; }), out), InvalidArgument);
-  EXPECT_NO_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.blended_levels = 99; }), out));
+  EXPECT_NO_THROW(synthesizer().synthesize(model.neutral_points, with([](auto& o) { o.blended_levels = 16; }), out));
 }
 
 // Step 4b: halfway between two expressions a plain blend of the mid levels loses contrast; restoration

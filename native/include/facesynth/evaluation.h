@@ -50,8 +50,7 @@ struct HeldOutResult {
 
 struct EvaluationOptions {
   AnalysisOptions analysis;
-  SynthesisOptions synthesis;
-  std::optional<double> rim_fraction;  // the Synthesizer's (synthesis.h); unset: its default
+  SynthesisOptions synthesis;  // method: both are scored whatever it says
 };
 
 // Leave-one-out over a loaded set. Needs at least 3 prototypes (2 remain for each model).

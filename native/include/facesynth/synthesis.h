@@ -22,6 +22,7 @@
 #include <facesynth/model.h>
 #include <facesynth/uv_maps.h>
 #include <facesynth/region_weights.h>
+#include <facesynth/synthesis_options.h>
 #include <facesynth/warp.h>
 
 #include <Eigen/Core>
@@ -31,58 +32,23 @@
 
 namespace facesynth {
 
-enum class SynthesisMethod { multilayer, blendshape };
-
-// Who gives the outside of the face and its rim (step 3): always the neutral, or the prototype that
-// dominates the whole face when one does.
-enum class OutsideSource { neutral, dominant };
-
-struct SynthesisOptions {
-  SynthesisMethod method = SynthesisMethod::multilayer;
-  double threshold = 0.65;           // maximum-effect enhancement (§4.5)
-  double threshold_softness = 0.05;  // the switch ramps over [threshold - s, threshold + s]
-  double selection_softness = 0.005; // softmin temperature of the σ match (relative σ distance)
-  double candidate_weight = 0.0;     // σ-match candidates: prototypes with w_i >= this times the largest w
-  int selection_smoothing = 2;       // σ distances averaged over cells this close (0: per cell, the paper)
-  int blended_levels = 3;            // coarsest band levels blended like the lowpass (paper: 0; more than
-                                     // the model's levels: all)
-  int restored_levels = 2;           // of those, the finest this many energy-restored (step 4b; more: all)
-  double restore_limit = 2.0;        // largest gain of the energy restoration (>= 1)
-  bool post_warp = true;             // false: the expression texture in the neutral geometry (paper Fig. 7)
-  OutsideSource outside = OutsideSource::neutral;  // step 3: neutral (no ghost between prototypes) or dominant
-                                                   // (a prototype at its own points comes back whole)
-  double weight_floor = 0.02;         // soft threshold of the region weights (step 2), in [0, 1)
-  RegionWeightOptions weights;
-};
-
-// The defaults for a model's kind: photos SynthesisOptions{}; UV maps (uv_analysis.h) blend only the coarsest
-// level (blended_levels 1, restored_levels 1). Why: step 4b blends mid levels because a tile picked from a
-// photo's skin texture never lines up with the truth's and costs SSIM; UV maps are in correspondence, and
-// the mid levels are where a mesh's wrinkles live — blended, out-of-phase wrinkles cancel (procedural test,
-// uv_analysis_test: high-frequency energy 0.48 of the truth's blended and restored, 1.07 picked, coarse
-// error alike).
-SynthesisOptions recommended_synthesis_options(const Model& model);
-
-constexpr double kPhotoRimFraction = 0.07;
 constexpr double kDefaultFeatherCells = 1.5;
 
 class Synthesizer {
  public:
-  // Precomputes what does not depend on the points: the feathered region maps per cell and, per level, the
-  // cell covariances of the prototypes (P² / 2 products per pixel: loading a 1024² model of 11 prototypes takes
-  // 0.35 s in all, this included).
-  // rim_fraction: step 3's rim, in [0, 0.5] of the face's size; unset: kPhotoRimFraction for photos (8 and
-  // 16-bit prototypes), 0 for float maps (displacement in UV space has no silhouette against a background).
-  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = kDefaultFeatherCells,
-                       std::optional<double> rim_fraction = std::nullopt);
+  // Precomputes what does not depend on the points: the feathered region maps per cell (for the default
+  // rim; another rim's on first use) and, per level, the cell covariances of the prototypes (P² / 2 products
+  // per pixel: loading a 1024² model of 11 prototypes takes 0.35 s in all, this included).
+  // feather_cells > 0: the σ of the region maps' feathering, in grid cells.
+  explicit Synthesizer(std::shared_ptr<const Model> model, double feather_cells = kDefaultFeatherCells);
 
   const Model& model() const { return *model_; }
 
   // How far in from the face's border the outside's source shows through a synthesis (step 3: the rim's
   // cells plus 2σ of the feathering, where the outside's weight has fallen to about 2 %), in pixels of the
-  // neutral's frame. Inside it a prototype synthesised at its own points comes back as itself
-  // (evaluate_in_sample's inside scores); by default the band keeps the neutral's silhouette.
-  int neutral_band_pixels() const { return neutral_band_pixels_; }
+  // neutral's frame, for options' rim. Inside it a prototype synthesised at its own points comes back as
+  // itself (evaluate_in_sample's inside scores); by default the band keeps the neutral's silhouette.
+  int neutral_band_pixels(const SynthesisOptions& options = {}) const;
 
   // Region weights synthesis uses for `points`, steps 1-2: R by m. Points: N by model().point_dimensions() —
   // photos N by 2 in image coordinates, UV maps (uv_analysis.h) N by 3 in the mesh's local frame, where
@@ -104,12 +70,21 @@ class Synthesizer {
   std::vector<float> sigma_;                      // [cell][high sub-band][prototype]: σ(P_i^f, k)
   std::vector<cv::Size> sizes_;                   // the distinct layer sizes, smallest first
   std::vector<int> size_index_;                   // [layer]: its index in sizes_
-  std::vector<cv::Mat> cell_feather_;             // [region + 1]: f_R per cell (last: outside the face), G by G CV_32F
+  // The region maps f_R per cell (last: outside the face), G by G CV_32F, feathered: per rim width in cells.
+  struct Feathering {
+    std::vector<cv::Mat> maps;  // [region + 1]
+    int band_pixels = 0;        // neutral_band_pixels for this rim
+  };
+  const Feathering& feathering(const SynthesisOptions& options) const;
+  int rim_cells(const SynthesisOptions& options) const;
+  Feathering make_feathering(int rim_cells) const;
+  double feather_cells_ = kDefaultFeatherCells;
+  struct FeatheringCache;
+  std::shared_ptr<FeatheringCache> feathering_;
   std::vector<std::vector<float>> covariance_;    // [layer][cell][packed i <= j]: smoothed cell covariances
                                                   // of the prototypes' luminance (levels only)
   std::shared_ptr<const GutterPadding> padding_;  // UV maps, else null
   std::shared_ptr<const SeamStitcher> stitcher_;  // UV maps with seams, else null
-  int neutral_band_pixels_ = 0;
   // Photos: the neutral's planes' (and half chroma's) frame edges, which the post-warp extends where a dominant
   // prototype's would be hair (step 3); made on first use, so the default outside costs nothing.
   struct NeutralEdges;

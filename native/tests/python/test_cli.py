@@ -33,8 +33,11 @@ def test_every_command_has_its_own_help_and_usage_errors_say_what_was_wrong():
             help_text = run(command, flag)
             assert help_text.returncode == 0 and f"Usage: facesynth {command}" in help_text.stdout, (command, flag)
     synthesize = run("synthesize", "--help").stdout
-    assert "{multilayer,blendshape}=multilayer" in synthesize  # allowed values and the default
-    assert "--threshold FLOAT:in [0, 1]" in synthesize and "(default 0.65)" in synthesize
+    assert "--method {multilayer,blendshape}" in synthesize and "(default multilayer)" in synthesize
+    assert "--threshold FLOAT in [0, 1]" in synthesize and "(default 0.65)" in synthesize
+    assert "--no-post-warp" in synthesize and "--rim-fraction FLOAT in [0, 0.5]" in synthesize
+    evaluate = run("evaluate", "--help").stdout  # both methods are scored, post-warped: not options there
+    assert "--rim-fraction" in evaluate and "--method" not in evaluate and "--no-post-warp" not in evaluate
     unknown = run("synthesize", "m.fsm", "--points", "t.pts", "-o", "x.png", "--thresold", "0.5")
     assert unknown.returncode == 2 and "unknown option --thresold" in unknown.stderr
     assert "did you mean --threshold?" in unknown.stderr

@@ -154,11 +154,11 @@ def test_synthesize_rejects_bad_arguments(model):
         model.synthesize(points, out=np.zeros(model.shape, np.float64))
     with pytest.raises(ValueError, match="C-contiguous"):
         model.synthesize(points, out=np.zeros(model.shape[::-1], np.float32).transpose(2, 1, 0))
-    with pytest.raises(ValueError, match="restore_limit must be a finite gain >= 1"):
+    with pytest.raises(ValueError, match="restore_limit must be >= 1, got 0.5"):
         model.synthesize(points, restore_limit=0.5)
     with pytest.raises(ValueError, match="outside must be 'neutral' or 'dominant', got 'mirror'"):
         model.synthesize(points, outside="mirror")
-    with pytest.raises(ValueError, match="blended_levels and restored_levels must be >= 0"):
+    with pytest.raises(ValueError, match="blended_levels must be an integer in \\[0, 16\\], got -1"):
         model.synthesize(points, blended_levels=-1)
     nan_points = points.copy()
     nan_points[0, 0] = np.nan
@@ -212,3 +212,32 @@ for name in [n for n in sys.argv[3:] if n not in ("portable", "avx2")]:
     assert np.load(tmp_path / "a-a-portable.out.npy").tobytes() == here.tobytes()
     assert np.load(tmp_path / "a-a-avx2.out.npy").tobytes() == here.tobytes()
     assert np.load(tmp_path / "b-a-b.out.npy").tobytes() == np.load(tmp_path / "b-b-a.out.npy").tobytes()
+
+
+def test_the_options_table_drives_the_keywords_their_checks_and_the_stub(model):
+    import pathlib
+    import subprocess
+    import sys
+    rows = {row["name"]: row for row in facesynth.synthesis_options()}
+    assert {"method", "threshold", "rim_fraction", "outside", "post_warp"} <= set(rows)
+    assert rows["threshold"]["min"] == 0 and rows["threshold"]["max"] == 1 and rows["threshold"]["default"] == 0.65
+    assert rows["restore_limit"]["max"] is None and rows["method"]["choices"][1]["name"] == "blendshape"
+    assert model.recommended_options == {"blended_levels": 3, "restored_levels": 2, "rim_fraction": 0.07}
+    points = model.neutral_points
+    for name, row in rows.items():  # every row is a keyword, checked against its own range
+        assert f"  {name} = " in model.synthesize.__doc__
+        if row["max"] is not None:
+            with pytest.raises(ValueError, match=f"{name} must be .*in \\[{row['min']:g}, {row['max']:g}\\]"):
+                model.synthesize(points, **{name: row["max"] + 1})
+    with pytest.raises(ValueError, match="no synthesis option 'treshold'.*threshold"):
+        model.synthesize(points, treshold=0.5)
+    with pytest.raises(TypeError):
+        model.synthesize(points, "blendshape")  # options are keywords only
+    # rim_fraction, once only a constructor argument, now a keyword: 0 keeps a different rim than the default.
+    between = 0.5 * (model.prototype_points[1] + model.prototype_points[2])
+    assert np.abs(model.synthesize(between, rim_fraction=0.0) - model.synthesize(between)).max() > 0.01
+    assert np.array_equal(model.synthesize(between, rim_fraction=0.07), model.synthesize(between))
+    repo = pathlib.Path(__file__).resolve().parents[3]
+    check = subprocess.run([sys.executable, str(repo / "scripts" / "generate_stub.py"), "--check"],
+                           capture_output=True, text=True)
+    assert check.returncode == 0, check.stderr

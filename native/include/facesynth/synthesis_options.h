@@ -1,0 +1,91 @@
+// The options of online synthesis (synthesis.h), and the one table that describes the user-facing ones:
+// their names, labels, help, ranges and defaults. The Python module's keywords and its stub, the CLI's
+// flags and the Blender add-on's properties are all made from synthesis_option_fields(); adding an option
+// is its member below and its row in synthesis_options.cpp.
+#pragma once
+
+#include <facesynth/region_weights.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facesynth {
+
+struct Model;
+
+enum class SynthesisMethod { multilayer, blendshape };
+
+// Who gives the outside of the face and its rim (synthesis.h step 3): always the neutral, or the prototype
+// that dominates the whole face when one does.
+enum class OutsideSource { neutral, dominant };
+
+// The rim of a photo's face taken from the outside's source, of the face's size (√ of its mask's area).
+constexpr double kPhotoRimFraction = 0.07;
+
+struct SynthesisOptions {
+  SynthesisMethod method = SynthesisMethod::multilayer;
+  double threshold = 0.65;           // maximum-effect enhancement (§4.5)
+  double candidate_weight = 0.0;     // σ-match candidates: prototypes with w_i >= this times the largest w
+  int selection_smoothing = 2;       // σ distances averaged over cells this close (0: per cell, the paper)
+  int blended_levels = 3;            // coarsest band levels blended like the lowpass (paper: 0)
+  int restored_levels = 2;           // of those, the finest this many energy-restored (step 4b)
+  double restore_limit = 2.0;        // largest gain of the energy restoration
+  std::optional<double> rim_fraction;  // step 3's rim; unset: kPhotoRimFraction, 0 for float maps
+  OutsideSource outside = OutsideSource::neutral;
+  bool post_warp = true;             // false: the expression texture in the neutral geometry (paper Fig. 7)
+  // Internal tuning, not in the table (no caller has needed to change them):
+  double threshold_softness = 0.05;   // the §4.5 switch ramps over [threshold - s, threshold + s]
+  double selection_softness = 0.005;  // softmin temperature of the σ match (relative σ distance)
+  double weight_floor = 0.02;         // soft threshold of the region weights (step 2), in [0, 1)
+  RegionWeightOptions weights;
+};
+
+// The defaults for a model: SynthesisOptions{} but blended_levels 1 and restored_levels 1 for UV maps, and
+// rim_fraction 0 for float maps (a displacement in UV space has no silhouette against a background). Why
+// UV maps blend fewer levels: docs/design-notes.md, "Synthesis".
+SynthesisOptions recommended_synthesis_options(const Model& model);
+
+// What a table row's value is. Every value travels as a double: integers and booleans (0 or 1) exactly, a
+// choice as the index of its name.
+enum class OptionType { real, integer, boolean, choice };
+
+struct OptionChoice {
+  std::string name;   // the value as text: the module's and the CLI's spelling; the add-on's is upper case
+  std::string label;  // a short title
+  std::string help;
+};
+
+// One user-facing member of SynthesisOptions.
+struct SynthesisOptionField {
+  std::string name;   // snake_case: the module's keyword and the add-on's property; the CLI's flag is
+                      // --name-with-dashes (--no-name for a boolean that defaults to true)
+  std::string label;  // a short title (the add-on's property name)
+  std::string help;   // what it does
+  OptionType type;
+  double low, high;   // real and integer: the range, inclusive (high = infinity: no upper limit)
+  std::vector<OptionChoice> choices;  // choice: the values, in index order
+  std::string varies;                 // how recommended_synthesis_options changes the default, or empty
+  double (*get)(const SynthesisOptions&);
+  void (*set)(SynthesisOptions&, double);
+
+  double default_value() const { return get(SynthesisOptions{}); }
+  // The value as the user writes it: "0.65", "3", "true", "dominant".
+  std::string text(double value) const;
+  // Why `value` is not one this option takes ("threshold must be in [0, 1], got 2"), or empty.
+  std::string problem(double value) const;
+  // `text` as a value (a number, true/false, or a choice's name); InvalidArgument naming the option and
+  // what it takes otherwise.
+  double parse(const std::string& text) const;
+};
+
+// The rows, in the order help and panels list them.
+const std::vector<SynthesisOptionField>& synthesis_option_fields();
+// The row called `name`; InvalidArgument listing the names otherwise.
+const SynthesisOptionField& synthesis_option_field(const std::string& name);
+// options.name = value after field.problem(value) is empty; InvalidArgument with that problem otherwise.
+void set_synthesis_option(SynthesisOptions& options, const std::string& name, double value);
+// InvalidArgument("synthesis: " + problem) for the first member out of its range, also weight_floor.
+void check_synthesis_options(const SynthesisOptions& options);
+
+}  // namespace facesynth
