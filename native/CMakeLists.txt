@@ -68,7 +68,8 @@ target_link_libraries(facesynth_core
           OpenEXR::OpenEXR)
 
 # --- the command-line tool -------------------------------------------------------------------------------------
-add_executable(facesynth cli/main.cpp)
+add_executable(facesynth cli/main.cpp cli/command_line.cpp cli/images.cpp cli/model_commands.cpp
+                         cli/photo_commands.cpp)
 target_link_libraries(facesynth PRIVATE facesynth_core nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(facesynth PRIVATE -Wall -Wextra)
 

@@ -298,188 +298,233 @@ Model load_model(const fs::path& path) {
   return read_model(stream, actual_size, path);
 }
 
-Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& path) {
-  if (!little_endian()) throw std::runtime_error("model files are little-endian; this machine is not");
-  std::string header(kHeaderBytes, '\0');
-  stream.read(header.data(), std::streamsize(kHeaderBytes));
-  if (stream.gcount() != std::streamsize(kHeaderBytes) || std::memcmp(header.data(), kMagic, sizeof kMagic) != 0)
-    throw FileError(path, "not a facesynth model file");
-  Reader head(header, path, "header");
-  head.get<uint64_t>(), head.get<uint64_t>();  // magic
-  const uint32_t version = head.get<uint32_t>();
-  if (version > kModelFormatVersion)
-    throw FileError(path, "model format version " + std::to_string(version) + " is newer than this facesynth (" +
-                              std::to_string(kModelFormatVersion) + "); upgrade facesynth");
-  if (version == 0) head.fail("format version 0");
-  if (version < kModelFormatVersion) {
+namespace {
+
+// The header and the section table, checked: each section's place, kind and checksum.
+class SectionReader {
+ public:
+  SectionReader(std::istream& stream, uint64_t actual_size, const fs::path& path) : stream_(stream), path_(path) {
+    std::string header(kHeaderBytes, '\0');
+    stream.read(header.data(), std::streamsize(kHeaderBytes));
+    if (stream.gcount() != std::streamsize(kHeaderBytes) || std::memcmp(header.data(), kMagic, sizeof kMagic) != 0)
+      throw FileError(path, "not a facesynth model file");
+    Reader head(header, path, "header");
+    head.get<uint64_t>(), head.get<uint64_t>();  // magic
+    check_version(head.get<uint32_t>(), head);
+    if (head.get<uint32_t>() != kHeaderBytes) head.fail("unexpected header size");
+    const uint64_t section_count = head.get<uint64_t>();
+    const uint64_t file_size = head.get<uint64_t>();
+    const uint32_t table_crc = head.get<uint32_t>();
+    if (file_size != actual_size)
+      throw FileError(path, "truncated or padded model file: header says " + std::to_string(file_size) +
+                                " bytes, the file has " + std::to_string(actual_size));
+    if (section_count < 4 || section_count > 4 + uint64_t(kMaxPrototypes)) head.fail("implausible section count");
+    std::string table(kTableEntryBytes * section_count, '\0');
+    stream.read(table.data(), std::streamsize(table.size()));
+    if (stream.gcount() != std::streamsize(table.size())) head.fail("section table ends early");
+    if (kVerifyChecksums && crc32_of(table) != table_crc)
+      throw FileError(path, "corrupt model file: section table checksum mismatch");
+    read_table(table, section_count, file_size);
+  }
+
+  size_t count() const { return entries_.size(); }
+  uint32_t index(size_t i) const { return entries_[i].index; }
+
+  // Section i's bytes, which must be of `kind`.
+  std::string bytes(size_t i, uint32_t kind, const char* name) {
+    const TableEntry& e = entries_[i];
+    if (e.kind != kind) throw FileError(path_, std::string("corrupt model file: expected the ") + name + " section");
+    std::string bytes(static_cast<size_t>(e.bytes), '\0');
+    stream_.seekg(std::streamoff(e.offset));
+    stream_.read(bytes.data(), std::streamsize(bytes.size()));
+    if (stream_.gcount() != std::streamsize(bytes.size())) throw FileError(path_, "read failed");
+    if (kVerifyChecksums && crc32_of(bytes) != e.crc)
+      throw FileError(path_, std::string("corrupt model file: ") + name + " section checksum mismatch");
+    return bytes;
+  }
+
+ private:
+  void check_version(uint32_t version, Reader& head) const {
+    if (version > kModelFormatVersion)
+      throw FileError(path_, "model format version " + std::to_string(version) + " is newer than this facesynth (" +
+                                 std::to_string(kModelFormatVersion) + "); upgrade facesynth");
+    if (version == 0) head.fail("format version 0");
+    if (version == kModelFormatVersion) return;
     // What each version added (model_file.h), so the message says what the old file lacks.
     static const char* const kAdded[] = {"", "", "colour kept as luminance and half-size chroma",
                                          "the model's kind and UV maps' feature-vertex positions", "UV maps' seams"};
     static_assert(std::size(kAdded) == kModelFormatVersion + 1, "a format version without its note");
     std::string added;
     for (unsigned v = version + 1; v <= kModelFormatVersion; ++v) added += std::string(added.empty() ? "" : "; ") + kAdded[v];
-    throw FileError(path, "model format version " + std::to_string(version) + " predates this facesynth's (" +
-                              std::to_string(kModelFormatVersion) + ": " + added + "); analyse the prototypes again");
+    throw FileError(path_, "model format version " + std::to_string(version) + " predates this facesynth's (" +
+                               std::to_string(kModelFormatVersion) + ": " + added + "); analyse the prototypes again");
   }
-  if (head.get<uint32_t>() != kHeaderBytes) head.fail("unexpected header size");
-  const uint64_t section_count = head.get<uint64_t>();
-  const uint64_t file_size = head.get<uint64_t>();
-  const uint32_t table_crc = head.get<uint32_t>();
-  if (file_size != actual_size)
-    throw FileError(path, "truncated or padded model file: header says " + std::to_string(file_size) +
-                              " bytes, the file has " + std::to_string(actual_size));
-  if (section_count < 4 || section_count > 4 + uint64_t(kMaxPrototypes)) head.fail("implausible section count");
-  std::string table(kTableEntryBytes * section_count, '\0');
-  stream.read(table.data(), std::streamsize(table.size()));
-  if (stream.gcount() != std::streamsize(table.size())) head.fail("section table ends early");
-  if (kVerifyChecksums && crc32_of(table) != table_crc) throw FileError(path, "corrupt model file: section table checksum mismatch");
 
-  std::vector<TableEntry> entries;
-  Reader rows(table, path, "section table");
-  uint64_t expected_offset = kHeaderBytes + table.size();
-  for (uint64_t i = 0; i < section_count; ++i) {
-    TableEntry e{rows.get<uint32_t>(), rows.get<uint32_t>(), rows.get<uint64_t>(), rows.get<uint64_t>(),
-                 rows.get<uint32_t>()};
-    rows.get<uint32_t>();
-    // Sections are contiguous and in order, so none overlaps another or the header, and all lie in the file.
-    if (e.offset != expected_offset || e.bytes > file_size - e.offset) rows.fail("section " + std::to_string(i) + " out of bounds");
-    expected_offset += e.bytes;
-    entries.push_back(e);
+  void read_table(const std::string& table, uint64_t section_count, uint64_t file_size) {
+    Reader rows(table, path_, "section table");
+    uint64_t expected_offset = kHeaderBytes + table.size();
+    for (uint64_t i = 0; i < section_count; ++i) {
+      TableEntry e{rows.get<uint32_t>(), rows.get<uint32_t>(), rows.get<uint64_t>(), rows.get<uint64_t>(),
+                   rows.get<uint32_t>()};
+      rows.get<uint32_t>();
+      // Sections are contiguous and in order, so none overlaps another or the header, and all lie in the file.
+      if (e.offset != expected_offset || e.bytes > file_size - e.offset) rows.fail("section " + std::to_string(i) + " out of bounds");
+      expected_offset += e.bytes;
+      entries_.push_back(e);
+    }
+    if (expected_offset != file_size) rows.fail("sections do not cover the file");
   }
-  if (expected_offset != file_size) rows.fail("sections do not cover the file");
-  const auto section_bytes = [&](size_t i, uint32_t kind, const char* name) {
-    const TableEntry& e = entries[i];
-    if (e.kind != kind) throw FileError(path, std::string("corrupt model file: expected the ") + name + " section");
-    std::string bytes(static_cast<size_t>(e.bytes), '\0');
-    stream.seekg(std::streamoff(e.offset));
-    stream.read(bytes.data(), std::streamsize(bytes.size()));
-    if (stream.gcount() != std::streamsize(bytes.size())) throw FileError(path, "read failed");
-    if (kVerifyChecksums && crc32_of(bytes) != e.crc) throw FileError(path, std::string("corrupt model file: ") + name + " section checksum mismatch");
-    return bytes;
-  };
 
+  std::istream& stream_;
+  const fs::path& path_;
+  std::vector<TableEntry> entries_;
+};
+
+// The analysis options the model section keeps (the rest are the layout's and the grid's).
+void read_analysis_options(Reader& r, Model& model) {
+  AnalysisOptions& o = model.options;
+  o.levels = model.layout.levels;
+  o.orientations = model.layout.orientations;
+  o.segmentation.grid = model.grid;
+  o.alignment.border_anchors_per_side = r.get_int(2, 1 << 16, "border anchors");
+  o.alignment.merge_fraction = r.get_finite("merge fraction");
+  o.alignment.equalize_colours = r.get_int(0, 1, "equalize flag") == 1;
+  o.alignment.warp.grid_step = r.get_int(1, 64, "warp grid step");
+  const int fixed_regions = r.get_int(0, model.grid * model.grid, "fixed region count");
+  if (fixed_regions > 0) o.segmentation.regions = fixed_regions;
+  o.segmentation.min_regions = r.get_int(1, 1 << 16, "min regions");
+  o.segmentation.max_regions = r.get_int(1, 1 << 16, "max regions");
+  o.segmentation.k1 = r.get_finite("k1");
+  o.segmentation.k2 = r.get_finite("k2");
+  o.segmentation.seed = r.get<uint32_t>();
+  o.mirror_for_segmentation = r.get_int(0, 1, "mirror flag") == 1;
+}
+
+// The model section: sizes, layout, points and their names, options, kind and seams. Returns the prototype count.
+uint32_t read_model_section(Reader& r, Model& model) {
+  const int width = r.get_int(1, 1 << 16, "width"), height = r.get_int(1, 1 << 16, "height");
+  if (int64_t(width) * height > kMaxImagePixels) r.fail("image too large");
+  model.image_size = {width, height};
+  model.channels = r.get<int32_t>();
+  if (model.channels != 1 && model.channels != 3) r.fail("channels must be 1 or 3");
+  model.source_depth = r.get<int32_t>();
+  if (model.source_depth != CV_8U && model.source_depth != CV_16U && model.source_depth != CV_32F) r.fail("bad depth");
+  model.layout = {model.image_size, r.get_int(1, 16, "levels"), r.get_int(1, 16, "orientations")};
+  try {
+    model.layout.validate();
+  } catch (const InvalidArgument& invalid) {
+    r.fail(invalid.what());
+  }
+  model.grid = r.get_int(2, std::min(width, height), "grid");
+  model.neutral_index = r.get_int(0, kMaxPrototypes - 1, "neutral index");
+  const uint32_t prototype_count = r.get_count(kMaxPrototypes, "prototype");
+  if (prototype_count < 2 || uint32_t(model.neutral_index) >= prototype_count) r.fail("bad prototype count or neutral");
+  model.prototype_bytes = r.get<int64_t>();
+  if (model.prototype_bytes < 1) r.fail("bad prototype byte count");
+  model.neutral_points = r.get_points(-1, "neutral points");
+  const uint32_t names = r.get_count(uint32_t(model.point_count()), "point name");
+  for (uint32_t i = 0; i < names; ++i) model.point_names.push_back(r.get_string(4096));
+  const uint32_t pairs = r.get_count(uint32_t(model.point_count()), "symmetric pair");
+  for (uint32_t i = 0; i < pairs; ++i) {
+    const int a = r.get_int(0, model.point_count() - 1, "pair index");
+    const int b = r.get_int(0, model.point_count() - 1, "pair index");
+    model.symmetric_pairs.emplace_back(a, b);
+  }
+  read_analysis_options(r, model);
+  model.kind = r.get_int(0, 1, "model kind") == 1 ? ModelKind::uv_map : ModelKind::photo;
+  if (model.kind == ModelKind::uv_map) {
+    const uint32_t seams = r.get_count(1u << 20, "seam");
+    r.need(size_t(seams) * 8 * sizeof(double));  // before allocating for them
+    model.seams.resize(seams, 8);
+    for (uint32_t i = 0; i < seams; ++i)
+      for (int d = 0; d < 8; ++d) {
+        const double value = r.get_finite("seam UV");
+        if (value < 0 || value > 1) r.fail("a seam UV outside [0, 1]");
+        model.seams(i, d) = value;
+      }
+  }
+  r.finish();
+  return prototype_count;
+}
+
+void read_segmentation_section(Reader& r, Model& model) {
+  Segmentation& s = model.segmentation;
+  s.grid = model.grid;
+  s.image_size = model.image_size;
+  s.region_count = r.get_int(1, model.grid * model.grid, "region count");
+  s.mean_within_correlation = r.get_finite("correlation");
+  s.cell_labels = r.get_mat({model.grid, model.grid}, CV_32SC1, "cell labels");
+  for (int i = 0; i < model.grid * model.grid; ++i)
+    if (s.cell_labels.at<int>(i) < -1 || s.cell_labels.at<int>(i) >= s.region_count) r.fail("cell label out of range");
+  s.region_points.resize(size_t(s.region_count));
+  for (auto& points : s.region_points) {
+    const uint32_t count = r.get_count(uint32_t(model.point_count()), "region point");
+    for (uint32_t i = 0; i < count; ++i) points.push_back(r.get_int(0, model.point_count() - 1, "region point"));
+  }
+  const uint32_t tried = r.get_count(1 << 16, "criterion");
+  for (uint32_t i = 0; i < tried; ++i) {
+    const int n = r.get<int32_t>();
+    s.criterion.emplace_back(n, r.get_finite("criterion"));
+  }
+  r.finish();
+}
+
+void read_prototype_section(Reader& r, const Model& model, ModelPrototype& p) {
+  const int layers = model.layout.layer_count(), subbands = model.layout.subband_count();
+  p.name = r.get_string(4096);
+  p.points = r.get_points(model.point_count(), "points");
+  p.aligned_points = r.get_points(model.point_count(), "aligned points");
+  for (int row = 0; row < 2; ++row)
+    for (int col = 0; col < 3; ++col) p.head_pose(row, col) = r.get_finite("head pose");
+  for (int g = 0; g < layers; ++g)
+    for (int c = 0; c < model.layer_planes(); ++c)
+      p.layers.push_back(r.get_mat(model.layout.layer_size(g), CV_16FC1, "layer"));
+  if (model.channels == 3 && model.layer_planes() == 1)
+    for (int k = 0; k < 2; ++k) p.chroma.push_back(r.get_mat(chroma_size(model.image_size), CV_16FC1, "chroma"));
+  for (int f = 0; f + 1 < subbands; ++f) p.sigma.push_back(r.get_mat({model.grid, model.grid}, CV_32FC1, "statistics"));
+  if (model.kind == ModelKind::uv_map) {
+    p.positions.resize(model.point_count(), 3);
+    for (int k = 0; k < model.point_count(); ++k)
+      for (int d = 0; d < 3; ++d) p.positions(k, d) = r.get_finite("feature position");
+  }
+  r.finish();
+}
+
+}  // namespace
+
+Model read_model(std::istream& stream, uint64_t actual_size, const fs::path& path) {
+  if (!little_endian()) throw std::runtime_error("model files are little-endian; this machine is not");
+  SectionReader sections(stream, actual_size, path);
   Model model;
   {
-    const std::string bytes = section_bytes(0, kModel, "model");
+    const std::string bytes = sections.bytes(0, kModel, "model");
     Reader r(bytes, path, "model");
-    const int width = r.get_int(1, 1 << 16, "width"), height = r.get_int(1, 1 << 16, "height");
-    if (int64_t(width) * height > kMaxImagePixels) r.fail("image too large");
-    model.image_size = {width, height};
-    model.channels = r.get<int32_t>();
-    if (model.channels != 1 && model.channels != 3) r.fail("channels must be 1 or 3");
-    model.source_depth = r.get<int32_t>();
-    if (model.source_depth != CV_8U && model.source_depth != CV_16U && model.source_depth != CV_32F) r.fail("bad depth");
-    model.layout = {model.image_size, r.get_int(1, 16, "levels"), r.get_int(1, 16, "orientations")};
-    try {
-      model.layout.validate();
-    } catch (const InvalidArgument& invalid) {
-      r.fail(invalid.what());
-    }
-    model.grid = r.get_int(2, std::min(width, height), "grid");
-    model.neutral_index = r.get_int(0, kMaxPrototypes - 1, "neutral index");
-    const uint32_t prototype_count = r.get_count(kMaxPrototypes, "prototype");
-    if (prototype_count < 2 || uint32_t(model.neutral_index) >= prototype_count) r.fail("bad prototype count or neutral");
-    model.prototype_bytes = r.get<int64_t>();
-    if (model.prototype_bytes < 1) r.fail("bad prototype byte count");
-    model.neutral_points = r.get_points(-1, "neutral points");
-    const uint32_t names = r.get_count(uint32_t(model.point_count()), "point name");
-    for (uint32_t i = 0; i < names; ++i) model.point_names.push_back(r.get_string(4096));
-    const uint32_t pairs = r.get_count(uint32_t(model.point_count()), "symmetric pair");
-    for (uint32_t i = 0; i < pairs; ++i) {
-      const int a = r.get_int(0, model.point_count() - 1, "pair index");
-      const int b = r.get_int(0, model.point_count() - 1, "pair index");
-      model.symmetric_pairs.emplace_back(a, b);
-    }
-    AnalysisOptions& o = model.options;
-    o.levels = model.layout.levels;
-    o.orientations = model.layout.orientations;
-    o.segmentation.grid = model.grid;
-    o.alignment.border_anchors_per_side = r.get_int(2, 1 << 16, "border anchors");
-    o.alignment.merge_fraction = r.get_finite("merge fraction");
-    o.alignment.equalize_colours = r.get_int(0, 1, "equalize flag") == 1;
-    o.alignment.warp.grid_step = r.get_int(1, 64, "warp grid step");
-    const int fixed_regions = r.get_int(0, model.grid * model.grid, "fixed region count");
-    if (fixed_regions > 0) o.segmentation.regions = fixed_regions;
-    o.segmentation.min_regions = r.get_int(1, 1 << 16, "min regions");
-    o.segmentation.max_regions = r.get_int(1, 1 << 16, "max regions");
-    o.segmentation.k1 = r.get_finite("k1");
-    o.segmentation.k2 = r.get_finite("k2");
-    o.segmentation.seed = r.get<uint32_t>();
-    o.mirror_for_segmentation = r.get_int(0, 1, "mirror flag") == 1;
-    model.kind = r.get_int(0, 1, "model kind") == 1 ? ModelKind::uv_map : ModelKind::photo;
-    if (model.kind == ModelKind::uv_map) {
-      const uint32_t seams = r.get_count(1u << 20, "seam");
-      r.need(size_t(seams) * 8 * sizeof(double));  // before allocating for them
-      model.seams.resize(seams, 8);
-      for (uint32_t i = 0; i < seams; ++i)
-        for (int d = 0; d < 8; ++d) {
-          const double value = r.get_finite("seam UV");
-          if (value < 0 || value > 1) r.fail("a seam UV outside [0, 1]");
-          model.seams(i, d) = value;
-        }
-    }
-    r.finish();
-    if (section_count != 4 + prototype_count) r.fail("section count does not match the prototype count");
+    const uint32_t prototype_count = read_model_section(r, model);
+    if (sections.count() != 4 + prototype_count) r.fail("section count does not match the prototype count");
     model.prototypes.resize(prototype_count);
   }
   {
-    const std::string bytes = section_bytes(1, kNeutral, "neutral image");
+    const std::string bytes = sections.bytes(1, kNeutral, "neutral image");
     Reader r(bytes, path, "neutral image");
     model.neutral_image = r.get_mat(model.image_size, CV_16FC(model.channels), "neutral image");
     r.finish();
   }
   {
-    const std::string bytes = section_bytes(2, kMask, "face mask");
+    const std::string bytes = sections.bytes(2, kMask, "face mask");
     Reader r(bytes, path, "face mask");
     model.face_mask = r.get_mat(model.image_size, CV_8UC1, "face mask");
     r.finish();
   }
   {
-    const std::string bytes = section_bytes(3, kSegmentation, "segmentation");
+    const std::string bytes = sections.bytes(3, kSegmentation, "segmentation");
     Reader r(bytes, path, "segmentation");
-    Segmentation& s = model.segmentation;
-    s.grid = model.grid;
-    s.image_size = model.image_size;
-    s.region_count = r.get_int(1, model.grid * model.grid, "region count");
-    s.mean_within_correlation = r.get_finite("correlation");
-    s.cell_labels = r.get_mat({model.grid, model.grid}, CV_32SC1, "cell labels");
-    for (int i = 0; i < model.grid * model.grid; ++i)
-      if (s.cell_labels.at<int>(i) < -1 || s.cell_labels.at<int>(i) >= s.region_count) r.fail("cell label out of range");
-    s.region_points.resize(size_t(s.region_count));
-    for (auto& points : s.region_points) {
-      const uint32_t count = r.get_count(uint32_t(model.point_count()), "region point");
-      for (uint32_t i = 0; i < count; ++i) points.push_back(r.get_int(0, model.point_count() - 1, "region point"));
-    }
-    const uint32_t tried = r.get_count(1 << 16, "criterion");
-    for (uint32_t i = 0; i < tried; ++i) {
-      const int n = r.get<int32_t>();
-      s.criterion.emplace_back(n, r.get_finite("criterion"));
-    }
-    r.finish();
+    read_segmentation_section(r, model);
   }
-  const int layers = model.layout.layer_count(), subbands = model.layout.subband_count();
   for (size_t i = 0; i < model.prototypes.size(); ++i) {
-    if (entries[4 + i].index != i) throw FileError(path, "corrupt model file: prototype sections out of order");
-    const std::string bytes = section_bytes(4 + i, kPrototype, "prototype");
+    if (sections.index(4 + i) != i) throw FileError(path, "corrupt model file: prototype sections out of order");
+    const std::string bytes = sections.bytes(4 + i, kPrototype, "prototype");
     Reader r(bytes, path, "prototype " + std::to_string(i));
-    ModelPrototype& p = model.prototypes[i];
-    p.name = r.get_string(4096);
-    p.points = r.get_points(model.point_count(), "points");
-    p.aligned_points = r.get_points(model.point_count(), "aligned points");
-    for (int row = 0; row < 2; ++row)
-      for (int col = 0; col < 3; ++col) p.head_pose(row, col) = r.get_finite("head pose");
-    for (int g = 0; g < layers; ++g)
-      for (int c = 0; c < model.layer_planes(); ++c)
-        p.layers.push_back(r.get_mat(model.layout.layer_size(g), CV_16FC1, "layer"));
-    if (model.channels == 3 && model.layer_planes() == 1)
-      for (int k = 0; k < 2; ++k) p.chroma.push_back(r.get_mat(chroma_size(model.image_size), CV_16FC1, "chroma"));
-    for (int f = 0; f + 1 < subbands; ++f) p.sigma.push_back(r.get_mat({model.grid, model.grid}, CV_32FC1, "statistics"));
-    if (model.kind == ModelKind::uv_map) {
-      p.positions.resize(model.point_count(), 3);
-      for (int k = 0; k < model.point_count(); ++k)
-        for (int d = 0; d < 3; ++d) p.positions(k, d) = r.get_finite("feature position");
-    }
-    r.finish();
+    read_prototype_section(r, model, model.prototypes[i]);
   }
   return model;
 }

@@ -481,7 +481,115 @@ std::vector<float> cell_covariances(const Model& m, int g) {
 // three leave room for a renderer's filter footprint.
 constexpr int kGutterPaddingTexels = 3;
 
+// Which layers are picked per cell (eqs. 11-12) and each layer's per-cell weights: the feathered region
+// weights `blended` (eq. 9) shared by the plainly blended layers, own ones for the picked layers and for the
+// energy-restored ones (step 4b). own: L entries, some used; cell_weights: L pointers into own or to blended.
+void choose_layer_weights(const Model& m, const std::vector<float>& sigma,
+                          const std::vector<std::vector<float>>& covariance, const Eigen::MatrixXd& w,
+                          const OutsideMix& outside, const CellWeights& blended, const SynthesisOptions& options,
+                          std::vector<CellWeights>& own, std::vector<const CellWeights*>& cell_weights,
+                          std::vector<bool>& tiles) {
+  const int L = m.layout.layer_count(), prototypes = int(m.prototypes.size());
+  // Counts beyond the model's levels mean all of them.
+  const int blended_levels = std::min(options.blended_levels, m.layout.levels);
+  const int restored_levels = std::min(options.restored_levels, blended_levels);
+  const bool multilayer = options.method == SynthesisMethod::multilayer;
+  own.assign(size_t(L), CellWeights{});
+  cell_weights.assign(size_t(L), nullptr);
+  tiles.assign(size_t(L), false);
+  for (int g = 0; g < L; ++g) {
+    tiles[size_t(g)] = multilayer && g < L - 1 - blended_levels;
+    cell_weights[size_t(g)] = &own[size_t(g)];
+    if (tiles[size_t(g)]) {
+      own[size_t(g)] = cell_picks(m, sigma, w, outside, g, options);
+    } else if (multilayer && g < L - 1 - blended_levels + restored_levels) {
+      own[size_t(g)] = blended;
+      restore_energy(covariance[size_t(g)], size_t(prototypes), options.restore_limit, own[size_t(g)]);
+    } else {
+      cell_weights[size_t(g)] = &blended;
+    }
+  }
+}
+
+// Every layer summed with its weights and the pyramid collapsed, into work.planes.back() (C full-size planes).
+// sizes: the distinct layer sizes, smallest first; size_index: each layer's.
+void collapse_layers(const Model& m, const std::vector<cv::Size>& sizes, const std::vector<int>& size_index,
+                     const std::vector<const CellWeights*>& cell_weights, const std::vector<bool>& tiles,
+                     Workspace& work) {
+  const int L = m.layout.layer_count(), C = m.layer_planes();
+  work.planes.resize(sizes.size());
+  for (size_t s = 0; s < sizes.size(); ++s) {
+    work.planes[s].resize(size_t(C));
+    for (cv::Mat& plane : work.planes[s]) plane.create(sizes[s], CV_32FC1);
+  }
+  work.upsamplers.resize(size_t(C));
+  work.direct.resize(size_t(C));
+  // The collapse, fused with the layers' sums, from the smallest size up: each row of a size's partial sum
+  // is first written from the partial sum below (each is 2x oversampled, so a short interpolator doubles it
+  // exactly enough), then every layer of that size adds to it while the row is in cache. A size that is not
+  // twice the one below (odd image sizes) starts from zero and the one below goes straight to full size
+  // through the exact FFT upsampling.
+  const auto doubled = [&](size_t s) { return sizes[s + 1] == cv::Size(2 * sizes[s].width, 2 * sizes[s].height); };
+  bool any_direct = false;
+  for (size_t index = 0; index < sizes.size(); ++index) {
+    std::vector<cv::Mat>& planes = work.planes[index];
+    const bool from_below = index > 0 && doubled(index - 1);
+    for (int c = 0; c < C; ++c) {
+      if (from_below)
+        work.upsamplers[size_t(c)].prepare(work.planes[index - 1][size_t(c)]);
+      else
+        planes[size_t(c)].setTo(0);
+    }
+    // Bands of rows in parallel (a host with cores to spare, such as Blender, gets them; one core runs the
+    // bands in turn): rows are independent, and each band builds its grid rows' weights in its thread's
+    // scratch.
+    // (A thread_local named inside the lambda would be the worker's own: the caller's upsamplers by reference.)
+    const std::vector<TwiceUpsampler>& upsamplers = work.upsamplers;
+    const auto add_rows = [&](const cv::Range& rows) {
+      thread_local std::vector<LayerScratch> scratch;
+      scratch.resize(size_t(L));
+      std::vector<WeightedLayer> layers;
+      for (int g = 0; g < L; ++g)
+        if (size_index[size_t(g)] == int(index))
+          layers.emplace_back(m, pyramid_layer(m, g), *cell_weights[size_t(g)], tiles[size_t(g)], scratch[size_t(g)]);
+      for (int y = rows.start; y < rows.end; ++y) {
+        if (from_below)
+          for (int c = 0; c < C; ++c) upsamplers[size_t(c)].row(y, planes[size_t(c)].ptr<float>(y), false);
+        for (const WeightedLayer& layer : layers) layer.add_row(y, planes);
+      }
+    };
+    cv::parallel_for_(cv::Range(0, sizes[index].height), add_rows, double(std::max(1, cv::getNumThreads())));
+    if (index + 1 < sizes.size() && !doubled(index)) {
+      const int layer = int(std::find(size_index.begin(), size_index.end(), int(index)) - size_index.begin());
+      for (int c = 0; c < C; ++c) {
+        upsample_layer(planes[size_t(c)], m.layout, layer, work.upsampled);
+        if (any_direct)
+          work.direct[size_t(c)] += work.upsampled;
+        else
+          work.upsampled.copyTo(work.direct[size_t(c)]);
+      }
+      any_direct = true;
+    }
+  }
+  std::vector<cv::Mat>& full = work.planes.back();
+  if (any_direct)
+    for (int c = 0; c < C; ++c) full[size_t(c)] += work.direct[size_t(c)];
+}
+
+// Colour: the chroma at half size, blended with the lowpass's weights (both methods: colour carries no detail).
+void blend_chroma(const Model& m, const CellWeights& blended, std::vector<cv::Mat>& chroma) {
+  const LayerSource source = chroma_planes(m);
+  chroma.resize(2);
+  for (cv::Mat& plane : chroma) plane.create(source.size, CV_32FC1), plane.setTo(0);
+  cv::parallel_for_(cv::Range(0, source.size.height), [&](const cv::Range& rows) {
+    thread_local LayerScratch scratch;
+    const WeightedLayer layer(m, source, blended, false, scratch);
+    for (int y = rows.start; y < rows.end; ++y) layer.add_row(y, chroma);
+  }, double(std::max(1, cv::getNumThreads())));
+}
+
 }  // namespace
+
 
 struct Synthesizer::FeatheringCache {
   std::mutex mutex;
@@ -627,108 +735,21 @@ Eigen::MatrixXd Synthesizer::weights(const Eigen::MatrixXd& points, const Synthe
 void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptions& options, cv::Mat& out) const {
   const Model& m = *model_;
   check_synthesis_options(options);
-  // Counts beyond the model's levels mean all of them.
-  const int blended_levels = std::min(options.blended_levels, m.layout.levels);
-  const int restored_levels = std::min(options.restored_levels, blended_levels);
   const Eigen::MatrixXd w = weights(points, options);
-  const int prototypes = int(m.prototypes.size());
   // C: the planes the pyramid's layers hold (colour: the luminance alone, its chroma blended beside; a
   // vector map: its components).
-  const int L = m.layout.layer_count(), C = m.layer_planes();
+  const int C = m.layer_planes();
   const bool colour = m.channels == 3 && C == 1;
-  thread_local Workspace work;
-  work.planes.resize(sizes_.size());
-  for (size_t s = 0; s < sizes_.size(); ++s) {
-    work.planes[s].resize(size_t(C));
-    for (cv::Mat& plane : work.planes[s]) plane.create(sizes_[s], CV_32FC1);
-  }
-  work.upsamplers.resize(size_t(C));
-  work.direct.resize(size_t(C));
-
-  // Every layer's per-cell weights: tiles (eq. 11-12) for the picked ones, feathered region weights for
-  // the blended ones (eq. 9), energy-restored where step 4b applies.
-  const bool multilayer = options.method == SynthesisMethod::multilayer;
-  // Layers plainly blended share one set of weights; picked and restored layers own theirs.
-  std::vector<CellWeights> own(static_cast<size_t>(L));
-  std::vector<const CellWeights*> cell_weights(static_cast<size_t>(L));
-  std::vector<bool> tiles(static_cast<size_t>(L));
   const OutsideMix outside = outside_mix(m, w, options);
   const CellWeights blended = blend_weights(m, feathering(options).maps, w, outside);
-  for (int g = 0; g < L; ++g) {
-    tiles[size_t(g)] = multilayer && g < L - 1 - blended_levels;
-    cell_weights[size_t(g)] = &own[size_t(g)];
-    if (tiles[size_t(g)]) {
-      own[size_t(g)] = cell_picks(m, sigma_, w, outside, g, options);
-    } else if (multilayer && g < L - 1 - blended_levels + restored_levels) {
-      own[size_t(g)] = blended;
-      restore_energy(covariance_[size_t(g)], size_t(prototypes), options.restore_limit, own[size_t(g)]);
-    } else {
-      cell_weights[size_t(g)] = &blended;
-    }
-  }
-  // The collapse, fused with the layers' sums, from the smallest size up: each row of a size's partial sum
-  // is first written from the partial sum below (each is 2x oversampled, so a short interpolator doubles it
-  // exactly enough), then every layer of that size adds to it while the row is in cache. A size that is not
-  // twice the one below (odd image sizes) starts from zero and the one below goes straight to full size
-  // through the exact FFT upsampling.
-  const auto doubled = [&](size_t s) { return sizes_[s + 1] == cv::Size(2 * sizes_[s].width, 2 * sizes_[s].height); };
-  bool any_direct = false;
-  for (size_t index = 0; index < sizes_.size(); ++index) {
-    std::vector<cv::Mat>& planes = work.planes[index];
-    const bool from_below = index > 0 && doubled(index - 1);
-    for (int c = 0; c < C; ++c) {
-      if (from_below)
-        work.upsamplers[size_t(c)].prepare(work.planes[index - 1][size_t(c)]);
-      else
-        planes[size_t(c)].setTo(0);
-    }
-    // Bands of rows in parallel (a host with cores to spare, such as Blender, gets them; one core runs the
-    // bands in turn): rows are independent, and each band builds its grid rows' weights in its thread's
-    // scratch.
-    // (A thread_local named inside the lambda would be the worker's own: the caller's upsamplers by reference.)
-    const std::vector<TwiceUpsampler>& upsamplers = work.upsamplers;
-    const auto add_rows = [&](const cv::Range& rows) {
-      thread_local std::vector<LayerScratch> scratch;
-      scratch.resize(size_t(L));
-      std::vector<WeightedLayer> layers;
-      for (int g = 0; g < L; ++g)
-        if (size_index_[size_t(g)] == int(index))
-          layers.emplace_back(m, pyramid_layer(m, g), *cell_weights[size_t(g)], tiles[size_t(g)], scratch[size_t(g)]);
-      for (int y = rows.start; y < rows.end; ++y) {
-        if (from_below)
-          for (int c = 0; c < C; ++c) upsamplers[size_t(c)].row(y, planes[size_t(c)].ptr<float>(y), false);
-        for (const WeightedLayer& layer : layers) layer.add_row(y, planes);
-      }
-    };
-    cv::parallel_for_(cv::Range(0, sizes_[index].height), add_rows, double(std::max(1, cv::getNumThreads())));
-    if (index + 1 < sizes_.size() && !doubled(index)) {
-      const int layer = int(std::find(size_index_.begin(), size_index_.end(), int(index)) - size_index_.begin());
-      for (int c = 0; c < C; ++c) {
-        upsample_layer(planes[size_t(c)], m.layout, layer, work.upsampled);
-        if (any_direct)
-          work.direct[size_t(c)] += work.upsampled;
-        else
-          work.upsampled.copyTo(work.direct[size_t(c)]);
-      }
-      any_direct = true;
-    }
-  }
+  std::vector<CellWeights> own;  // layers plainly blended share `blended`; picked and restored ones own theirs
+  std::vector<const CellWeights*> cell_weights;
+  std::vector<bool> tiles;
+  choose_layer_weights(m, sigma_, covariance_, w, outside, blended, options, own, cell_weights, tiles);
+  thread_local Workspace work;
+  collapse_layers(m, sizes_, size_index_, cell_weights, tiles, work);
   std::vector<cv::Mat>& full = work.planes.back();
-  if (any_direct)
-    for (int c = 0; c < C; ++c) full[size_t(c)] += work.direct[size_t(c)];
-
-  // Colour: the chroma, blended with the lowpass's weights (both methods: colour carries no detail).
-  if (colour) {
-    const LayerSource source = chroma_planes(m);
-    std::vector<cv::Mat>& chroma = work.chroma;  // the caller's (work is thread_local: see add_rows)
-    chroma.resize(2);
-    for (cv::Mat& plane : chroma) plane.create(source.size, CV_32FC1), plane.setTo(0);
-    cv::parallel_for_(cv::Range(0, source.size.height), [&](const cv::Range& rows) {
-      thread_local LayerScratch scratch;
-      const WeightedLayer layer(m, source, blended, false, scratch);
-      for (int y = rows.start; y < rows.end; ++y) layer.add_row(y, chroma);
-    }, double(std::max(1, cv::getNumThreads())));
-  }
+  if (colour) blend_chroma(m, blended, work.chroma);
 
   if (!options.post_warp || m.kind == ModelKind::uv_map) {  // a UV map is in its own geometry already
     if (colour) merge_luma_chroma(full[0], work.chroma, out);
@@ -738,6 +759,13 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
     if (stitcher_) stitcher_->stitch(out);
     return;
   }
+  post_warp(points, outside.share, full, colour ? &work.chroma : nullptr, work.warped_luma, work.warped_chroma, out);
+}
+
+void Synthesizer::post_warp(const Eigen::MatrixXd& points, double outside_share, const std::vector<cv::Mat>& full,
+                            const std::vector<cv::Mat>* chroma, cv::Mat& warped_luma,
+                            std::vector<cv::Mat>& warped_chroma, cv::Mat& out) const {
+  const Model& m = *model_;
   // Resampled once, straight from the planes (in place when `out` is preallocated), each band of the warp
   // map made just before it is used; colour's chroma at half size through the same map's 2 by 2 means.
   const BandedWarpMap map = post_warp_bands(Points(points), m.neutral_points, m.image_size, m.options.alignment);
@@ -746,18 +774,18 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   // head from it).
   const auto extended_edges = [&](const std::vector<cv::Mat>& planes, bool half) {
     const FrameEdges own_edges = frame_edges(planes);
-    if (outside.share == 0) return own_edges;
+    if (outside_share == 0) return own_edges;
     const NeutralEdges& neutral = neutral_edges();
-    return mix_frame_edges(own_edges, half ? neutral.half_planes : neutral.planes, outside.share);
+    return mix_frame_edges(own_edges, half ? neutral.half_planes : neutral.planes, outside_share);
   };
-  if (!colour) {
+  if (!chroma) {
     std::vector<cv::Mat> no_half_targets;
     remap_planes(full, {}, map, extended_edges(full, false), FrameEdges{}, out, no_half_targets);
     return;
   }
-  remap_planes(full, work.chroma, map, extended_edges(full, false), extended_edges(work.chroma, true),
-               work.warped_luma, work.warped_chroma);
-  merge_luma_chroma(work.warped_luma, work.warped_chroma, out);
+  remap_planes(full, *chroma, map, extended_edges(full, false), extended_edges(*chroma, true), warped_luma,
+               warped_chroma);
+  merge_luma_chroma(warped_luma, warped_chroma, out);
 }
 
 Points post_warp_positions(const Model& model, const Points& points, const Points& positions) {

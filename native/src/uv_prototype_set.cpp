@@ -25,19 +25,19 @@ nlohmann::json read_json(const fs::path& path) {
   }
 }
 
-// An N by D matrix from a JSON array of N arrays of D numbers.
+// An N by D matrix from a JSON array of N arrays of D numbers; `key` names the array in messages.
 Eigen::MatrixXd matrix_from(const nlohmann::json& rows, int D, const fs::path& source, const std::string& key) {
-  if (!rows.is_array()) throw FileError(source, "\"" + key + "\" must be an array of [" + std::string(D == 2 ? "u, v" : D == 3 ? "x, y, z" : "u_a0, v_a0, u_a1, v_a1, u_b0, v_b0, u_b1, v_b1") + "]");
+  const std::string row_shape =
+      "[" + std::string(D == 2 ? "u, v" : D == 3 ? "x, y, z" : "u_a0, v_a0, u_a1, v_a1, u_b0, v_b0, u_b1, v_b1") + "]";
+  if (!rows.is_array()) throw FileError(source, key + " must be an array of " + row_shape);
   Eigen::MatrixXd out(Eigen::Index(rows.size()), D);
   for (size_t i = 0; i < rows.size(); ++i) {
     const nlohmann::json& row = rows[i];
-    if (!row.is_array() || int(row.size()) != D)
-      throw FileError(source, "\"" + key + "\"[" + std::to_string(i) + "] must hold " + std::to_string(D) + " numbers");
-    for (int d = 0; d < D; ++d) {
-      if (!row[size_t(d)].is_number())
-        throw FileError(source, "\"" + key + "\"[" + std::to_string(i) + "] must hold " + std::to_string(D) + " numbers");
-      out(Eigen::Index(i), d) = row[size_t(d)].get<double>();
-    }
+    bool numbers = row.is_array() && int(row.size()) == D;
+    for (int d = 0; numbers && d < D; ++d) numbers = row[size_t(d)].is_number();
+    if (!numbers) throw FileError(source, key + "[" + std::to_string(i) + "] must be " + row_shape + " (" +
+                                              std::to_string(D) + " numbers)");
+    for (int d = 0; d < D; ++d) out(Eigen::Index(i), d) = row[size_t(d)].get<double>();
   }
   return out;
 }
@@ -121,6 +121,10 @@ void validate_uv_prototype_set(const UvPrototypeSet& set, const std::string& whe
                           std::to_string(N) + " feature points");
 }
 
+Eigen::MatrixXd read_feature_positions(const fs::path& path) {
+  return matrix_from(read_json(path), 3, path, "the feature positions");
+}
+
 UvPrototypeSet load_uv_prototype_set(const fs::path& folder) {
   const fs::path source = json_path(folder);
   std::error_code error;
@@ -137,11 +141,11 @@ UvPrototypeSet load_uv_prototype_set(const fs::path& folder) {
 
   UvPrototypeSet set;
   set.folder = folder;
-  set.feature_uv = matrix_from(json["feature_uv"], 2, source, "feature_uv");
+  set.feature_uv = matrix_from(json["feature_uv"], 2, source, "\"feature_uv\"");
   for (const auto& [name, rows] : json["positions"].items()) {  // nlohmann's objects iterate sorted
     check_name(name, source.string());
     set.names.push_back(name);
-    set.positions.push_back(matrix_from(rows, 3, source, "positions." + name));
+    set.positions.push_back(matrix_from(rows, 3, source, "\"positions." + name + "\""));
   }
   const std::string neutral = json["neutral"].get<std::string>();
   const auto found = std::find(set.names.begin(), set.names.end(), neutral);
@@ -153,7 +157,7 @@ UvPrototypeSet load_uv_prototype_set(const fs::path& folder) {
   } catch (const nlohmann::json::exception&) {
     throw FileError(source, "\"feature_vertices\" must be integers and \"point_names\" strings");
   }
-  if (json.contains("seams")) set.seams = matrix_from(json["seams"], 8, source, "seams");
+  if (json.contains("seams")) set.seams = matrix_from(json["seams"], 8, source, "\"seams\"");
   for (const std::string& name : set.names) {
     const ImageFile file = read_image(folder / (name + ".exr"));
     if (file.source_depth != CV_32F) throw FileError(folder / (name + ".exr"), "a UV map must be a float image");

@@ -76,6 +76,10 @@ class Synthesizer {
     int band_pixels = 0;        // neutral_band_pixels for this rim
   };
   const Feathering& feathering(const SynthesisOptions& options) const;
+  // Step 5: `full` (C planes in the neutral's geometry) and colour's half-size `chroma` warped to `points`.
+  void post_warp(const Eigen::MatrixXd& points, double outside_share, const std::vector<cv::Mat>& full,
+                 const std::vector<cv::Mat>* chroma, cv::Mat& warped_luma, std::vector<cv::Mat>& warped_chroma,
+                 cv::Mat& out) const;
   int rim_cells(const SynthesisOptions& options) const;
   Feathering make_feathering(int rim_cells) const;
   double feather_cells_ = kDefaultFeatherCells;

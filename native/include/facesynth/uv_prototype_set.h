@@ -60,6 +60,10 @@ void validate_uv_prototype_set(const UvPrototypeSet& set, const std::string& whe
 // InvalidArgument (validate_uv_prototype_set), each naming the file.
 UvPrototypeSet load_uv_prototype_set(const std::filesystem::path& folder);
 
+// A UV model's target: a JSON file holding an array of N [x, y, z], the feature vertices' positions in the
+// mesh's local frame, as N by 3. FileError naming the file for bad JSON or an entry that is not 3 numbers.
+Eigen::MatrixXd read_feature_positions(const std::filesystem::path& path);
+
 // Validates and writes `set` into `folder` (created if missing): the maps and coverage first, each atomically,
 // prototypes.json last, so a set whose JSON is present is complete.
 void save_uv_prototype_set(const UvPrototypeSet& set, const std::filesystem::path& folder);

@@ -1,0 +1,78 @@
+// The command line's own parts, shared by every command: what was read (CommandLine), the flags several
+// commands take, the synthesis options as flags (from synthesis_options.h), suggestions for a mistyped
+// name, and the progress bar.
+#pragma once
+
+#include <facesynth/model.h>
+#include <facesynth/synthesis_options.h>
+
+#include <CLI/CLI.hpp>
+
+#include <limits>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace facesynth::cli {
+
+// A mistake in the command line (exit code 2), as opposed to a failure doing the work (exit code 1).
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+std::string number_text(double value);
+
+// A value in [low, high] (high infinite: at least low), stated in the user's terms when it is not.
+CLI::Validator in_range(double low, double high = std::numeric_limits<double>::infinity());
+
+// The synthesis options as flags, one per row of synthesis_option_fields() (synthesis_options.h): --name VALUE,
+// or --no-name for a boolean that defaults to true. Unset: the model's default (recommended_synthesis_options).
+struct DetailOptions {
+  std::map<std::string, std::string> given;  // option name -> its value as typed (map nodes: stable for CLI11)
+
+  // Every row but those `left_out` as a flag of `command`.
+  void add_to(CLI::App& command, const std::vector<std::string>& left_out = {});
+  // The options given, over `options` (the model's defaults).
+  void apply(SynthesisOptions& options) const;
+};
+
+// Every command's options, as read.
+struct CommandLine {
+  std::vector<std::string> inputs;  // the positional arguments
+  std::string input;                // the positional of the commands that take one (copied into inputs)
+  std::optional<std::string> out, neutral, shape_predictor, points, regions_image, bits;
+  std::string regions = "auto";
+  std::optional<int> grid, levels, orientations;
+  bool in_place = false, no_equalize = false, json = false, in_sample = false;
+  DetailOptions detail;
+};
+
+// A command: its CLI11 subcommand and what runs it.
+struct Command {
+  CLI::App* app;
+  int (*run)(const CommandLine& args);
+};
+
+// A subcommand of `app` whose unknown words are left for `unexpected` (which suggests the closest option).
+CLI::App* add_command(CLI::App& app, const char* name, const char* summary, const char* details);
+// The flags several commands take, bound to `args`.
+void add_one_input(CLI::App& command, CommandLine& args, const char* name, const char* what);
+void add_neutral(CLI::App& command, CommandLine& args);
+void add_no_equalize(CLI::App& command, CommandLine& args);
+void add_json(CLI::App& command, CommandLine& args, const char* what);
+
+// The output folder, created.
+std::filesystem::path output_folder(const CommandLine& args);
+
+// The closest of `names` to `word` (edit distance), when it is close enough to be what was meant.
+std::optional<std::string> closest(const std::string& word, const std::vector<std::string>& names);
+// A word the command has no place for, in the user's terms: an unknown option and the closest valid one, or
+// a surplus argument.
+std::string unexpected(const CLI::App& command, const std::string& word);
+
+// A progress bar on a terminal, one line per stage otherwise (logs, pipes).
+ProgressCallback progress_printer();
+
+}  // namespace facesynth::cli
