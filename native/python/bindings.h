@@ -47,8 +47,9 @@ inline Eigen::MatrixXd matrix_from(const DoubleArray& array, int D, const char* 
   const auto info = array.request();
   if (info.ndim != 2 || info.shape[1] != D)
     throw InvalidArgument(std::string(what) + " must have shape (N, " + std::to_string(D) + ")" +
-                          (info.ndim == 2 ? ", got (" + std::to_string(info.shape[0]) + ", " + std::to_string(info.shape[1]) + ")"
-                                          : ", got ndim " + std::to_string(info.ndim)));
+                          (info.ndim == 2
+                               ? ", got (" + std::to_string(info.shape[0]) + ", " + std::to_string(info.shape[1]) + ")"
+                               : ", got ndim " + std::to_string(info.ndim)));
   return Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
       static_cast<const double*>(info.ptr), info.shape[0], D);
 }
@@ -63,10 +64,10 @@ inline py::array_t<double> to_array(const Eigen::MatrixXd& matrix) {
   return array;
 }
 
-void bind_pyramid(py::module_& m);             // pyramid_binding.cpp: SteerablePyramid
-void bind_synthesis_options(py::module_& m);   // synthesis_options_binding.cpp: synthesis_options()
-void bind_model(py::module_& m);               // model_binding.cpp: Model
-void bind_uv_maps(py::module_& m);             // uv_binding.cpp: write_uv_prototype_set, rasterize_uv, ...
-void bind_files_and_alignment(py::module_& m); // files_binding.cpp: read/write images and .pts, landmarks, align
+void bind_pyramid(py::module_& m);              // pyramid_binding.cpp: SteerablePyramid
+void bind_synthesis_options(py::module_& m);    // synthesis_options_binding.cpp: synthesis_options()
+void bind_model(py::module_& m);                // model_binding.cpp: Model
+void bind_uv_maps(py::module_& m);              // uv_binding.cpp: write_uv_prototype_set, rasterize_uv, ...
+void bind_files_and_alignment(py::module_& m);  // files_binding.cpp: read/write images and .pts, landmarks, align
 
 }  // namespace facesynth::python

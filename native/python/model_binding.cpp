@@ -98,7 +98,8 @@ class PyModel {
       };
     }
     py::gil_scoped_release release;
-    if (is_uv_prototype_set(directory)) return PyModel(analyze_uv_maps(load_uv_prototype_set(directory), options, callback));
+    if (is_uv_prototype_set(directory))
+      return PyModel(analyze_uv_maps(load_uv_prototype_set(directory), options, callback));
     const PrototypeSet set = load_prototype_set(directory, set_options);
     return PyModel(facesynth::analyze(set, options, callback));
   }
@@ -117,7 +118,9 @@ class PyModel {
     std::memcpy(array.mutable_data(), labels.data, labels.total() * sizeof(int32_t));
     return array;
   }
-  py::tuple shape() const { return py::make_tuple(model_->image_size.height, model_->image_size.width, model_->channels); }
+  py::tuple shape() const {
+    return py::make_tuple(model_->image_size.height, model_->image_size.width, model_->channels);
+  }
   const Model& get() const { return *model_; }
 
  private:
@@ -125,14 +128,95 @@ class PyModel {
   std::shared_ptr<const Synthesizer> synthesizer_;
 };
 
+// What a model is: sizes, points, kind, prototypes, regions, memory.
+void bind_model_properties(py::class_<PyModel>& model) {
+  model.def_property_readonly("shape", &PyModel::shape, "(H, W, C) of the neutral image and of every output.")
+      .def_property_readonly("n_points", [](const PyModel& m) { return m.get().point_count(); })
+      .def_property_readonly("neutral_points", [](const PyModel& m) { return to_array(m.get().neutral_points); })
+      .def_property_readonly(
+          "point_names", [](const PyModel& m) { return m.get().shown_point_names(); },
+          "A name per feature point: prototypes.json's point_names, else the 68 layout's "
+          "(face_layout.h), else point_<i>.")
+      .def_property_readonly(
+          "kind", [](const PyModel& m) { return m.get().kind == ModelKind::uv_map ? "uv_map" : "photo"; },
+          "'photo' (image space: aligned, post-warped, (N, 2) points) or 'uv_map' (a mesh's UV\n"
+          "space: in correspondence, (N, 3) feature-vertex positions).")
+      .def_property_readonly(
+          "description", [](const PyModel& m) { return m.get().description(); },
+          "What the pixels are: 'colour photo', 'grey photo', 'single-channel map' or 'vector map'.")
+      .def_property_readonly(
+          "point_dimensions", [](const PyModel& m) { return m.get().point_dimensions(); },
+          "Coordinates per feature point synthesize takes: 2 (photos) or 3 (UV maps).")
+      .def_property_readonly(
+          "recommended_options",
+          [](const PyModel& m) {
+            const SynthesisOptions o = recommended_synthesis_options(m.get());
+            py::dict options;
+            for (const SynthesisOptionField& field : synthesis_option_fields())
+              if (!field.varies.empty()) options[py::str(field.name)] = option_value(field, field.get(o));
+            return options;
+          },
+          "The defaults that differ by model (synthesis_options.h recommended_synthesis_options, the options\n"
+          "whose 'varies' is set), as synthesize's keywords: photos blend 3 levels and restore 2 with a rim of\n"
+          "0.07, UV maps 1 and 1, float maps no rim.")
+      .def_property_readonly(
+          "prototype_positions",
+          [](const PyModel& m) {
+            py::list positions;
+            for (const auto& p : m.get().prototypes) positions.append(to_array(p.positions));
+            return positions;
+          },
+          "UV models: each prototype's feature-vertex positions, one (N, 3) array each; photos: empty arrays.")
+      .def_property_readonly(
+          "coverage",
+          [](const PyModel& m) {
+            const cv::Mat& mask = m.get().face_mask;
+            py::array_t<uint8_t> array({mask.rows, mask.cols});
+            std::memcpy(array.mutable_data(), mask.data, mask.total());
+            return array;
+          },
+          "uint8 (H, W): the face mask (photos) or the texels a UV layout covers (UV maps), 255 inside.")
+      .def_property_readonly(
+          "encoding", [](const PyModel& m) { return m.get().source_depth == CV_32F ? "linear" : "srgb"; },
+          "'srgb' for 8/16-bit prototypes (photos: sRGB-encoded values), 'linear' for float ones (EXR maps).")
+      .def_property_readonly("prototype_names",
+                             [](const PyModel& m) {
+                               std::vector<std::string> names;
+                               for (const auto& p : m.get().prototypes) names.push_back(p.name);
+                               return names;
+                             })
+      .def_property_readonly(
+          "prototype_points",
+          [](const PyModel& m) {
+            py::list points;
+            for (const auto& p : m.get().prototypes) points.append(to_array(p.points));
+            return points;
+          },
+          "The prototypes' points as given, one (N, 2) array each.")
+      .def_property_readonly("neutral",
+                             [](const PyModel& m) { return m.get().prototypes[size_t(m.get().neutral_index)].name; })
+      .def_property_readonly(
+          "region_points", [](const PyModel& m) { return m.get().segmentation.region_points; },
+          "Per region, the indices of its controlling feature points.")
+      .def_property_readonly("resident_bytes", [](const PyModel& m) { return m.get().resident_bytes(); })
+      .def("__repr__", [](const PyModel& m) {
+        const Model& model = m.get();
+        return "<facesynth.Model " + std::to_string(model.image_size.width) + "x" +
+               std::to_string(model.image_size.height) + "x" + std::to_string(model.channels) + ", " +
+               std::to_string(model.prototypes.size()) + " prototypes, " +
+               std::to_string(model.segmentation.region_count) + " regions>";
+      });
+}
+
 }  // namespace
 
 void bind_model(py::module_& m) {
   static const std::string synthesize_doc = synthesize_docstring();
-  py::class_<PyModel>(m, "Model", R"doc(
+  py::class_<PyModel> model(m, "Model", R"doc(
 A facesynth model: the offline analysis of one face's prototype set (alignment, regions, pyramid layers and
 statistics). Create with Model.analyze(directory, ...) or Model.load(path); save with model.save(path).
-)doc")
+)doc");
+  model
       .def_static("analyze", &PyModel::analyze, py::arg("directory"), py::kw_only(), py::arg("neutral") = py::none(),
                   py::arg("regions") = "auto", py::arg("grid") = 64, py::arg("levels") = 3, py::arg("orientations") = 4,
                   py::arg("progress") = py::none(),
@@ -143,7 +227,9 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       .def("save", &PyModel::save, py::arg("path"), "Saves the model atomically.")
       .def("synthesize", &PyModel::synthesize, py::arg("points"), py::kw_only(), py::arg("out") = py::none(),
            py::arg("layout") = "hwc", synthesize_doc.c_str())
-      .def("warp_positions", [](const PyModel& m, const DoubleArray& points, const DoubleArray& positions) {
+      .def(
+          "warp_positions",
+          [](const PyModel& m, const DoubleArray& points, const DoubleArray& positions) {
             const Points p = points_from(points, "points"), x = points_from(positions, "positions");
             Points moved;
             {
@@ -151,68 +237,14 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
               moved = post_warp_positions(m.get(), p, x);
             }
             return to_array(moved);
-          }, py::arg("points"), py::arg("positions"),
-           "Where the post-warp to `points` moves `positions` ((M, 2), the neutral's image coordinates): the\n"
-           "forward map, for a mesh deformed in place of the pixel post-warp (synthesize(post_warp=False)).")
+          },
+          py::arg("points"), py::arg("positions"),
+          "Where the post-warp to `points` moves `positions` ((M, 2), the neutral's image coordinates): the\n"
+          "forward map, for a mesh deformed in place of the pixel post-warp (synthesize(post_warp=False)).")
       .def("weights", &PyModel::weights, py::arg("points"),
            "Region blend weights for `points`: float64 (regions, prototypes), each row on the simplex.")
-      .def("regions", &PyModel::regions, "Region label of every pixel, int32 (H, W); -1 outside the face.")
-      .def_property_readonly("shape", &PyModel::shape, "(H, W, C) of the neutral image and of every output.")
-      .def_property_readonly("n_points", [](const PyModel& m) { return m.get().point_count(); })
-      .def_property_readonly("neutral_points", [](const PyModel& m) { return to_array(m.get().neutral_points); })
-      .def_property_readonly("point_names", [](const PyModel& m) { return m.get().shown_point_names(); },
-                             "A name per feature point: prototypes.json's point_names, else the 68 layout's "
-                             "(face_layout.h), else point_<i>.")
-      .def_property_readonly("kind", [](const PyModel& m) { return m.get().kind == ModelKind::uv_map ? "uv_map" : "photo"; },
-                             "'photo' (image space: aligned, post-warped, (N, 2) points) or 'uv_map' (a mesh's UV\n"
-                             "space: in correspondence, (N, 3) feature-vertex positions).")
-      .def_property_readonly("description", [](const PyModel& m) { return m.get().description(); },
-                             "What the pixels are: 'colour photo', 'grey photo', 'single-channel map' or 'vector map'.")
-      .def_property_readonly("point_dimensions", [](const PyModel& m) { return m.get().point_dimensions(); },
-                             "Coordinates per feature point synthesize takes: 2 (photos) or 3 (UV maps).")
-      .def_property_readonly("recommended_options", [](const PyModel& m) {
-        const SynthesisOptions o = recommended_synthesis_options(m.get());
-        py::dict options;
-        for (const SynthesisOptionField& field : synthesis_option_fields())
-          if (!field.varies.empty()) options[py::str(field.name)] = option_value(field, field.get(o));
-        return options;
-      }, "The defaults that differ by model (synthesis_options.h recommended_synthesis_options, the options\n"
-         "whose 'varies' is set), as synthesize's keywords: photos blend 3 levels and restore 2 with a rim of\n"
-         "0.07, UV maps 1 and 1, float maps no rim.")
-      .def_property_readonly("prototype_positions", [](const PyModel& m) {
-        py::list positions;
-        for (const auto& p : m.get().prototypes) positions.append(to_array(p.positions));
-        return positions;
-      }, "UV models: each prototype's feature-vertex positions, one (N, 3) array each; photos: empty arrays.")
-      .def_property_readonly("coverage", [](const PyModel& m) {
-        const cv::Mat& mask = m.get().face_mask;
-        py::array_t<uint8_t> array({mask.rows, mask.cols});
-        std::memcpy(array.mutable_data(), mask.data, mask.total());
-        return array;
-      }, "uint8 (H, W): the face mask (photos) or the texels a UV layout covers (UV maps), 255 inside.")
-      .def_property_readonly("encoding", [](const PyModel& m) {
-        return m.get().source_depth == CV_32F ? "linear" : "srgb";
-      }, "'srgb' for 8/16-bit prototypes (photos: sRGB-encoded values), 'linear' for float ones (EXR maps).")
-      .def_property_readonly("prototype_names", [](const PyModel& m) {
-        std::vector<std::string> names;
-        for (const auto& p : m.get().prototypes) names.push_back(p.name);
-        return names;
-      })
-      .def_property_readonly("prototype_points", [](const PyModel& m) {
-        py::list points;
-        for (const auto& p : m.get().prototypes) points.append(to_array(p.points));
-        return points;
-      }, "The prototypes' points as given, one (N, 2) array each.")
-      .def_property_readonly("neutral", [](const PyModel& m) { return m.get().prototypes[size_t(m.get().neutral_index)].name; })
-      .def_property_readonly("region_points", [](const PyModel& m) { return m.get().segmentation.region_points; },
-                             "Per region, the indices of its controlling feature points.")
-      .def_property_readonly("resident_bytes", [](const PyModel& m) { return m.get().resident_bytes(); })
-      .def("__repr__", [](const PyModel& m) {
-        const Model& model = m.get();
-        return "<facesynth.Model " + std::to_string(model.image_size.width) + "x" + std::to_string(model.image_size.height) +
-               "x" + std::to_string(model.channels) + ", " + std::to_string(model.prototypes.size()) + " prototypes, " +
-               std::to_string(model.segmentation.region_count) + " regions>";
-      });
+      .def("regions", &PyModel::regions, "Region label of every pixel, int32 (H, W); -1 outside the face.");
+  bind_model_properties(model);
 }
 
 }  // namespace facesynth::python

@@ -11,8 +11,9 @@ PYBIND11_MODULE(_facesynth, m) {
   m.attr("__version__") = FACESYNTH_VERSION;
 
   static py::exception<FileError> file_error(m, "FileError", PyExc_OSError);
-  file_error.attr("__doc__") = "A file or folder that cannot be read, parsed or written (an OSError); the message "
-                               "starts with the path.";
+  file_error.attr("__doc__") =
+      "A file or folder that cannot be read, parsed or written (an OSError); the message "
+      "starts with the path.";
   py::register_exception_translator([](std::exception_ptr pointer) {
     try {
       if (pointer) std::rethrow_exception(pointer);

@@ -25,8 +25,12 @@ class PyPyramid {
   py::array highpass_band(int orientation) const {
     return stacked([&](const SteerablePyramid& p) { return p.highpass_band(orientation); });
   }
-  py::array highpass() const { return stacked([](const SteerablePyramid& p) { return p.highpass(); }); }
-  py::array lowpass() const { return stacked([](const SteerablePyramid& p) { return p.lowpass(); }); }
+  py::array highpass() const {
+    return stacked([](const SteerablePyramid& p) { return p.highpass(); });
+  }
+  py::array lowpass() const {
+    return stacked([](const SteerablePyramid& p) { return p.lowpass(); });
+  }
   py::array reconstruct() const {
     cv::Mat merged;
     {
@@ -73,12 +77,15 @@ levels: 1 .. floor(log2(min(H, W))) - 2. orientations: 1 .. 16. Periodic boundar
       .def("reconstruct", &PyPyramid::reconstruct, "Collapses the pyramid back into an image.")
       .def_property_readonly("levels", [](const PyPyramid& p) { return p.layout().levels; })
       .def_property_readonly("orientations", [](const PyPyramid& p) { return p.layout().orientations; })
-      .def("level_shape", [](const PyPyramid& p, int level) {
+      .def(
+          "level_shape",
+          [](const PyPyramid& p, int level) {
             if (level < 0 || level > p.layout().levels)
               throw InvalidArgument("level must be in [0, " + std::to_string(p.layout().levels) + "]");
             const cv::Size s = p.layout().level_size(level);
             return py::make_tuple(s.height, s.width);
-          }, py::arg("level"), "(H, W) of the bands of `level` (level == levels: the lowpass).");
+          },
+          py::arg("level"), "(H, W) of the bands of `level` (level == levels: the lowpass).");
 }
 
 }  // namespace facesynth::python

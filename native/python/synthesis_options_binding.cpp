@@ -6,10 +6,14 @@ namespace facesynth::python {
 
 py::object option_value(const SynthesisOptionField& field, double value) {
   switch (field.type) {
-    case OptionType::real: return py::float_(value);
-    case OptionType::integer: return py::int_(int(value));
-    case OptionType::boolean: return py::bool_(value != 0);
-    case OptionType::choice: return py::str(field.text(value));
+    case OptionType::real:
+      return py::float_(value);
+    case OptionType::integer:
+      return py::int_(int(value));
+    case OptionType::boolean:
+      return py::bool_(value != 0);
+    case OptionType::choice:
+      return py::str(field.text(value));
   }
   return py::none();
 }
@@ -57,7 +61,9 @@ std::string synthesize_docstring() {
 }
 
 void bind_synthesis_options(py::module_& m) {
-  m.def("synthesis_options", [] {
+  m.def(
+      "synthesis_options",
+      [] {
         py::list rows;
         for (const SynthesisOptionField& field : synthesis_option_fields()) {
           static const char* const kTypes[] = {"float", "int", "bool", "choice"};

@@ -166,6 +166,21 @@ int reflect_101(int i, int n) {
 // resampled four pixels per kernel call, so the horizontal sums are shared as they are between channels.
 // Pixels whose 8 by 8 taps lie inside the source (nearly all) take a path with no per-tap bookkeeping: their
 // taps are read in place at one row stride; the others copy their mirrored taps into a patch first.
+// The 8 by 8 taps from (first_x, first_y) of `channels` planes, mirrored where they leave the source
+// (BORDER_REFLECT_101), into patch[0 .. channels - 1] (row-major, 8 floats a row). Only pixels near the edge.
+inline void mirrored_taps(const std::vector<cv::Mat>& planes, int channels, int first_x, int first_y,
+                          float (*patch)[kLanczosTaps * kLanczosTaps]) {
+  const int width = planes.front().cols, height = planes.front().rows;
+  int columns[kLanczosTaps], rows[kLanczosTaps];
+  for (int k = 0; k < kLanczosTaps; ++k)
+    columns[k] = reflect_101(first_x + k, width), rows[k] = reflect_101(first_y + k, height);
+  for (int c = 0; c < channels; ++c)
+    for (int r = 0; r < kLanczosTaps; ++r) {
+      const float* row = planes[size_t(c)].ptr<float>(rows[r]);
+      for (int k = 0; k < kLanczosTaps; ++k) patch[c][r * kLanczosTaps + k] = row[columns[k]];
+    }
+}
+
 template <void (*Kernel)(const float* const*, const size_t*, bool, const float* const*, const float* const*, int,
                          float*),
           void (*Taps)(const float*, int, int, int, int, TapRun&), int Fixed>
@@ -196,18 +211,8 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
       for (int c = 0; c < channels; ++c) bases[lane + c] = origin[c] + run.offset[i], steps[lane + c] = step;
       return;
     }
-    // Taps outside the source mirror it (BORDER_REFLECT_101).
-    int columns[kLanczosTaps], rows[kLanczosTaps];
-    for (int k = 0; k < kLanczosTaps; ++k)
-      columns[k] = reflect_101(run.first_x[i] + k, width), rows[k] = reflect_101(run.first_y[i] + k, height);
-    for (int c = 0; c < channels; ++c) {
-      float* copy = patch[lane + c];
-      for (int r = 0; r < kLanczosTaps; ++r) {
-        const float* row = planes[size_t(c)].ptr<float>(rows[r]);
-        for (int k = 0; k < kLanczosTaps; ++k) copy[r * kLanczosTaps + k] = row[columns[k]];
-      }
-      bases[lane + c] = copy, steps[lane + c] = kLanczosTaps;
-    }
+    mirrored_taps(planes, channels, run.first_x[i], run.first_y[i], patch + lane);
+    for (int c = 0; c < channels; ++c) bases[lane + c] = patch[lane + c], steps[lane + c] = kLanczosTaps;
   };
   for (int start = 0; start < count; start += kTapRun) {
     const int n = std::min(kTapRun, count - start);

@@ -88,13 +88,15 @@ cv::Mat Model::reassemble(int prototype, int channel) const {
   return full;
 }
 
-Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const ProgressCallback& progress) {
+namespace {
+
+// Prototypes that do not move leave eq. (1)'s motion correlation undefined: refused up front (the mirror
+// images alone would still "move" wherever the face is not perfectly symmetric).
+void check_the_set_moves(const PrototypeSet& set) {
   if (set.prototypes.size() < 2)
     throw InvalidArgument("analysis: a prototype set needs at least 2 prototypes, got " +
                           std::to_string(set.prototypes.size()));
   const Prototype& neutral = set.neutral();
-  // Prototypes that do not move leave eq. (1)'s motion correlation undefined: refuse them up front (the
-  // mirror images alone would still "move" wherever the face is not perfectly symmetric).
   double largest_motion = 0;
   for (const Prototype& prototype : set.prototypes) {
     const Points moved = apply_similarity(fit_similarity(prototype.points, neutral.points), prototype.points);
@@ -105,6 +107,13 @@ Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const Pro
                           ": no face cell moves across the prototypes: their feature points differ from the "
                           "neutral's by at most " + std::to_string(largest_motion) + " px once head motion is "
                           "removed (are they all identical?)");
+}
+
+}  // namespace
+
+Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const ProgressCallback& progress) {
+  check_the_set_moves(set);
+  const Prototype& neutral = set.neutral();
   Model model;
   model.image_size = neutral.image.size();
   model.channels = neutral.image.channels();

@@ -84,45 +84,48 @@ struct Section {
   std::string bytes;
 };
 
+// The model section: sizes, layout, points and their names, the analysis options, kind and seams.
+std::string encode_model_section(const Model& model) {
+  Writer w;
+  w.put<int32_t>(model.image_size.width);
+  w.put<int32_t>(model.image_size.height);
+  w.put<int32_t>(model.channels);
+  w.put<int32_t>(model.source_depth);
+  w.put<int32_t>(model.layout.levels);
+  w.put<int32_t>(model.layout.orientations);
+  w.put<int32_t>(model.grid);
+  w.put<int32_t>(model.neutral_index);
+  w.put<uint32_t>(static_cast<uint32_t>(model.prototypes.size()));
+  w.put<int64_t>(model.prototype_bytes);
+  w.put_points(model.neutral_points);
+  w.put<uint32_t>(static_cast<uint32_t>(model.point_names.size()));
+  for (const auto& name : model.point_names) w.put_string(name);
+  w.put<uint32_t>(static_cast<uint32_t>(model.symmetric_pairs.size()));
+  for (const auto& [i, j] : model.symmetric_pairs) w.put<int32_t>(i), w.put<int32_t>(j);
+  const AnalysisOptions& o = model.options;  // recorded for `info` and reproducibility
+  w.put<int32_t>(o.alignment.border_anchors_per_side);
+  w.put<double>(o.alignment.merge_fraction);
+  w.put<int32_t>(o.alignment.equalize_colours ? 1 : 0);
+  w.put<int32_t>(o.alignment.warp.grid_step);
+  w.put<int32_t>(o.segmentation.regions.value_or(0));
+  w.put<int32_t>(o.segmentation.min_regions);
+  w.put<int32_t>(o.segmentation.max_regions);
+  w.put<double>(o.segmentation.k1);
+  w.put<double>(o.segmentation.k2);
+  w.put<uint32_t>(o.segmentation.seed);
+  w.put<int32_t>(o.mirror_for_segmentation ? 1 : 0);
+  w.put<int32_t>(model.kind == ModelKind::uv_map ? 1 : 0);  // since version 3
+  if (model.kind == ModelKind::uv_map) {  // since version 4: the seams
+    w.put<uint32_t>(static_cast<uint32_t>(model.seams.rows()));
+    for (Eigen::Index i = 0; i < model.seams.rows(); ++i)
+      for (int d = 0; d < 8; ++d) w.put<double>(model.seams(i, d));
+  }
+  return std::move(w.bytes());
+}
+
 std::vector<Section> encode(const Model& model) {
   std::vector<Section> sections;
-  {
-    Writer w;
-    w.put<int32_t>(model.image_size.width);
-    w.put<int32_t>(model.image_size.height);
-    w.put<int32_t>(model.channels);
-    w.put<int32_t>(model.source_depth);
-    w.put<int32_t>(model.layout.levels);
-    w.put<int32_t>(model.layout.orientations);
-    w.put<int32_t>(model.grid);
-    w.put<int32_t>(model.neutral_index);
-    w.put<uint32_t>(static_cast<uint32_t>(model.prototypes.size()));
-    w.put<int64_t>(model.prototype_bytes);
-    w.put_points(model.neutral_points);
-    w.put<uint32_t>(static_cast<uint32_t>(model.point_names.size()));
-    for (const auto& name : model.point_names) w.put_string(name);
-    w.put<uint32_t>(static_cast<uint32_t>(model.symmetric_pairs.size()));
-    for (const auto& [i, j] : model.symmetric_pairs) w.put<int32_t>(i), w.put<int32_t>(j);
-    const AnalysisOptions& o = model.options;  // recorded for `info` and reproducibility
-    w.put<int32_t>(o.alignment.border_anchors_per_side);
-    w.put<double>(o.alignment.merge_fraction);
-    w.put<int32_t>(o.alignment.equalize_colours ? 1 : 0);
-    w.put<int32_t>(o.alignment.warp.grid_step);
-    w.put<int32_t>(o.segmentation.regions.value_or(0));
-    w.put<int32_t>(o.segmentation.min_regions);
-    w.put<int32_t>(o.segmentation.max_regions);
-    w.put<double>(o.segmentation.k1);
-    w.put<double>(o.segmentation.k2);
-    w.put<uint32_t>(o.segmentation.seed);
-    w.put<int32_t>(o.mirror_for_segmentation ? 1 : 0);
-    w.put<int32_t>(model.kind == ModelKind::uv_map ? 1 : 0);  // since version 3
-    if (model.kind == ModelKind::uv_map) {  // since version 4: the seams
-      w.put<uint32_t>(static_cast<uint32_t>(model.seams.rows()));
-      for (Eigen::Index i = 0; i < model.seams.rows(); ++i)
-        for (int d = 0; d < 8; ++d) w.put<double>(model.seams(i, d));
-    }
-    sections.push_back({kModel, 0, std::move(w.bytes())});
-  }
+  sections.push_back({kModel, 0, encode_model_section(model)});
   {
     Writer w;
     w.put_mat(model.neutral_image);

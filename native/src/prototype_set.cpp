@@ -99,7 +99,10 @@ PrototypeSetMetadata parse_prototype_metadata(const std::string& text, int point
   return metadata;
 }
 
-PrototypeSet load_prototype_set(const fs::path& folder, const PrototypeSetOptions& options) {
+namespace {
+
+// The set's images, in sorted order: at least 2, each a readable file.
+std::vector<fs::path> prototype_images(const fs::path& folder) {
   std::error_code error;
   if (!fs::is_directory(folder, error))
     throw FileError(folder, fs::exists(folder) ? "not a folder" : "no such folder");
@@ -117,7 +120,13 @@ PrototypeSet load_prototype_set(const fs::path& folder, const PrototypeSetOption
   if (images.size() < 2)
     throw InvalidArgument(folder.string() + ": a prototype set needs at least 2 images (a neutral and one "
                           "expression), found " + std::to_string(images.size()));
+  return images;
+}
 
+}  // namespace
+
+PrototypeSet load_prototype_set(const fs::path& folder, const PrototypeSetOptions& options) {
+  const std::vector<fs::path> images = prototype_images(folder);
   PrototypeSet set;
   set.folder = folder;
   std::set<std::string> names;

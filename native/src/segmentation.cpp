@@ -188,8 +188,10 @@ cv::Mat face_cells(const cv::Mat& face_mask, int grid, double min_fraction) {
   return cells;
 }
 
-Segmentation segment_face(const std::vector<cv::Mat>& cell_motions, const cv::Mat& cells, const Points& points,
-                          cv::Size image_size, const SegmentationOptions& options) {
+namespace {
+
+void check_segmentation_inputs(const std::vector<cv::Mat>& cell_motions, const cv::Mat& cells,
+                               const SegmentationOptions& options) {
   const int g = cells.rows;
   if (cells.type() != CV_8UC1 || cells.cols != g) throw InvalidArgument("segmentation: cells must be G by G CV_8U");
   if (cell_motions.size() < 2)
@@ -203,20 +205,14 @@ Segmentation segment_face(const std::vector<cv::Mat>& cell_motions, const cv::Ma
   if (options.min_regions < 1 || options.max_regions < options.min_regions)
     throw InvalidArgument("segmentation: need 1 <= min_regions <= max_regions");
   if (options.regions && *options.regions < 1) throw InvalidArgument("segmentation: regions must be >= 1");
+}
 
-  std::vector<cv::Point> nodes;
-  for (int r = 0; r < g; ++r)
-    for (int c = 0; c < g; ++c)
-      if (cells.at<unsigned char>(r, c)) nodes.emplace_back(c, r);
-  const Eigen::Index n = static_cast<Eigen::Index>(nodes.size());
-  const int most = options.regions ? *options.regions : options.max_regions;
-  if (n < std::max(2, most))
-    throw InvalidArgument("segmentation: only " + std::to_string(n) + " face cells for up to " +
-                          std::to_string(most) + " regions (use a finer grid or fewer regions)");
-
+// Eq. (1): the correlation of every two face cells' motion over the prototypes, n by n.
+Eigen::MatrixXd motion_correlation(const std::vector<cv::Mat>& cell_motions, const std::vector<cv::Point>& nodes) {
   // Centred motion samples, one row per cell: [x_1 .. x_T, y_1 .. y_T (, z_1 .. z_T)] minus the cell's mean
   // motion, so dot products of rows are Σ_t (m_a^t - m̄_a)·(m_b^t - m̄_b).
-  const int T = static_cast<int>(cell_motions.size());
+  const Eigen::Index n = static_cast<Eigen::Index>(nodes.size());
+  const int T = static_cast<int>(cell_motions.size()), D = cell_motions.front().channels();
   Eigen::MatrixXd samples(n, D * T);
   for (Eigen::Index i = 0; i < n; ++i)
     for (int t = 0; t < T; ++t) {
@@ -235,13 +231,17 @@ Segmentation segment_face(const std::vector<cv::Mat>& cell_motions, const cv::Ma
     // Cells that never move correlate 0 with everything (their row stays zero).
     if (deviation(i) > 1e-6 * largest) samples.row(i) /= deviation(i); else samples.row(i).setZero();
   }
-  const Eigen::MatrixXd correlation = samples * samples.transpose();  // eq. (1): the 1/(n-1) cancels
+  return samples * samples.transpose();  // the 1/(n-1) cancels
+}
+
+// Eqs. (3)-(4): the graph's affinity from the correlation and its `wanted` leading generalised eigenvectors,
+// y = D^{-1/2} z of (D - W) y = λ D y, as columns in decreasing eigenvalue order (n by wanted).
+Eigen::MatrixXd normalized_cut_embedding(const Eigen::MatrixXd& correlation, int wanted) {
+  const Eigen::Index n = correlation.rows();
   Eigen::MatrixXd affinity = (-(1.0 - correlation.array()).abs()).exp().matrix();  // eq. (3)
   const Eigen::VectorXd degree = affinity.rowwise().sum();
   const Eigen::VectorXd inverse_root = degree.array().rsqrt();
   affinity = inverse_root.asDiagonal() * affinity * inverse_root.asDiagonal();
-
-  const int wanted = static_cast<int>(std::min<Eigen::Index>(most, n - 1));
   Spectra::DenseSymMatProd<double> product(affinity);
   Spectra::SymEigsSolver<Spectra::DenseSymMatProd<double>> solver(
       product, wanted, static_cast<int>(std::min<Eigen::Index>(n, std::max(2 * wanted + 1, 20))));
@@ -249,57 +249,55 @@ Segmentation segment_face(const std::vector<cv::Mat>& cell_motions, const cv::Ma
   solver.compute(Spectra::SortRule::LargestAlge, 2000, 1e-10);
   if (solver.info() != Spectra::CompInfo::Successful)
     throw std::runtime_error("segmentation: the normalized-cut eigenproblem did not converge");
-  // Columns in decreasing eigenvalue order: y = D^{-1/2} z solves (D - W) y = λ D y with λ = 1 - μ.
-  const Eigen::MatrixXd embedding = inverse_root.asDiagonal() * solver.eigenvectors();
+  return inverse_root.asDiagonal() * solver.eigenvectors();
+}
 
-  Segmentation result;
-  result.grid = g;
-  result.image_size = image_size;
+// Eq. (5): k-means of the embedding's rows for each region count tried, the labels of the best score; the
+// scores tried go into `criterion`.
+std::vector<int> best_clustering(const Eigen::MatrixXd& embedding, const Eigen::MatrixXd& correlation, int wanted,
+                                 const SegmentationOptions& options, std::vector<std::pair<int, double>>& criterion) {
   std::vector<int> best_labels;
   double best_score = std::numeric_limits<double>::infinity();
   const int first = options.regions ? *options.regions : options.min_regions;
   const int last = options.regions ? *options.regions : wanted;
   for (int k = first; k <= last; ++k) {
     Eigen::MatrixXd rows = embedding.leftCols(std::min(k, wanted));
-    for (Eigen::Index i = 0; i < n; ++i) {
+    for (Eigen::Index i = 0; i < rows.rows(); ++i) {
       const double norm = rows.row(i).norm();
       if (norm > 0) rows.row(i) /= norm;
     }
     const std::vector<int> labels = kmeans(rows, k, options.seed + unsigned(k), options.kmeans_restarts);
     const double cor = mean_within_correlation(correlation, labels, k);
-    const double score = options.k1 * k + options.k2 * (1.0 - cor);  // eq. (5)
-    result.criterion.emplace_back(k, score);
+    const double score = options.k1 * k + options.k2 * (1.0 - cor);
+    criterion.emplace_back(k, score);
     if (score < best_score) best_score = score, best_labels = labels;
   }
+  return best_labels;
+}
 
-  result.cell_labels = cv::Mat(g, g, CV_32S, cv::Scalar(-1));
-  for (Eigen::Index i = 0; i < n; ++i) result.cell_labels.at<int>(nodes[size_t(i)]) = best_labels[size_t(i)];
-  const int min_piece = options.min_piece_cells > 0 ? options.min_piece_cells : std::max(4, int(n / 100));
-  result.region_count = clean_up(result.cell_labels, min_piece);
-  std::vector<int> final_labels(static_cast<size_t>(n));
-  for (Eigen::Index i = 0; i < n; ++i) final_labels[size_t(i)] = result.cell_labels.at<int>(nodes[size_t(i)]);
-  result.mean_within_correlation = mean_within_correlation(correlation, final_labels, result.region_count);
-
-  // Controlling points: within `point_tolerance` cells of a region's cells, else the nearest ones.
+// Each region's controlling points: within `point_tolerance` cells of its cells, else the nearest ones.
+std::vector<std::vector<int>> controlling_points(const Points& points, const std::vector<cv::Point>& nodes,
+                                                 const std::vector<int>& labels, int region_count, int g,
+                                                 cv::Size image_size, const SegmentationOptions& options) {
   const double cell_w = double(image_size.width) / g, cell_h = double(image_size.height) / g;
-  result.region_points.assign(static_cast<size_t>(result.region_count), {});
-  std::vector<std::vector<std::pair<double, int>>> distances(static_cast<size_t>(result.region_count));
+  std::vector<std::vector<int>> region_points(static_cast<size_t>(region_count));
+  std::vector<std::vector<std::pair<double, int>>> distances(static_cast<size_t>(region_count));
   for (Eigen::Index p = 0; p < points.rows(); ++p) {
     const double px = points(p, 0) / cell_w - 0.5, py = points(p, 1) / cell_h - 0.5;  // in cell units
-    std::vector<double> nearest(static_cast<size_t>(result.region_count), std::numeric_limits<double>::infinity());
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const double d = std::hypot(nodes[size_t(i)].x - px, nodes[size_t(i)].y - py);
-      double& best = nearest[size_t(final_labels[size_t(i)])];
+    std::vector<double> nearest(static_cast<size_t>(region_count), std::numeric_limits<double>::infinity());
+    for (size_t i = 0; i < nodes.size(); ++i) {
+      const double d = std::hypot(nodes[i].x - px, nodes[i].y - py);
+      double& best = nearest[size_t(labels[i])];
       best = std::min(best, d);
     }
-    for (int r = 0; r < result.region_count; ++r) {
+    for (int r = 0; r < region_count; ++r) {
       // A point inside a cell is within 0.71 cells of its centre: tolerance counts from the cell's edge.
-      if (nearest[size_t(r)] <= options.point_tolerance + 0.71) result.region_points[size_t(r)].push_back(int(p));
+      if (nearest[size_t(r)] <= options.point_tolerance + 0.71) region_points[size_t(r)].push_back(int(p));
       distances[size_t(r)].emplace_back(nearest[size_t(r)], int(p));
     }
   }
-  for (int r = 0; r < result.region_count; ++r) {
-    auto& chosen = result.region_points[size_t(r)];
+  for (int r = 0; r < region_count; ++r) {
+    auto& chosen = region_points[size_t(r)];
     std::sort(distances[size_t(r)].begin(), distances[size_t(r)].end());
     for (const auto& [d, p] : distances[size_t(r)]) {
       if (static_cast<int>(chosen.size()) >= std::min<int>(options.min_region_points, int(points.rows()))) break;
@@ -307,6 +305,41 @@ Segmentation segment_face(const std::vector<cv::Mat>& cell_motions, const cv::Ma
     }
     std::sort(chosen.begin(), chosen.end());
   }
+  return region_points;
+}
+
+}  // namespace
+
+Segmentation segment_face(const std::vector<cv::Mat>& cell_motions, const cv::Mat& cells, const Points& points,
+                          cv::Size image_size, const SegmentationOptions& options) {
+  check_segmentation_inputs(cell_motions, cells, options);
+  const int g = cells.rows;
+  std::vector<cv::Point> nodes;
+  for (int r = 0; r < g; ++r)
+    for (int c = 0; c < g; ++c)
+      if (cells.at<unsigned char>(r, c)) nodes.emplace_back(c, r);
+  const Eigen::Index n = static_cast<Eigen::Index>(nodes.size());
+  const int most = options.regions ? *options.regions : options.max_regions;
+  if (n < std::max(2, most))
+    throw InvalidArgument("segmentation: only " + std::to_string(n) + " face cells for up to " +
+                          std::to_string(most) + " regions (use a finer grid or fewer regions)");
+  const Eigen::MatrixXd correlation = motion_correlation(cell_motions, nodes);
+  const int wanted = static_cast<int>(std::min<Eigen::Index>(most, n - 1));
+  const Eigen::MatrixXd embedding = normalized_cut_embedding(correlation, wanted);
+
+  Segmentation result;
+  result.grid = g;
+  result.image_size = image_size;
+  const std::vector<int> best_labels = best_clustering(embedding, correlation, wanted, options, result.criterion);
+  result.cell_labels = cv::Mat(g, g, CV_32S, cv::Scalar(-1));
+  for (Eigen::Index i = 0; i < n; ++i) result.cell_labels.at<int>(nodes[size_t(i)]) = best_labels[size_t(i)];
+  const int min_piece = options.min_piece_cells > 0 ? options.min_piece_cells : std::max(4, int(n / 100));
+  result.region_count = clean_up(result.cell_labels, min_piece);
+  std::vector<int> final_labels(static_cast<size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) final_labels[size_t(i)] = result.cell_labels.at<int>(nodes[size_t(i)]);
+  result.mean_within_correlation = mean_within_correlation(correlation, final_labels, result.region_count);
+  result.region_points =
+      controlling_points(points, nodes, final_labels, result.region_count, g, image_size, options);
   return result;
 }
 

@@ -381,101 +381,106 @@ void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
   if (y0 < 0 || y1 > size_.height || y0 >= y1) throw InvalidArgument("warp: rows out of range");
   out.create(y1 - y0, size_.width, CV_32FC2);  // kept when already of this size and type
   if (step_ == 1) {
-    const auto exact = [&](const Eigen::Vector2d& x, Eigen::Vector2d& value, Eigen::Matrix2d& jacobian) {
-      spline_with_jacobian(*spline_, x, value, jacobian);
-    };
-    for (int y = y0; y < y1; ++y) {
-      cv::Vec2f* row = out.ptr<cv::Vec2f>(y - y0);
-      Eigen::Vector2d guess(0, y);
-      Eigen::Matrix2d inverse_jacobian = Eigen::Matrix2d::Identity();
-      for (int x = 0; x < size_.width; ++x) {
-        const Eigen::Vector2d s = inverse_ ? solve_newton(exact, Eigen::Vector2d(x, y), guess, inverse_jacobian)
-                                           : (*spline_)(Eigen::Vector2d(x, y));
-        if (inverse_) guess = s + inverse_jacobian.col(0);
-        row[x] = cv::Vec2f(float(s.x()), float(s.y()));
-      }
-    }
+    exact_rows(y0, y1, out);
     return;
   }
-  const int step = step_;
   static const BlendRows blend = blend_rows();
   for (int y = y0; y < y1; ++y) {
     int first;
     double w[4];
-    cubic_taps(y, step, first, w);
+    cubic_taps(y, step_, first, w);
     const float weights[4] = {float(w[0]), float(w[1]), float(w[2]), float(w[3])};
     const float* node_rows[4] = {along_x_.ptr<float>(first), along_x_.ptr<float>(first + 1),
                                  along_x_.ptr<float>(first + 2), along_x_.ptr<float>(first + 3)};
     blend(node_rows, weights, 2 * size_.width, out.ptr<float>(y - y0));
   }
   // The exact corrections of the cells these rows cross.
-  const int cells_x = (size_.width + step - 1) / step;
+  const int cells_x = (size_.width + step_ - 1) / step_;
+  for (int cell_y = y0 / step_; cell_y <= (y1 - 1) / step_; ++cell_y)
+    for (int cell_x = 0; cell_x < cells_x; ++cell_x)
+      if (near_centres_.size_of(size_t(cell_y) * size_t(cells_x) + size_t(cell_x)) > 0)
+        correct_cell(cell_x, cell_y, y0, y1, out);
+}
+
+void BandedWarpMap::exact_rows(int y0, int y1, cv::Mat& out) const {
+  const auto exact = [&](const Eigen::Vector2d& x, Eigen::Vector2d& value, Eigen::Matrix2d& jacobian) {
+    spline_with_jacobian(*spline_, x, value, jacobian);
+  };
+  for (int y = y0; y < y1; ++y) {
+    cv::Vec2f* row = out.ptr<cv::Vec2f>(y - y0);
+    Eigen::Vector2d guess(0, y);
+    Eigen::Matrix2d inverse_jacobian = Eigen::Matrix2d::Identity();
+    for (int x = 0; x < size_.width; ++x) {
+      const Eigen::Vector2d s = inverse_ ? solve_newton(exact, Eigen::Vector2d(x, y), guess, inverse_jacobian)
+                                         : (*spline_)(Eigen::Vector2d(x, y));
+      if (inverse_) guess = s + inverse_jacobian.col(0);
+      row[x] = cv::Vec2f(float(s.x()), float(s.y()));
+    }
+  }
+}
+
+void BandedWarpMap::correct_cell(int cell_x, int cell_y, int y0, int y1, cv::Mat& out) const {
+  const int step = step_, cells_x = (size_.width + step - 1) / step;
+  const size_t cell = size_t(cell_y) * size_t(cells_x) + size_t(cell_x);
+  const int near_count = near_centres_.size_of(cell);
   thread_local std::vector<Eigen::Vector2d> positions, exact;
-  double fractions[64];  // offset / step within a cell (grid_step <= 64), for the inverse's bilinear slope
-  for (int o = 0; o < step; ++o) fractions[o] = double(o) / step;
-  for (int cell_y = y0 / step; cell_y <= (y1 - 1) / step; ++cell_y)
-    for (int cell_x = 0; cell_x < cells_x; ++cell_x) {
-      const size_t cell = size_t(cell_y) * size_t(cells_x) + size_t(cell_x);
-      const int near_count = near_centres_.size_of(cell);
-      if (near_count == 0) continue;
-      const int x0 = cell_x * step, top = cell_y * step;
-      const int x1 = std::min(x0 + step, size_.width);
-      const int first_row = std::max(top, y0), end_row = std::min({top + step, size_.height, y1});
-      // The near terms' sum at the 4 by 4 nodes every pixel of this cell interpolates from (interpolation is
-      // linear: I[Σ_near] = Σ_near I[U_i]), then at the cell's pixels in these rows.
-      int first_x, first_y;
-      double weights_x[4], weights_y[4];
-      cubic_taps(x0, step, first_x, weights_x);
-      cubic_taps(top, step, first_y, weights_y);
-      positions.clear();
-      for (int a = 0; a < 4; ++a)
-        for (int b = 0; b < 4; ++b) {
-          if (!inverse_) {
-            positions.emplace_back(double(first_x + b - kRing) * step, double(first_y + a - kRing) * step);
-          } else {  // the terms at the forward map's positions of the nodes: the inverse's node values
-            const cv::Vec2d node = inverse_nodes_.at<cv::Vec2d>(first_y + a, first_x + b);
-            positions.emplace_back(node[0], node[1]);
-          }
-        }
-      for (int y = first_row; y < end_row; ++y) {
-        const cv::Vec2f* row = out.ptr<cv::Vec2f>(y - y0);
-        for (int x = x0; x < x1; ++x)
-          if (inverse_) positions.emplace_back(row[x][0], row[x][1]);
-          else positions.emplace_back(x, y);
-      }
-      exact.resize(positions.size());
-      spline_->sum_terms(near_centres_.of(cell), near_count, positions.data(), int(positions.size()), exact.data());
-      const Eigen::Vector2d* nodes = exact.data();  // the 16 nodes first, then the pixels row by row
-      // The correction at each pixel: exact - interpolated near terms. For an inverse, one Newton step from
-      // x̃ = I[g](y) on f(x) = y, where f(x̃) - y ≈ S(x̃) - I[S∘g](y) (the rest of f, without the near terms
-      // S, is smooth here, and interpolation is linear), with the slope of f as its grid interpolates it,
-      // bilinear between the cell's corner nodes'.
-      Eigen::Matrix2d m00 = Eigen::Matrix2d::Zero(), m01 = m00, m10 = m00, m11 = m00;
-      if (inverse_) {
-        const int i = cell_y + kRing, k = cell_x + kRing;
-        m00 = inverse_jacobian(i, k), m01 = inverse_jacobian(i, k + 1), m10 = inverse_jacobian(i + 1, k);
-        m11 = inverse_jacobian(i + 1, k + 1);
-      }
-      for (int y = first_row, j = 16; y < end_row; ++y) {
-        const std::array<double, 4>& wy = offset_weights_[size_t(y - top)];
-        Eigen::Vector2d along_y[4];
-        for (int b = 0; b < 4; ++b)
-          along_y[b] = wy[0] * nodes[b] + wy[1] * nodes[4 + b] + wy[2] * nodes[8 + b] + wy[3] * nodes[12 + b];
-        const double fy = double(y - top) / step;
-        const Eigen::Matrix2d left = (1 - fy) * m00 + fy * m10, right = (1 - fy) * m01 + fy * m11;
-        cv::Vec2f* row = out.ptr<cv::Vec2f>(y - y0);
-        for (int x = x0; x < x1; ++x, ++j) {
-          const std::array<double, 4>& wx = offset_weights_[size_t(x - x0)];
-          Eigen::Vector2d correction =
-              exact[size_t(j)] - (wx[0] * along_y[0] + wx[1] * along_y[1] + wx[2] * along_y[2] + wx[3] * along_y[3]);
-          if (inverse_) {
-            const double fx = fractions[x - x0];
-            correction = -((1 - fx) * left + fx * right) * correction;
-          }
-          row[x] = cv::Vec2f(float(row[x][0] + correction.x()), float(row[x][1] + correction.y()));
-        }
+  const int x0 = cell_x * step, top = cell_y * step;
+  const int x1 = std::min(x0 + step, size_.width);
+  const int first_row = std::max(top, y0), end_row = std::min({top + step, size_.height, y1});
+  // The near terms' sum at the 4 by 4 nodes every pixel of this cell interpolates from (interpolation is
+  // linear: I[Σ_near] = Σ_near I[U_i]), then at the cell's pixels in these rows.
+  int first_x, first_y;
+  double weights_x[4], weights_y[4];
+  cubic_taps(x0, step, first_x, weights_x);
+  cubic_taps(top, step, first_y, weights_y);
+  positions.clear();
+  for (int a = 0; a < 4; ++a)
+    for (int b = 0; b < 4; ++b) {
+      if (!inverse_) {
+        positions.emplace_back(double(first_x + b - kRing) * step, double(first_y + a - kRing) * step);
+      } else {  // the terms at the forward map's positions of the nodes: the inverse's node values
+        const cv::Vec2d node = inverse_nodes_.at<cv::Vec2d>(first_y + a, first_x + b);
+        positions.emplace_back(node[0], node[1]);
       }
     }
+  for (int y = first_row; y < end_row; ++y) {
+    const cv::Vec2f* row = out.ptr<cv::Vec2f>(y - y0);
+    for (int x = x0; x < x1; ++x)
+      if (inverse_) positions.emplace_back(row[x][0], row[x][1]);
+      else positions.emplace_back(x, y);
+  }
+  exact.resize(positions.size());
+  spline_->sum_terms(near_centres_.of(cell), near_count, positions.data(), int(positions.size()), exact.data());
+  const Eigen::Vector2d* nodes = exact.data();  // the 16 nodes first, then the pixels row by row
+  // The correction at each pixel: exact - interpolated near terms. For an inverse, one Newton step from
+  // x̃ = I[g](y) on f(x) = y, where f(x̃) - y ≈ S(x̃) - I[S∘g](y) (the rest of f, without the near terms
+  // S, is smooth here, and interpolation is linear), with the slope of f as its grid interpolates it,
+  // bilinear between the cell's corner nodes'.
+  Eigen::Matrix2d m00 = Eigen::Matrix2d::Zero(), m01 = m00, m10 = m00, m11 = m00;
+  if (inverse_) {
+    const int i = cell_y + kRing, k = cell_x + kRing;
+    m00 = inverse_jacobian(i, k), m01 = inverse_jacobian(i, k + 1), m10 = inverse_jacobian(i + 1, k);
+    m11 = inverse_jacobian(i + 1, k + 1);
+  }
+  for (int y = first_row, j = 16; y < end_row; ++y) {
+    const std::array<double, 4>& wy = offset_weights_[size_t(y - top)];
+    Eigen::Vector2d along_y[4];
+    for (int b = 0; b < 4; ++b)
+      along_y[b] = wy[0] * nodes[b] + wy[1] * nodes[4 + b] + wy[2] * nodes[8 + b] + wy[3] * nodes[12 + b];
+    const double fy = double(y - top) / step;
+    const Eigen::Matrix2d left = (1 - fy) * m00 + fy * m10, right = (1 - fy) * m01 + fy * m11;
+    cv::Vec2f* row = out.ptr<cv::Vec2f>(y - y0);
+    for (int x = x0; x < x1; ++x, ++j) {
+      const std::array<double, 4>& wx = offset_weights_[size_t(x - x0)];
+      Eigen::Vector2d correction =
+          exact[size_t(j)] - (wx[0] * along_y[0] + wx[1] * along_y[1] + wx[2] * along_y[2] + wx[3] * along_y[3]);
+      if (inverse_) {
+        const double fx = double(x - x0) / step;  // the inverse slope, bilinear across the cell
+        correction = -((1 - fx) * left + fx * right) * correction;
+      }
+      row[x] = cv::Vec2f(float(row[x][0] + correction.x()), float(row[x][1] + correction.y()));
+    }
+  }
 }
 
 Eigen::Matrix2d BandedWarpMap::inverse_jacobian(int i, int j) const {
