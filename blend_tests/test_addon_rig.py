@@ -98,7 +98,7 @@ points = addon.rig.read_points(scene, bpy.context.evaluated_depsgraph_get())
 settings.warp = "MESH"
 texture = model.synthesize(points, post_warp=False, layout="blender")[::-1]
 check(np.abs(image_pixels(settings.image) - texture).max() < 1e-6, "MESH mode does not show the neutral-geometry texture")
-expected_vertices = addon.rig.image_to_local(model.warp_positions(points, addon.rig.rest_positions(settings)),
+expected_vertices = addon.rig_maths.image_to_local(model.warp_positions(points, addon.rig.of(scene).rest_positions()),
                                               width, height)
 bent = plane_vertices()
 check(np.abs(bent[:, :2] - expected_vertices).max() < 1e-5 and np.abs(bent[:, 2]).max() == 0,

@@ -91,12 +91,12 @@ for size in sizes:
     synth_hwc = median_ms(lambda: model.synthesize(points, out=hwc))
     no_warp = median_ms(lambda: model.synthesize(points, out=out, layout="blender", post_warp=False))
     copy = median_ms(lambda: (settings.image.pixels.foreach_set(out.ravel()), settings.image.update()))
-    rest = addon.rig.rest_positions(settings)
+    rest = addon.rig.of(bpy.context.scene).rest_positions()
     vertices = median_ms(lambda: model.warp_positions(points, rest))
     bent = model.warp_positions(points, rest)
 
     def bend():
-        addon.rig.deform_plane(settings, bent)
+        addon.rig.of(bpy.context.scene).deform(bent)
         bpy.context.view_layer.update()
 
     settings.live_update = False

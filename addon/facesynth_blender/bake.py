@@ -9,7 +9,7 @@ import pathlib
 import bpy
 import numpy as np
 
-from . import mesh_rig, rig, rig_maths, runtime, synthesis_options
+from . import rig, rig_maths, runtime, synthesis_options
 
 FORMATS = {".exr": 32, ".png": None}  # None: the operator's PNG bit depth
 
@@ -60,7 +60,7 @@ def bake_frame(scene, filepath, frame, png_bits, writer):
         runtime.suspended = False
     settings = scene.facesynth
     model = runtime.load_model(settings)
-    points = rig.read_points(scene, bpy.context.evaluated_depsgraph_get())
+    points = rig.of(scene).read_points(bpy.context.evaluated_depsgraph_get())
     options = dict(synthesis_options.keywords(settings), post_warp=True)
     path = frame_path(filepath, frame)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -72,16 +72,6 @@ def bake_frame(scene, filepath, frame, png_bits, writer):
     else:
         writer.write(path, model.synthesize(points, **options), png_bits)
     return path
-
-
-def _image_users(settings):
-    """Where the rig shows its image: (owner with an `image`, its ImageUser) — the plane's image node, or the
-    mesh's Displace texture."""
-    if settings.rig_kind == "MESH":
-        texture = settings.mesh.modifiers[mesh_rig.MODIFIER_DISPLACE].texture
-        return texture, texture.image_user
-    node = settings.plane.active_material.node_tree.nodes["FaceSynth Image"]
-    return node, node.image_user
 
 
 def use_baked_sequence(scene, first_file, frame_start, frame_count):
@@ -96,7 +86,7 @@ def use_baked_sequence(scene, first_file, frame_start, frame_count):
         sequence.colorspace_settings.name = "Non-Color"  # offsets, not colours
     if bpy.data.filepath:
         sequence.filepath = bpy.path.relpath(str(first_file))  # the project folder moves as one
-    owner, user = _image_users(settings)
+    owner, user = rig.of(scene).image_user()
     owner.image = sequence
     user.frame_start = frame_start
     user.frame_offset = frame_start - 1
@@ -108,7 +98,7 @@ def use_baked_sequence(scene, first_file, frame_start, frame_count):
 
 def use_live_image(scene):
     settings = scene.facesynth
-    _image_users(settings)[0].image = settings.image
+    rig.of(scene).image_user()[0].image = settings.image
     settings.baked_sequence = None
     runtime.forget(scene)
     runtime.update(scene, bpy.context.evaluated_depsgraph_get() if scene == bpy.context.scene else None)

@@ -6,7 +6,7 @@ import threading
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
-from . import bake, cache, mesh_rig, native, rig, runtime
+from . import bake, cache, mesh_prototypes, mesh_rig, native, rig, runtime, viewport
 
 
 
@@ -213,11 +213,11 @@ class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
         return _load_or_analyse(self._path, self._folder_path, progress, **_analysis_options(self))
 
     def _finish(self, context, model):
-        rig.build(context, model, self._stored, self._folder_path)
+        rig.build_photo(context, model, self._stored, self._folder_path)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
         if not bpy.app.background:
-            rig.frame_in_viewports(context, context.scene.facesynth.plane)
+            viewport.frame_in_viewports(context, context.scene.facesynth.plane)
         self.report({"INFO"}, f"FaceSynth: {len(model.prototype_names)} prototypes, "
                               f"{model.shape[1]}x{model.shape[0]}, {len(model.region_points)} regions")
 
@@ -436,7 +436,7 @@ class FACESYNTH_OT_setup_mesh(_AnalysingOperator, bpy.types.Operator):
 
     resolution: IntProperty(name="Map size", default=1024, min=64, max=8192,
                             description="Width and height of the displacement map, in texels")
-    uv_layout: EnumProperty(name="UVs", items=mesh_rig.UV_LAYOUTS, default="MESH",
+    uv_layout: EnumProperty(name="UVs", items=mesh_prototypes.UV_LAYOUTS, default="MESH",
                             description="The UV layout the maps live in: the mesh's own, or one made first")
     subdivision_levels: IntProperty(name="Subdivisions", default=0, min=0, max=4,
                                     description="Simple subdivisions before the Displace modifier (0: none: maps "
@@ -458,7 +458,7 @@ class FACESYNTH_OT_setup_mesh(_AnalysingOperator, bpy.types.Operator):
 
     def _prepare(self, context):
         self._mesh = context.active_object
-        self._set = mesh_rig.PrototypeSet(context, self._mesh, self.resolution, self.uv_layout)
+        self._set = mesh_prototypes.PrototypeSet(context, self._mesh, self.resolution, self.uv_layout)
         return self._mesh.name
 
     def _analyse(self, progress):
@@ -470,11 +470,11 @@ class FACESYNTH_OT_setup_mesh(_AnalysingOperator, bpy.types.Operator):
 
     def _finish(self, context, model):
         obj = self._mesh
-        mesh_rig.build(context, obj, model, self._set.stored_path, self._set.chosen, self.subdivision_levels)
+        rig.build_mesh(context, obj, model, self._set.stored_path, self._set.chosen, self.subdivision_levels)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
         if not bpy.app.background:
-            rig.frame_in_viewports(context, obj, texture=False)
+            viewport.frame_in_viewports(context, obj, texture=False)
         self.report({"INFO"}, f"FaceSynth: rigged '{obj.name}' with {len(self._set.chosen)} feature vertices and "
                               f"{len(model.prototype_names)} expressions")
 

@@ -12,9 +12,9 @@ def _refresh(self, context):
 
 
 def _overlay(self, context):
-    from . import rig
+    from . import photo_rig
     if self.plane is not None:
-        rig.set_regions_overlay(self, self.show_regions)
+        photo_rig.set_regions_overlay(self, self.show_regions)
 
 
 class FaceSynthPose(bpy.types.PropertyGroup):

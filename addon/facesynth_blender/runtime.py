@@ -61,10 +61,6 @@ def load_model(settings):
     return cached[1]
 
 
-def bends_plane(settings):
-    return settings.rig_kind == "PHOTO" and settings.warp == "MESH"
-
-
 def pose_points(model, name):
     """A prototype's points (photos: (N, 2) as given; UV maps: the feature vertices' (N, 3) positions)."""
     names = model.prototype_names
@@ -74,28 +70,27 @@ def pose_points(model, name):
     return points[names.index(name)]
 
 
-def _bend_plane(scene, vertices):
+def _bend(current, scene_name, vertices):
     """The plane's mesh for a frame: `vertices` (the post-warp's forward map of the rest grid, MESH mode), or
     flat (None: PIXELS mode, and mesh rigs; flattened once after a mode switch or a load, then left alone)."""
     if vertices is not None:
-        rig.deform_plane(scene.facesynth, vertices)
-        _bent[scene.name] = True
-    elif _bent.get(scene.name, True):
-        flatten(scene)
+        current.deform(vertices)
+        _bent[scene_name] = True
+    elif _bent.get(scene_name, True):
+        current.flatten()
+        _bent[scene_name] = False
 
 
 def flatten(scene):
     """The plane back at its rest grid (before showing baked frames, which are post-warped already); a mesh
     rig has no plane (the Displace modifier moves its mesh)."""
-    if scene.facesynth.rig_kind != "MESH":
-        rig.deform_plane(scene.facesynth, rig.rest_positions(scene.facesynth))
+    rig.of(scene).flatten()
     _bent[scene.name] = False
 
 
-def _show(settings, rgba):
-    """A frame into the rig's image; a mesh rig's mesh is evaluated again by hand, since its Displace modifier
-    does not watch its texture's pixels."""
-    image = settings.image
+def _show(current, rgba):
+    """A frame into the rig's image, then what the rig's kind needs to show it (rig refresh)."""
+    image = current.settings.image
     if tuple(image.size) != (rgba.shape[1], rgba.shape[0]):
         image.scale(rgba.shape[1], rgba.shape[0])
     image.pixels.foreach_set(rgba.ravel())
@@ -106,8 +101,7 @@ def _show(settings, rgba):
             for area in window.screen.areas:
                 if area.type in {"VIEW_3D", "IMAGE_EDITOR"}:
                     area.tag_redraw()
-    if settings.rig_kind == "MESH" and settings.mesh is not None:
-        settings.mesh.update_tag()
+    current.refresh()
 
 
 class _Buffers:
@@ -188,14 +182,15 @@ def _apply_done():
     if result is not None:
         job, buffer, exception = result
         scene = bpy.data.scenes.get(job["scene"])
+        current = rig.of(scene) if scene is not None else None
         try:
-            if scene is None or rig.problem(scene) or scene.facesynth.image is None:
+            if current is None or current.problem(scene) or scene.facesynth.image is None:
                 pass
             elif exception is not None:
                 report_problem(scene, str(exception))
             else:
-                _bend_plane(scene, job["vertices"])
-                _show(scene.facesynth, buffer)
+                _bend(current, scene.name, job["vertices"])
+                _show(current, buffer)
                 _last[scene.name] = job["key"]
                 _seconds[scene.name] = job["seconds"]
                 _messages.pop(scene.name, None)
@@ -210,7 +205,8 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
     settings = scene.facesynth
     if native.core is None:
         raise RuntimeError(native.error)
-    text = rig.problem(scene)
+    current = rig.of(scene)  # the one call into the rig's front: the rest goes to the rig's kind
+    text = current.problem(scene)
     if text:
         report_problem(scene, text)
         raise RuntimeError(text)
@@ -220,14 +216,14 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
     if model.n_points != settings.point_count:
         raise RuntimeError(f"{settings.model_path}: the model has {model.n_points} points, the rig "
                            f"{settings.point_count}; press Set up again")
-    points = rig.read_points(scene, depsgraph)
+    points = current.read_points(depsgraph)
     options = synthesis_options.keywords(settings)
     key = (id(model), points.tobytes(), tuple(sorted(options.items())), settings.image.name)
     if not force and _last.get(scene.name) == key:
         return False
     height, width, _ = model.shape
+    rest = current.bent_positions()
     if allow_async and not bpy.app.background and _seconds.get(scene.name, 0.0) > ASYNC_AFTER:
-        rest = rig.rest_positions(settings) if bends_plane(settings) else None
         _worker.submit(dict(scene=scene.name, model=model, points=points, options=options, key=key,
                             shape=(height, width), rest=rest))
         return True
@@ -235,10 +231,10 @@ def update(scene, depsgraph=None, allow_async=False, force=False):
     try:
         start = time.perf_counter()
         model.synthesize(points, out=buffer, layout="blender", **options)
-        vertices = model.warp_positions(points, rig.rest_positions(settings)) if bends_plane(settings) else None
+        vertices = model.warp_positions(points, rest) if rest is not None else None
         _seconds[scene.name] = time.perf_counter() - start
-        _bend_plane(scene, vertices)
-        _show(settings, buffer)
+        _bend(current, scene.name, vertices)
+        _show(current, buffer)
     finally:
         _buffers.give(buffer)
     _last[scene.name] = key
