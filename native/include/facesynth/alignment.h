@@ -79,9 +79,8 @@ void alignment_warp(const Points& points, const Points& neutral_points, cv::Size
 // The post-warp to a target face's `points` (N by 2): for each pixel of a neutral_size frame, where to read
 // in the neutral geometry. It is the exact inverse (BandedWarpMap::inverse) of alignment_warp(points,
 // neutral_points, ...), the map that would align a prototype with these points to the neutral — so a
-// prototype synthesised at its own points is read back from where alignment took it. (A TPS fitted from the
-// target's points to the neutral's instead misses by 2-5 px on average between the points on expressive
-// faces, up to 30 px at the 99th percentile on a laugh: the inverse of a TPS is not a TPS.)
+// prototype synthesised at its own points is read back from where alignment took it (why not a TPS fitted
+// the other way: docs/design-notes.md, "Warping").
 BandedWarpMap post_warp_bands(const Points& points, const Points& neutral_points, cv::Size neutral_size,
                               const AlignmentOptions& options);
 
@@ -125,10 +124,8 @@ void apply_tone_curves(const std::vector<ToneCurve>& curves, cv::Mat& image);
 inline constexpr double kEqualisedFaceRamp = 0.07;
 
 // apply_tone_curves on the face of `points` (N by 2) only: w curve(v) + (1 - w) v, with w = 1 on the face mask
-// from kEqualisedFaceRamp inwards, falling (smoothstep) to 0 at its border and 0 beyond. Why: the curves are
-// fitted on skin and are a guess off it — franck's laugh had its blue background (0.22, 0.50, 0.99, as the
-// neutral's) turned cyan (0.26, 0.58, 0.90), which showed as a halo round the face once synthesis took the
-// outside of the face from a dominant prototype (synthesis.h step 3). Alignment applies this in the neutral
+// from kEqualisedFaceRamp inwards, falling (smoothstep) to 0 at its border and 0 beyond: the curves are fitted
+// on skin and are a guess off it (docs/design-notes.md, "Alignment"). Alignment applies this in the neutral
 // geometry, and evaluation to a held-out photo in its own. image: H by W by C, CV_32F, in place.
 void apply_tone_curves_on_face(const std::vector<ToneCurve>& curves, const Points& points, cv::Mat& image);
 

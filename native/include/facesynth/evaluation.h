@@ -67,7 +67,7 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const st
                              bool in_sample = false);
 
 // In sample: one model of the whole set, each non-neutral prototype synthesised at its own points and scored
-// against itself (the same figures) — what a model reproduces; ideally itself (issue 17's round trip). Needs
+// against itself (the same figures) — what a model reproduces; ideally itself. Needs
 // at least 3 prototypes. write_evaluation_report(..., in_sample = true) titles the report so.
 std::vector<HeldOutResult> evaluate_in_sample(const PrototypeSet& set, const EvaluationOptions& options = {},
                                               const ProgressCallback& progress = {});

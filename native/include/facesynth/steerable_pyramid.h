@@ -64,10 +64,9 @@ void upsample_layer(const cv::Mat& layer, const PyramidLayout& layout, int index
 
 // fine += coarse interpolated to twice its size, in the pyramid's own sampling (coarse sample j sits on fine
 // sample 2j; periodic boundary, as the FFT's). For signals 2x oversampled, as every layer and every partial
-// sum of the collapse from the lowpass up is: a separable 16-tap Lanczos-8 half-sample interpolator. Measured
-// against the exact FFT upsampling on a real photo's layers (steerable_pyramid_test): 0.04 % of the range for
-// the collapse of lowpass + level 2, 0.13 % for a band-pass layer alone (2e-4 on a [0, 1] image), at a small
-// fraction of the FFT's cost. Synthesis collapses its pyramid with it, level by level from the lowpass up.
+// sum of the collapse from the lowpass up is: a separable 16-tap Lanczos-8 half-sample interpolator, within
+// 0.13 % of the range of the exact FFT upsampling (steerable_pyramid_test; docs/design-notes.md, "Pyramid").
+// Synthesis collapses its pyramid with it, level by level from the lowpass up.
 // coarse: h by w CV_32FC1; fine: 2h by 2w CV_32FC1.
 void add_upsampled_twice(const cv::Mat& coarse, cv::Mat& fine);
 
