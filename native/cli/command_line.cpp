@@ -94,6 +94,12 @@ void add_one_input(CLI::App& command, CommandLine& args, const char* name, const
   command.add_option(name, args.input, what)->required();  // a surplus one stays in remaining(): reported
 }
 
+void add_input_and_output(CLI::App& command, CommandLine& args, const char* name, const char* what,
+                          const char* output) {
+  add_one_input(command, args, name, what);
+  command.add_option("-o", args.out, output)->required();
+}
+
 void add_neutral(CLI::App& command, CommandLine& args) {
   command.add_option("--neutral", args.neutral, "The neutral prototype's stem (default: the first in sorted order)");
 }

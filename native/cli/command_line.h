@@ -59,6 +59,8 @@ struct Command {
 CLI::App* add_command(CLI::App& app, const char* name, const char* summary, const char* details);
 // The flags several commands take, bound to `args`.
 void add_one_input(CLI::App& command, CommandLine& args, const char* name, const char* what);
+// The one input and the required -o of most commands.
+void add_input_and_output(CLI::App& command, CommandLine& args, const char* name, const char* what, const char* output);
 void add_neutral(CLI::App& command, CommandLine& args);
 void add_no_equalize(CLI::App& command, CommandLine& args);
 void add_json(CLI::App& command, CommandLine& args, const char* what);

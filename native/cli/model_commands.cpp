@@ -183,8 +183,8 @@ Command analyze_command(CLI::App& app, CommandLine& args) {
                   "set (prototypes.json with \"kind\": \"uv_map\": maps in a mesh's UV space, "
                   "native/include/facesynth/uv_prototype_set.h) is analysed without alignment "
                   "(uv_analysis.h).");
-  add_one_input(*command, args, "PROTOTYPE_DIR", "A prototype set: photos with .pts files, or a UV prototype set");
-  command->add_option("-o", args.out, "The model file to write")->required();
+  add_input_and_output(*command, args, "PROTOTYPE_DIR",
+                       "A prototype set: photos with .pts files, or a UV prototype set", "The model file to write");
   add_neutral(*command, args);
   command->add_option("--regions", args.regions, "Region count, or auto (normalized cuts' criterion)")
       ->capture_default_str()
@@ -212,9 +212,8 @@ Command synthesize_command(CLI::App& app, CommandLine& args) {
                                   "OUT's format from its extension: .png (8-bit; 16-bit for 16-bit or float "
                                   "prototypes), .tif (16-bit; float for float prototypes), .exr (float); --bits "
                                   "overrides.");
-  add_one_input(*command, args, "MODEL", "A model file (analyze)");
+  add_input_and_output(*command, args, "MODEL", "A model file (analyze)", "The image (or map) to write");
   command->add_option("--points", args.points, "TARGET.pts (photos) or TARGET.json (UV maps)")->required();
-  command->add_option("-o", args.out, "The image (or map) to write")->required();
   args.detail.add_to(*command);
   command->add_option("--bits", args.bits, "Sample depth: 8, 16 or 32 (float)")
       ->check(CLI::IsMember({"8", "16", "32"}));
@@ -228,8 +227,7 @@ Command evaluate_command(CLI::App& app, CommandLine& args) {
                   "Each non-neutral prototype synthesised from the others by both methods; writes "
                   "report.json, report.md, report.html (offline: table, charts, montages), <stem>.png "
                   "montages and figures.png.");
-  add_one_input(*command, args, "PROTOTYPE_DIR", "A prototype set of at least 3 photos");
-  command->add_option("-o", args.out, "The report folder")->required();
+  add_input_and_output(*command, args, "PROTOTYPE_DIR", "A prototype set of at least 3 photos", "The report folder");
   add_neutral(*command, args);
   command->add_flag("--in-sample", args.in_sample,
                     "One model of the whole set, each prototype at its own points "

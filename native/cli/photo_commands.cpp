@@ -110,8 +110,8 @@ Command align_command(CLI::App& app, CommandLine& args) {
                   "Writes DIR/aligned/<stem>.png, DIR/motion/<stem>.png (motion field: hue = direction, "
                   "brightness = magnitude), DIR/face_mask.png, DIR/<stem>.pts and DIR/montage.png (rows: "
                   "the prototypes, aligned to the neutral, their motion).");
-  add_one_input(*command, args, "PROTOTYPE_DIR", "A folder of photos of one face with their .pts files");
-  command->add_option("-o", args.out, "Output folder")->required();
+  add_input_and_output(*command, args, "PROTOTYPE_DIR", "A folder of photos of one face with their .pts files",
+                       "Output folder");
   add_neutral(*command, args);
   add_no_equalize(*command, args);
   return {command, run_align};
@@ -121,8 +121,7 @@ Command pyramid_command(CLI::App& app, CommandLine& args) {
   CLI::App* command =
       add_command(app, "pyramid", "steerable pyramid of an image's luminance",
                   "Writes every band (contrast-stretched), the lowpass and prints the reconstruction error.");
-  add_one_input(*command, args, "IMAGE", "An image");
-  command->add_option("-o", args.out, "Output folder")->required();
+  add_input_and_output(*command, args, "IMAGE", "An image", "Output folder");
   command->add_option("--levels", args.levels, "Levels (default 3)")->check(in_range(1, 16));
   command->add_option("--orientations", args.orientations, "Orientations per level (default 4)")
       ->check(in_range(1, 16));
