@@ -156,6 +156,26 @@ check(difference < 1e-6, f"Outside: Dominant is not the dominant synthesis ({dif
 check(np.abs(whole - laugh).max() > 0.05, "Outside: Dominant did not change the pose's frame")
 settings.outside = "NEUTRAL"
 check(np.array_equal(image_pixels(settings.image), laugh), "Outside: Neutral did not restore the frame")
+# The settings are the module's options table (synthesize's keywords): name, description, range, default.
+rna = settings.bl_rna.properties
+for row in addon.native.core.synthesis_options():
+    if row["name"] == "post_warp":  # the rig's own Post-warp setting (pixels or the plane's mesh) stands in
+        continue
+    prop = rna[row["name"]]
+    check(prop.name == row["label"] and prop.description == row["help"], f"{row['name']}: not the table's text")
+    if row["type"] == "choice":
+        check([item.identifier for item in prop.enum_items] == [c["name"].upper() for c in row["choices"]],
+              f"{row['name']}: not the table's choices")
+    elif row["type"] in ("float", "int"):
+        check(prop.hard_min == row["min"] and (row["max"] is None or prop.hard_max == row["max"]),
+              f"{row['name']}: range {prop.hard_min}..{prop.hard_max}, the table's {row['min']}..{row['max']}")
+# The rim, once a constructor argument only, is a setting that changes the frame like the others.
+settings.rim_fraction = 0.0
+rimless = image_pixels(settings.image)
+expected = model.synthesize(at_pose, layout="blender", rim_fraction=0.0)[::-1]
+check(np.abs(rimless - expected).max() < 1e-6, "Rim fraction 0 is not the rimless synthesis")
+settings.rim_fraction = 0.07
+check(np.array_equal(image_pixels(settings.image), laugh), "Rim fraction 0.07 did not restore the frame")
 
 # A deleted empty: a clear message for the panel, quiet handlers, unavailable operators; undo brings it back.
 bpy.ops.ed.undo_push(message="before delete")
