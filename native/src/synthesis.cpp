@@ -619,6 +619,9 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   const int L = m.layout.layer_count();
   covariance_.resize(size_t(L));
   for (int g = 1; g < L - 1; ++g) covariance_[size_t(g)] = cell_covariances(m, g);
+  // The face's size (√ of its mask's area) and a cell's, in pixels: a rim fraction's width in cells.
+  face_px_ = std::sqrt(double(cv::countNonZero(m.face_mask)));
+  cell_px_ = std::sqrt(double(m.image_size.area())) / m.grid;
   feathering(SynthesisOptions{});  // the default rim's, made now
   neutral_edges_ = std::make_shared<NeutralEdges>();
   if (m.kind == ModelKind::uv_map) {
@@ -634,9 +637,7 @@ int Synthesizer::rim_cells(const SynthesisOptions& options) const {
   const double rim_fraction = options.rim_fraction.value_or(m.source_depth == CV_32F ? 0.0 : kPhotoRimFraction);
   if (const std::string why = synthesis_option_field("rim_fraction").problem(rim_fraction); !why.empty())
     throw InvalidArgument("synthesis: " + why);
-  const double face_px = std::sqrt(double(cv::countNonZero(m.face_mask)));
-  const double cell_px = std::sqrt(double(m.image_size.area())) / m.grid;
-  return int(std::lround(rim_fraction * face_px / cell_px));
+  return int(std::lround(rim_fraction * face_px_ / cell_px_));
 }
 
 Synthesizer::Feathering Synthesizer::make_feathering(int rim_cells) const {

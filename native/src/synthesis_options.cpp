@@ -135,11 +135,10 @@ const std::vector<SynthesisOptionField>& synthesis_option_fields() {
 }
 
 const SynthesisOptionField& synthesis_option_field(const std::string& name) {
-  std::string names;
-  for (const SynthesisOptionField& field : synthesis_option_fields()) {
+  for (const SynthesisOptionField& field : synthesis_option_fields())
     if (field.name == name) return field;
-    names += (names.empty() ? "" : ", ") + field.name;
-  }
+  std::string names;
+  for (const SynthesisOptionField& field : synthesis_option_fields()) names += (names.empty() ? "" : ", ") + field.name;
   throw InvalidArgument("no synthesis option '" + name + "' (the options: " + names + ")");
 }
 

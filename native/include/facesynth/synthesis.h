@@ -83,6 +83,7 @@ class Synthesizer {
   int rim_cells(const SynthesisOptions& options) const;
   Feathering make_feathering(int rim_cells) const;
   double feather_cells_ = kDefaultFeatherCells;
+  double face_px_ = 0, cell_px_ = 1;  // the face's size (√ of its mask's area) and a grid cell's, in pixels
   struct FeatheringCache;
   std::shared_ptr<FeatheringCache> feathering_;
   std::vector<std::vector<float>> covariance_;    // [layer][cell][packed i <= j]: smoothed cell covariances
