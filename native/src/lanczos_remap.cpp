@@ -166,21 +166,14 @@ int reflect_101(int i, int n) {
 // resampled four pixels per kernel call, so the horizontal sums are shared as they are between channels.
 // Pixels whose 8 by 8 taps lie inside the source (nearly all) take a path with no per-tap bookkeeping: their
 // taps are read in place at one row stride; the others copy their mirrored taps into a patch first.
-// The 8 by 8 taps from (first_x, first_y) of `channels` planes, mirrored where they leave the source
-// (BORDER_REFLECT_101), into patch[0 .. channels - 1] (row-major, 8 floats a row). Only pixels near the edge.
-inline void mirrored_taps(const std::vector<cv::Mat>& planes, int channels, int first_x, int first_y,
-                          float (*patch)[kLanczosTaps * kLanczosTaps]) {
-  const int width = planes.front().cols, height = planes.front().rows;
-  int columns[kLanczosTaps], rows[kLanczosTaps];
-  for (int k = 0; k < kLanczosTaps; ++k)
-    columns[k] = reflect_101(first_x + k, width), rows[k] = reflect_101(first_y + k, height);
-  for (int c = 0; c < channels; ++c)
-    for (int r = 0; r < kLanczosTaps; ++r) {
-      const float* row = planes[size_t(c)].ptr<float>(rows[r]);
-      for (int k = 0; k < kLanczosTaps; ++k) patch[c][r * kLanczosTaps + k] = row[columns[k]];
-    }
-}
-
+// One output row of remap_planes, with the kernel inlined: each build instantiates it for 1 and 3 planes
+// (the channel loops then unroll and the sums stay in registers) and for any count (Fixed = 0). One plane is
+// resampled four pixels per kernel call, so the horizontal sums are shared as they are between channels.
+// Pixels whose 8 by 8 taps lie inside the source (nearly all) take a path with no per-tap bookkeeping: their
+// taps are read in place at one row stride (offsets fit an int for any plane under 2^31 floats, 8 GB; a
+// larger one takes the patch path throughout); the others copy their taps, mirrored where they leave the
+// source (BORDER_REFLECT_101), into a patch first: lane `lane` (the first of pixel i's channels) reads pixel
+// i's taps in place, or from its patch.
 template <void (*Kernel)(const float* const*, const size_t*, bool, const float* const*, const float* const*, int,
                          float*),
           void (*Taps)(const float*, int, int, int, int, TapRun&), int Fixed>
@@ -191,19 +184,14 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
   const size_t step = planes.front().step1();
   constexpr bool batched = Fixed == 1;  // lanes are pixels, not channels
   float patch[4][kLanczosTaps * kLanczosTaps];
-  const float* bases[4];
-  const float* wx[4];
-  const float* wy[4];
+  const float *bases[4], *wx[4], *wy[4], *origin[4];
   size_t steps[4];
-  const float* origin[4];
   for (int c = 0; c < channels; ++c) origin[c] = planes[size_t(c)].ptr<float>();
   const LanczosWeights* table = lanczos_table().data();
   TapRun run;
-  // Offsets fit an int for any plane under 2^31 floats (8 GB); a larger one takes the patch path throughout.
   const bool compact = size_t(height) * step < (size_t(1) << 31);
   const int stride = compact ? int(step) : 0;
   const auto inside = [&](int i) { return run.offset[i] >= 0; };
-  // Lane `lane` (the first of pixel i's channels) reads pixel i's taps: in place, or mirrored into a patch.
   const auto point_lanes = [&](int i, int lane) {
     for (int l = lane; l < lane + (batched ? 1 : channels); ++l)
       wx[l] = table[run.phase_x[i]].data(), wy[l] = table[run.phase_y[i]].data();
@@ -211,8 +199,17 @@ __attribute__((always_inline)) inline void remap_row(const std::vector<cv::Mat>&
       for (int c = 0; c < channels; ++c) bases[lane + c] = origin[c] + run.offset[i], steps[lane + c] = step;
       return;
     }
-    mirrored_taps(planes, channels, run.first_x[i], run.first_y[i], patch + lane);
-    for (int c = 0; c < channels; ++c) bases[lane + c] = patch[lane + c], steps[lane + c] = kLanczosTaps;
+    int columns[kLanczosTaps], rows[kLanczosTaps];
+    for (int k = 0; k < kLanczosTaps; ++k)
+      columns[k] = reflect_101(run.first_x[i] + k, width), rows[k] = reflect_101(run.first_y[i] + k, height);
+    for (int c = 0; c < channels; ++c) {
+      float* copy = patch[lane + c];
+      for (int r = 0; r < kLanczosTaps; ++r) {
+        const float* row = planes[size_t(c)].ptr<float>(rows[r]);
+        for (int k = 0; k < kLanczosTaps; ++k) copy[r * kLanczosTaps + k] = row[columns[k]];
+      }
+      bases[lane + c] = copy, steps[lane + c] = kLanczosTaps;
+    }
   };
   for (int start = 0; start < count; start += kTapRun) {
     const int n = std::min(kTapRun, count - start);

@@ -396,10 +396,11 @@ void BandedWarpMap::rows(int y0, int y1, cv::Mat& out) const {
   }
   // The exact corrections of the cells these rows cross.
   const int cells_x = (size_.width + step_ - 1) / step_;
+  thread_local std::vector<Eigen::Vector2d> positions, exact;  // per thread: reused by every cell
   for (int cell_y = y0 / step_; cell_y <= (y1 - 1) / step_; ++cell_y)
     for (int cell_x = 0; cell_x < cells_x; ++cell_x)
       if (near_centres_.size_of(size_t(cell_y) * size_t(cells_x) + size_t(cell_x)) > 0)
-        correct_cell(cell_x, cell_y, y0, y1, out);
+        correct_cell(cell_x, cell_y, y0, y1, positions, exact, out);
 }
 
 void BandedWarpMap::exact_rows(int y0, int y1, cv::Mat& out) const {
@@ -419,11 +420,11 @@ void BandedWarpMap::exact_rows(int y0, int y1, cv::Mat& out) const {
   }
 }
 
-void BandedWarpMap::correct_cell(int cell_x, int cell_y, int y0, int y1, cv::Mat& out) const {
+void BandedWarpMap::correct_cell(int cell_x, int cell_y, int y0, int y1, std::vector<Eigen::Vector2d>& positions,
+                                 std::vector<Eigen::Vector2d>& exact, cv::Mat& out) const {
   const int step = step_, cells_x = (size_.width + step - 1) / step;
   const size_t cell = size_t(cell_y) * size_t(cells_x) + size_t(cell_x);
   const int near_count = near_centres_.size_of(cell);
-  thread_local std::vector<Eigen::Vector2d> positions, exact;
   const int x0 = cell_x * step, top = cell_y * step;
   const int x1 = std::min(x0 + step, size_.width);
   const int first_row = std::max(top, y0), end_row = std::min({top + step, size_.height, y1});

@@ -81,8 +81,10 @@ class BandedWarpMap {
   Eigen::Matrix2d inverse_jacobian(int node_row, int node_column) const;
   // rows() at grid_step 1: the spline (or Newton on it) at every pixel.
   void exact_rows(int y0, int y1, cv::Mat& out) const;
-  // The exact corrections of the near centres' terms in grid cell (cell_x, cell_y), on out's rows y0 .. y1.
-  void correct_cell(int cell_x, int cell_y, int y0, int y1, cv::Mat& out) const;
+  // The exact corrections of the near centres' terms in grid cell (cell_x, cell_y), on out's rows y0 .. y1;
+  // positions and exact: scratch.
+  void correct_cell(int cell_x, int cell_y, int y0, int y1, std::vector<Eigen::Vector2d>& positions,
+                    std::vector<Eigen::Vector2d>& exact, cv::Mat& out) const;
 
   cv::Size size_;
   int step_ = 8;
