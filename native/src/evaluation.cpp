@@ -44,11 +44,14 @@ double detail_energy(const cv::Mat& gray, const cv::Mat& mask) {
 
 }  // namespace
 
-ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask, double data_range) {
+ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask, double data_range,
+                        const cv::Mat& finest_mask) {
   if (image.size() != truth.size() || image.type() != truth.type() || mask.size() != image.size())
     throw InvalidArgument("score_image: image, truth and mask must have one size and type");
   if (cv::countNonZero(mask) == 0) throw InvalidArgument("score_image: empty mask");
   if (!(data_range > 0)) throw InvalidArgument("score_image: data_range must be > 0");
+  if (!finest_mask.empty() && (finest_mask.size() != mask.size() || finest_mask.type() != CV_8UC1))
+    throw InvalidArgument("score_image: the finest-band mask must be CV_8U of the image's size");
   const cv::Mat a = luminance(image), b = luminance(truth);
   ImageScores s;
   s.ssim = ssim(a, b, mask, data_range);
@@ -65,6 +68,14 @@ ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Ma
     }
     s.equivalent_blur = 0.5 * (low + high);
   }
+  cv::Mat finest;  // a new buffer: `mask` is the caller's, read only
+  if (!finest_mask.empty()) cv::bitwise_and(mask, finest_mask, finest);
+  if (finest.empty() || cv::countNonZero(finest) == 0) finest = mask;
+  const auto finest_energy = [&](const cv::Mat& gray) {
+    const cv::Mat band = gray - blurred(gray, 1.0);
+    return masked_mean(band.mul(band), finest);
+  };
+  s.finest_band_ratio = finest_energy(a) / std::max(finest_energy(b), 1e-20);
   return s;
 }
 
@@ -104,16 +115,19 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   blendshape.method = SynthesisMethod::blendshape;
   synthesizer.synthesize(scaled, multilayer, result.multilayer_image);
   synthesizer.synthesize(scaled, blendshape, result.blendshape_image);
-  result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range);
-  result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range);
+  const cv::Mat finest = finest_band_mask(scaled, neutral.image.size());
+  result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range, finest);
+  result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range, finest);
   const int band = synthesizer.neutral_band_pixels(options.synthesis);
   if (band > 0)
     cv::erode(result.mask, result.inside_mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1)));
   else
     result.inside_mask = result.mask;  // read only from here on
   if (cv::countNonZero(result.inside_mask) > 0) {
-    result.multilayer_inside = score_image(result.multilayer_image, result.truth, result.inside_mask, data_range);
-    result.blendshape_inside = score_image(result.blendshape_image, result.truth, result.inside_mask, data_range);
+    result.multilayer_inside =
+        score_image(result.multilayer_image, result.truth, result.inside_mask, data_range, finest);
+    result.blendshape_inside =
+        score_image(result.blendshape_image, result.truth, result.inside_mask, data_range, finest);
   }
   return result;
 }
@@ -168,7 +182,8 @@ namespace {
 
 nlohmann::json scores_json(const ImageScores& s) {
   return {{"ssim", s.ssim}, {"blurred_ssim", s.blurred_ssim}, {"psnr", s.psnr},
-          {"detail_ratio", s.detail_ratio}, {"equivalent_blur", s.equivalent_blur}};
+          {"detail_ratio", s.detail_ratio}, {"equivalent_blur", s.equivalent_blur},
+          {"finest_band_ratio", s.finest_band_ratio}};
 }
 
 // The mean of one method's scores: over the whole face, or (inside) over the results that have inside
@@ -183,11 +198,12 @@ std::optional<ImageScores> mean_of(const std::vector<HeldOutResult>& results, bo
     const ImageScores& s = *scores;
     mean.ssim += s.ssim, mean.blurred_ssim += s.blurred_ssim, mean.psnr += s.psnr;
     mean.detail_ratio += s.detail_ratio, mean.equivalent_blur += s.equivalent_blur;
+    mean.finest_band_ratio += s.finest_band_ratio;
     ++n;
   }
   if (n == 0) return std::nullopt;
   mean.ssim /= double(n), mean.blurred_ssim /= double(n), mean.psnr /= double(n), mean.detail_ratio /= double(n),
-      mean.equivalent_blur /= double(n);
+      mean.equivalent_blur /= double(n), mean.finest_band_ratio /= double(n);
   return mean;
 }
 
@@ -353,9 +369,11 @@ std::string html_report(const std::vector<HeldOutResult>& results, const ImageSc
                        "never saw. SSIM and ")
        << "blurred SSIM: structural similarity (1 = identical); PSNR in dB; detail ratio: the synthesis's fine "
        << "detail over the truth's (1 = as much, below 1 = blurred); equivalent blur: the Gaussian &sigma; (px) "
-       << "that blurs the truth to the same detail. The better value of each pair is shaded.</p>\n";
+       << "that blurs the truth to the same detail; finest band: the energy of the finest band (the image less its "
+       << "blur by &sigma; 1 px) over the truth's, on the face less the eyes and the mouth (1 = as much, above 1 = "
+       << "invented). The better value of each pair is shaded.</p>\n";
   html << "<table>\n<tr><th class=\"name\">" << (in_sample ? "prototype" : "held out") << "</th><th class=\"name\">method</th><th>SSIM</th>"
-       << "<th>blurred SSIM</th><th>PSNR</th><th>detail ratio</th><th>equivalent blur</th></tr>\n";
+       << "<th>blurred SSIM</th><th>PSNR</th><th>detail ratio</th><th>equivalent blur</th><th>finest band</th></tr>\n";
   const auto rows = [&](const std::string& name, const ImageScores& multi, const ImageScores& blend, bool mean) {
     // A value, shaded when it is the better of the pair: `merit` of each (higher is better).
     const auto cell = [&](double value, double merit, double other_merit) {
@@ -369,6 +387,7 @@ std::string html_report(const std::vector<HeldOutResult>& results, const ImageSc
       cell(s.psnr, s.psnr, o.psnr);
       cell(s.detail_ratio, -std::abs(s.detail_ratio - 1), -std::abs(o.detail_ratio - 1));  // nearer 1 is better
       cell(s.equivalent_blur, -s.equivalent_blur, -o.equivalent_blur);
+      cell(s.finest_band_ratio, -std::abs(s.finest_band_ratio - 1), -std::abs(o.finest_band_ratio - 1));
       html << "</tr>\n";
     };
     row("multi-layer", multi, blend);
@@ -395,8 +414,8 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs
   if (error) throw FileError(folder, "cannot create the report folder: " + error.message());
   nlohmann::json report = {{"prototypes", nlohmann::json::array()}};
   const std::string header = std::string("| ") + (in_sample ? "prototype" : "held out") +
-                             " | method | SSIM | blurred SSIM | PSNR | detail ratio | equivalent blur |\n"
-                             "| --- | --- | --- | --- | --- | --- | --- |\n";
+                             " | method | SSIM | blurred SSIM | PSNR | detail ratio | equivalent blur | finest band |\n"
+                             "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
   std::ostringstream table, inside_table;  // the whole face; inside the outside's band
   table << std::fixed << std::setprecision(3) << header;
   inside_table << std::fixed << std::setprecision(3);
@@ -404,7 +423,7 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs
                       const std::optional<ImageScores>& s) {
     if (s)
       to << "| " << name << " | " << method << " | " << s->ssim << " | " << s->blurred_ssim << " | " << s->psnr
-         << " | " << s->detail_ratio << " | " << s->equivalent_blur << " |\n";
+         << " | " << s->detail_ratio << " | " << s->equivalent_blur << " | " << s->finest_band_ratio << " |\n";
   };
   for (const HeldOutResult& r : results) {
     report["prototypes"].push_back({{"name", r.name},

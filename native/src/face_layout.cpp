@@ -117,6 +117,21 @@ cv::Mat skin_mask(const Points& points, cv::Size size) {
   return mask;
 }
 
+cv::Mat finest_band_mask(const Points& points, cv::Size size) {
+  cv::Mat mask = cv::Mat::zeros(size, CV_8U);
+  if (points.rows() < 3) return mask;
+  std::vector<cv::Point> all, hull;
+  for (Eigen::Index i = 0; i < points.rows(); ++i)
+    all.emplace_back(int(std::lround(points(i, 0))), int(std::lround(points(i, 1))));
+  cv::convexHull(all, hull);
+  cv::fillConvexPoly(mask, hull, cv::Scalar(255));
+  if (points.rows() == kDlibPointCount)
+    for (const auto& region : {range(36, 41), range(42, 47), range(60, 67)})
+      cv::fillPoly(mask, std::vector<std::vector<cv::Point>>{polygon(points, region)}, cv::Scalar(0));
+  cv::erode(mask, mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(7, 7)));
+  return mask;
+}
+
 double head_turn_degrees(const Points& points) {
   if (points.rows() != kDlibPointCount) return std::numeric_limits<double>::quiet_NaN();
   // Along the jaw's ends' axis, so a tilted head (roll) reads the same.

@@ -1,5 +1,6 @@
 #include <facesynth/errors.h>
 #include <facesynth/evaluation.h>
+#include <facesynth/face_layout.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/segmentation.h>
 #include <facesynth/synthesis.h>
@@ -60,14 +61,21 @@ TEST(EvaluateInSample, EveryStillComesBackAsItselfInsideTheNeutralsRim) {
 
 // With the outside of the face and its rim from the prototype that dominates (OutsideSource::dominant), each
 // still comes back whole, over the entire face mask (issue 17's bounds): measured SSIM 0.995-0.999, detail
-// 0.96-0.99 for both methods.
+// 0.96-0.99 for both methods. Its finest band (σ 1 px, the face less eyes and mouth) comes back at 0.92-0.95
+// of the colour-matched photo's: pinned, so that a change to it shows (issue 28).
 TEST(EvaluateInSample, EveryStillComesBackWholeWithTheOutsideFromTheDominantPrototype) {
   EvaluationOptions options;
   options.synthesis.outside = OutsideSource::dominant;
   testing::TemporaryFolder folder;
   const auto results = evaluate_in_sample(sample_stills(folder), options);
   ASSERT_EQ(results.size(), 10u);
-  for (const HeldOutResult& result : results)
+  // As measured when pinned, right after issue 26 (multi-layer, blend shape), per still.
+  const std::map<std::string, std::pair<double, double>> finest = {
+      {"franck_02045", {0.932, 0.926}}, {"franck_02159", {0.943, 0.942}}, {"franck_02221", {0.949, 0.943}},
+      {"franck_02683", {0.918, 0.918}}, {"franck_02888", {0.947, 0.947}}, {"franck_03909", {0.939, 0.939}},
+      {"franck_03979", {0.936, 0.936}}, {"franck_04000", {0.934, 0.934}}, {"franck_04035", {0.943, 0.942}},
+      {"franck_04117", {0.941, 0.941}}};
+  for (const HeldOutResult& result : results) {
     for (const auto& [method, whole] :
          {std::pair{"multilayer", result.multilayer}, std::pair{"blendshape", result.blendshape}}) {
       SCOPED_TRACE(result.name + " " + method);
@@ -75,6 +83,38 @@ TEST(EvaluateInSample, EveryStillComesBackWholeWithTheOutsideFromTheDominantProt
       EXPECT_GE(whole.detail_ratio, 0.95);
       EXPECT_LE(whole.detail_ratio, 1.05);
     }
+    ASSERT_EQ(finest.count(result.name), 1u) << result.name;
+    const auto [multilayer, blendshape] = finest.at(result.name);
+    EXPECT_NEAR(result.multilayer.finest_band_ratio, multilayer, 0.01) << result.name;
+    EXPECT_NEAR(result.blendshape.finest_band_ratio, blendshape, 0.01) << result.name;
+  }
+}
+
+TEST(ScoreImage, FinestBandRatioIsOneForTheTruthBelowForABlurAndAboveForNoise) {
+  const cv::Mat photo = read_image(testing::sample_faces()[4]).pixels;
+  const cv::Mat mask(photo.size(), CV_8U, cv::Scalar(255));
+  EXPECT_NEAR(score_image(photo, photo, mask).finest_band_ratio, 1.0, 1e-9);
+  cv::Mat soft, noisy = photo.clone();
+  cv::GaussianBlur(photo, soft, cv::Size(0, 0), 0.8);
+  cv::randn(noisy, cv::Scalar::all(0.0), cv::Scalar::all(0.02));
+  noisy += photo;
+  EXPECT_LT(score_image(soft, photo, mask).finest_band_ratio, 0.7);
+  EXPECT_GT(score_image(noisy, photo, mask).finest_band_ratio, 1.1);
+  // Measured where the finest-band mask says: the face less its eyes and inner mouth, eroded 3 px.
+  const LandmarkDetector detector;
+  const Points points = detector.detect(photo, "photo");
+  const cv::Mat finest = finest_band_mask(points, photo.size());
+  const cv::Point eye(int((points(36, 0) + points(39, 0)) / 2), int((points(36, 1) + points(39, 1)) / 2));
+  EXPECT_EQ(finest.at<unsigned char>(eye), 0);
+  EXPECT_EQ(finest.at<unsigned char>(cv::Point(int(points(30, 0)), int(points(30, 1)) - 5)), 255);  // the nose
+  EXPECT_LT(cv::countNonZero(finest), cv::countNonZero(face_mask(points, photo.size())));
+  cv::Mat outside_only = noisy.clone();
+  photo.copyTo(outside_only, finest);  // noise only where the finest band is not measured
+  // (the σ 1 px blur reaches a few pixels across the mask's edge)
+  EXPECT_NEAR(score_image(outside_only, photo, mask, 1.0, finest).finest_band_ratio, 1.0, 0.02);
+  EXPECT_GT(score_image(outside_only, photo, mask).finest_band_ratio, 1.1);
+  EXPECT_EQ(cv::countNonZero(mask), mask.rows * mask.cols);  // the caller's mask left as it was
+  EXPECT_THROW(score_image(photo, photo, mask, 1.0, cv::Mat(3, 3, CV_8U)), InvalidArgument);
 }
 
 TEST(ScoreImage, IsPerfectForTheTruthItself) {

@@ -29,12 +29,19 @@ namespace facesynth {
 
 struct ImageScores {
   double ssim = 0, blurred_ssim = 0, psnr = 0, detail_ratio = 0, equivalent_blur = 0;
+  // The finest band alone: E(image) / E(truth), E = mean of (g - G_1 * g)² (g the luminance, G_1 a Gaussian
+  // of σ 1 px) over the scored mask within the finest-band mask (face_layout.h finest_band_mask); 1 = the
+  // truth's finest detail, below 1 lost, above 1 invented.
+  double finest_band_ratio = 0;
 };
 
 // Scores of `image` against `truth` (both H by W by C, CV_32F, same size) inside `mask` (CV_8U), on
 // luminance. data_range: the L of SSIM's constants (0.01 L)², (0.03 L)² and PSNR's peak — 1 for images
 // scaled to [0, 1]; leave-one-out passes the truth's range inside the mask for float maps (displacements).
-ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask, double data_range = 1.0);
+// finest_mask (CV_8U, the size; empty: `mask` alone): where within `mask` the finest band is measured
+// (finest_band_mask of the truth's points); an intersection with no pixel measures over `mask`.
+ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask, double data_range = 1.0,
+                        const cv::Mat& finest_mask = cv::Mat());
 
 struct HeldOutResult {
   std::string name;

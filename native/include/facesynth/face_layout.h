@@ -45,6 +45,11 @@ cv::Mat face_mask(const Points& points, cv::Size size);
 // mask). Colour statistics are taken here, so an open mouth or closed eyes do not skew them.
 cv::Mat skin_mask(const Points& points, cv::Size size);
 
+// Where evaluation measures the finest band (evaluation.h ImageScores::finest_band_ratio): the convex hull
+// of the points less, for the 68 layout, the eyes and the inner mouth, eroded by 3 px (H by W, CV_8U, 255
+// inside). The hull leaves out the forehead, whose hair line differs between photos.
+cv::Mat finest_band_mask(const Points& points, cv::Size size);
+
 // The points plus, for the 68 layout, the virtual forehead points appended (others unchanged).
 Points with_forehead_points(const Points& points);
 
