@@ -7,22 +7,14 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <sstream>
 #include <unistd.h>
 
 namespace facesynth::cli {
 
 namespace fs = std::filesystem;
 
-std::string number_text(double value) {
-  std::ostringstream text;
-  text << value;
-  return text.str();
-}
-
 CLI::Validator in_range(double low, double high) {
-  const std::string limit =
-      std::isinf(high) ? ">= " + number_text(low) : "in [" + number_text(low) + ", " + number_text(high) + "]";
+  const std::string limit = range_text(low, high);
   return CLI::Validator(
       [=](std::string& text) -> std::string {
         double value = 0;
@@ -56,9 +48,8 @@ void DetailOptions::add_to(CLI::App& command, const std::vector<std::string>& le
       }
       type_name += "}";
     } else {
-      type_name = std::string(field.type == OptionType::integer ? "INT" : "FLOAT") + " " +
-                  (std::isinf(field.high) ? ">= " + number_text(field.low)
-                                          : "in [" + number_text(field.low) + ", " + number_text(field.high) + "]");
+      type_name =
+          std::string(field.type == OptionType::integer ? "INT" : "FLOAT") + " " + range_text(field.low, field.high);
     }
     help += " (default " + field.text(field.default_value()) + (field.varies.empty() ? "" : ", " + field.varies) + ")";
     command.add_option("--" + flag, given[field.name], help)

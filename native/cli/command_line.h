@@ -22,8 +22,6 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-std::string number_text(double value);
-
 // A value in [low, high] (high infinite: at least low), stated in the user's terms when it is not.
 CLI::Validator in_range(double low, double high = std::numeric_limits<double>::infinity());
 

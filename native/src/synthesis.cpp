@@ -649,9 +649,8 @@ Synthesizer::Feathering Synthesizer::make_feathering(int rim_cells) const {
   cv::Mat outside;
   cv::compare(cell_labels, -1, outside, cv::CMP_EQ);
   // The rim (step 3 of synthesis.h): face cells this close to the outside count as outside.
-  const double cell_px = std::sqrt(double(m.image_size.area())) / m.grid;
   Feathering feathering;
-  feathering.band_pixels = int(std::lround((rim_cells + 2 * feather_cells_) * cell_px));
+  feathering.band_pixels = int(std::lround((rim_cells + 2 * feather_cells_) * cell_px_));
   if (rim_cells > 0)
     cv::dilate(outside, outside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * rim_cells + 1, 2 * rim_cells + 1)));
   for (int r = 0; r <= regions; ++r) {

@@ -81,6 +81,10 @@ std::string choice_list(const SynthesisOptionField& field) {
 
 }  // namespace
 
+std::string range_text(double low, double high) {
+  return std::isinf(high) ? ">= " + number_text(low) : "in [" + number_text(low) + ", " + number_text(high) + "]";
+}
+
 SynthesisOptions recommended_synthesis_options(const Model& model) {
   SynthesisOptions options;
   if (model.kind == ModelKind::uv_map) options.blended_levels = 1, options.restored_levels = 1;
@@ -102,11 +106,10 @@ std::string SynthesisOptionField::problem(double value) const {
     return name + " must be " + choice_list(*this) + ", got " + number_text(value);
   }
   if (type == OptionType::boolean) return value == 0 || value == 1 ? "" : name + " must be true or false";
-  const std::string range = std::isinf(high) ? ">= " + number_text(low)
-                                             : "in [" + number_text(low) + ", " + number_text(high) + "]";
   const std::string kind = type == OptionType::integer ? "an integer " : "";
-  if (!(std::isfinite(value) && value >= low && value <= high) || (type == OptionType::integer && value != std::floor(value)))
-    return name + " must be " + kind + range + ", got " + number_text(value);
+  const bool whole = type != OptionType::integer || value == std::floor(value);
+  if (!(std::isfinite(value) && value >= low && value <= high && whole))
+    return name + " must be " + kind + range_text(low, high) + ", got " + number_text(value);
   return "";
 }
 

@@ -79,6 +79,9 @@ struct SynthesisOptionField {
   double parse(const std::string& text) const;
 };
 
+// A range in the words every message and help text uses: "in [0, 1]", or ">= 1" when high is infinite.
+std::string range_text(double low, double high);
+
 // The rows, in the order help and panels list them.
 const std::vector<SynthesisOptionField>& synthesis_option_fields();
 // The row called `name`; InvalidArgument listing the names otherwise.
