@@ -14,6 +14,10 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+# The video decoder plugin is dlopen'ed by name (video_reader.h): every program and module built here finds it
+# through its build RUNPATH; the add-on's zip puts it beside the module's bundled libraries.
+set(FACESYNTH_PLUGIN_DIR ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_BUILD_RPATH ${FACESYNTH_PLUGIN_DIR})
 
 # Blender embeds Debian's /usr/bin/python3; a pyenv python3 first on PATH must not be picked up.
 if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)

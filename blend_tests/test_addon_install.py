@@ -35,6 +35,15 @@ check(manifest["blender_version_min"].count(".") == 2, "blender_version_min need
 for text in [manifest["tagline"], *manifest.get("permissions", {}).values()]:
     check(len(text) <= 64 and text[-1].isalnum(), f"manifest text too long or ending in punctuation: {text!r}")
 
+# The zip's video decoder plugin loads in this Blender (whose FFmpeg libraries it shares on Debian) and tracks.
+from blend_support import SAMPLE_FACES  # noqa: E402
+clip = SAMPLE_FACES[0].parent / "cap13_edit2.mp4"
+track = module.native.core.track(clip)
+tracked = sum(frame["points"] is not None for frame in track["frames"])
+check((track["width"], track["height"], len(track["frames"]), tracked) == (400, 300, 765, 765),
+      f"tracking {clip.name} with the zip's module gave {track['width']} by {track['height']}, {tracked} of "
+      f"{len(track['frames'])} frames")
+
 
 def registered():
     return (hasattr(bpy.types.Scene, "facesynth"), hasattr(bpy.ops.facesynth, "setup") and

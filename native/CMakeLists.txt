@@ -24,6 +24,13 @@ find_package(TIFF 4.5 REQUIRED)  # 4.5: per-handle error handlers (TIFFOpenOptio
 find_package(OpenEXR 3 REQUIRED CONFIG)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
+
+# --- the video decoder plugin (src/video_decoder_plugin.h): FFmpeg is loaded only when a video is read ---------
+add_library(facesynth_video MODULE video/ffmpeg_decoder.cpp)
+set_target_properties(facesynth_video PROPERTIES PREFIX lib LIBRARY_OUTPUT_DIRECTORY ${FACESYNTH_PLUGIN_DIR})
+target_link_libraries(facesynth_video PRIVATE PkgConfig::FFMPEG)
+target_compile_options(facesynth_video PRIVATE -Wall -Wextra)
 
 # --- the core: C++ only, no Python, no Blender --------------------------------------------------------------
 add_library(facesynth_core STATIC
@@ -54,7 +61,12 @@ add_library(facesynth_core STATIC
   src/lanczos_remap.cpp
   src/thin_plate_spline.cpp
   src/warp_map.cpp
+  src/video_reader.cpp
+  src/face_track.cpp
+  src/face_tracking.cpp
+  src/one_euro_filter.cpp
 )
+add_dependencies(facesynth_core facesynth_video)
 target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # GCC 12 reports a false -Wstringop-overread inside Eigen's umeyama (Eigen bug 2597).
 # No floating-point contraction: FMA-capable and older CPUs (and the two builds of the SIMD loops in
@@ -65,10 +77,11 @@ target_compile_definitions(facesynth_core PUBLIC FACESYNTH_VERSION="${PROJECT_VE
 target_link_libraries(facesynth_core
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
   PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F ZLIB::ZLIB PNG::PNG JPEG::JPEG TIFF::TIFF
-          OpenEXR::OpenEXR)
+          OpenEXR::OpenEXR ${CMAKE_DL_LIBS})
 
 # --- the command-line tool -------------------------------------------------------------------------------------
 add_executable(facesynth cli/main.cpp cli/command_line.cpp cli/images.cpp cli/model_commands.cpp
+                         cli/performance_commands.cpp
                          cli/photo_commands.cpp)
 target_link_libraries(facesynth PRIVATE facesynth_core nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(facesynth PRIVATE -Wall -Wextra)

@@ -11,9 +11,14 @@ of the GL dispatch library in one process breaks its OpenGL); these are auditwhe
 Each bundled library's Debian copyright file goes beside it (libs/<tag>/copyright/PACKAGE): some are under
 the GPL (FFTW, JBIG-KIT), which then covers the zip as a whole, as it covers Blender.
 
-Usage: bundle_libraries.py MODULE.so OUT_DIR  -> OUT_DIR/MODULE.so and OUT_DIR/libs/<python tag>/*.so*
-(the python tag, cp311 or cp313, from the module's file name). Prints what it bundled. Needs patchelf and
-dpkg.
+The video decoder plugin (libfacesynth_video.so, which the module dlopens by name through its RUNPATH) goes
+into libs/<tag>/ as it is: FFmpeg's libraries, which it links, are left to the system, because Blender on
+Debian links the same ones (libavformat59 on Debian 12, 61 on 13) and they reach 165 MB with their codecs.
+Where they are missing only reading a video fails, with the loader's reason.
+
+Usage: bundle_libraries.py MODULE.so OUT_DIR [--plugin PLUGIN.so]
+  -> OUT_DIR/MODULE.so and OUT_DIR/libs/<python tag>/*.so* (the python tag, cp311 or cp313, from the
+  module's file name). Prints what it bundled. Needs patchelf and dpkg.
 """
 import hashlib
 import pathlib
@@ -29,6 +34,9 @@ SYSTEM = re.compile(r"""^(
     lib(GL|GLX|GLdispatch|OpenGL|EGL|X11|Xext|Xrender|ICE|SM|xcb)\.so\..*|
     lib(glib|gobject|gthread)-2\.0\.so\..*
 )$""", re.VERBOSE)
+
+
+FFMPEG = re.compile(r"^lib(avformat|avcodec|avutil|swscale|swresample)\.so\..*$")
 
 
 def run(*command):
@@ -70,7 +78,20 @@ def debian_package(file):
     raise SystemExit(f"bundle_libraries: no Debian package owns {file}, so its licence is unknown")
 
 
-def main(module, out):
+def add_plugin(plugin, libs):
+    """Copies the decoder plugin into libs/, refusing it if it needs more than FFmpeg and the base system."""
+    for soname in needed(plugin):
+        if not (SYSTEM.match(soname) or FFMPEG.match(soname)):
+            raise SystemExit(f"bundle_libraries: {plugin.name} needs {soname}, which is neither FFmpeg's nor the base "
+                             "system's")
+    copy = libs / plugin.name
+    shutil.copy2(plugin, copy)
+    copy.chmod(0o755)
+    run("patchelf", "--remove-rpath", str(copy))
+    print(f"{plugin.name} -> {libs.name}/{plugin.name} (FFmpeg's libraries from the system)")
+
+
+def main(module, out, plugin=None):
     module, out = pathlib.Path(module), pathlib.Path(out)
     tag = re.search(r"cpython-(\d)(\d+)", module.name)
     if not tag:
@@ -114,9 +135,16 @@ def main(module, out):
         run("patchelf", "--set-rpath", origin, str(copy))
     for soname, name in sorted(names.items()):
         print(f"{soname} ({files[soname]}) -> {libs.relative_to(out)}/{name}")
+    if plugin:
+        add_plugin(pathlib.Path(plugin), libs)
 
 
 if __name__ == "__main__":
-    if len(sys.argv) != 3:
+    arguments = sys.argv[1:]
+    plugin = None
+    if len(arguments) == 4 and arguments[2] == "--plugin":
+        plugin = arguments[3]
+        arguments = arguments[:2]
+    if len(arguments) != 2:
         raise SystemExit(__doc__)
-    main(*sys.argv[1:])
+    main(*arguments, plugin=plugin)

@@ -45,6 +45,8 @@ struct CommandLine {
   std::optional<int> grid, levels, orientations;
   bool in_place = false, no_equalize = false, json = false, in_sample = false;
   DetailOptions detail;
+  std::string smoothing = "one-euro";  // track
+  std::optional<double> min_cutoff, beta;
 };
 
 // A command: its CLI11 subcommand and what runs it.

@@ -12,5 +12,6 @@ Command analyze_command(CLI::App& app, CommandLine& args);  // model_commands.cp
 Command synthesize_command(CLI::App& app, CommandLine& args);
 Command evaluate_command(CLI::App& app, CommandLine& args);
 Command info_command(CLI::App& app, CommandLine& args);
+Command track_command(CLI::App& app, CommandLine& args);  // performance_commands.cpp
 
 }  // namespace facesynth::cli

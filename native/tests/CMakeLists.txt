@@ -29,6 +29,10 @@ add_executable(facesynth_tests
   lanczos_remap_test.cpp
   thin_plate_spline_test.cpp
   warp_map_test.cpp
+  face_track_test.cpp
+  face_tracking_test.cpp
+  one_euro_filter_test.cpp
+  video_reader_test.cpp
 )
 find_package(ZLIB REQUIRED)
 target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main ZLIB::ZLIB

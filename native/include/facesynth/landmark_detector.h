@@ -7,12 +7,21 @@
 #include <filesystem>
 #include <memory>
 #include <opencv2/core.hpp>
+#include <string>
+#include <vector>
 
 namespace facesynth {
 
 // dlib's 68-point model (shape_predictor_68_face_landmarks.dat, 100 MB, so not in the add-on's zip):
 // $FACESYNTH_SHAPE_PREDICTOR when set, else where Debian's libdlib-data installs it.
 std::filesystem::path default_shape_predictor_path();
+
+// A face's box as dlib's detector reports it, in pixels of the image it was found in.
+struct FaceBox {
+  double left = 0, top = 0, right = 0, bottom = 0;
+  double width() const { return right - left; }
+  double height() const { return bottom - top; }
+};
 
 class LandmarkDetector {
  public:
@@ -27,6 +36,13 @@ class LandmarkDetector {
   // Throws InvalidArgument naming `source` when no face or more than one face is found.
   // Thread-safe: calls on one detector are serialised.
   Points detect(const cv::Mat& image, const std::string& source) const;
+
+  // For tracking a video (face_tracking.h), on 8-bit gray frames (H by W, CV_8U):
+  // every face the HOG detector finds, largest first (small frames upsampled once when none is found at
+  // their size, as detect() does), and the 68 points fitted from a box (a detection or one predicted from the
+  // previous frame's points). Thread-safe like detect().
+  std::vector<FaceBox> find_faces(const cv::Mat& gray) const;
+  Points fit(const cv::Mat& gray, const FaceBox& box) const;
 
  private:
   struct Impl;

@@ -14,10 +14,13 @@ from ._facesynth import (  # noqa: F401
     rasterize_uv,
     read_image,
     read_pts,
+    read_track,
     synthesis_options,
+    track,
     uv_seams,
     write_image,
     write_pts,
+    write_track,
     write_uv_prototype_set,
 )
 
@@ -32,9 +35,12 @@ __all__ = [
     "rasterize_uv",
     "read_image",
     "read_pts",
+    "read_track",
     "synthesis_options",
+    "track",
     "uv_seams",
     "write_image",
     "write_pts",
+    "write_track",
     "write_uv_prototype_set",
 ]

@@ -149,3 +149,29 @@ class SynthesisOption(TypedDict):
     varies: str
 
 def synthesis_options() -> List[SynthesisOption]: ...
+
+class TrackedFrame(TypedDict):
+    frame: int
+    time: float
+    points: Optional[npt.NDArray[np.float64]]  # (68, 2), None where the face was lost
+    confidence: float
+
+class Track(TypedDict):
+    video: str
+    fps: float
+    width: int
+    height: int
+    layout: Literal["ibug68"]
+    frames: List[TrackedFrame]
+
+def track(
+    video: _Path,
+    *,
+    smoothing: bool = True,
+    min_cutoff: float = 2.0,
+    beta: float = 3.0,
+    shape_predictor: Optional[_Path] = None,
+    progress: Optional[Callable[[float, str], None]] = None,
+) -> Track: ...
+def read_track(path: _Path) -> Track: ...
+def write_track(path: _Path, track: Track) -> None: ...

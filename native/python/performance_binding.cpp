@@ -1,0 +1,112 @@
+#include <facesynth/face_track.h>
+#include <facesynth/face_tracking.h>
+#include <facesynth/landmark_detector.h>
+
+#include <optional>
+
+#include "bindings.h"
+
+namespace facesynth::python {
+namespace {
+
+// TRACK.json's fields, as a dict: points as (68, 2) float64 arrays, None where the face was lost.
+py::dict track_to_dict(const FaceTrack& track) {
+  py::list frames;
+  for (const TrackedFrame& frame : track.frames) {
+    py::dict entry;
+    entry["frame"] = frame.frame;
+    entry["time"] = frame.time;
+    entry["points"] = frame.points ? py::object(to_array(*frame.points)) : py::object(py::none());
+    entry["confidence"] = frame.confidence;
+    frames.append(entry);
+  }
+  py::dict result;
+  result["video"] = track.video;
+  result["fps"] = track.fps;
+  result["width"] = track.width;
+  result["height"] = track.height;
+  result["layout"] = "ibug68";
+  result["frames"] = frames;
+  return result;
+}
+
+FaceTrack track_from_dict(const py::dict& track) {
+  for (const char* key : {"video", "fps", "width", "height", "frames"})
+    if (!track.contains(key)) throw InvalidArgument(std::string("track has no \"") + key + "\"");
+  if (track.contains("layout") && track["layout"].cast<std::string>() != "ibug68")
+    throw InvalidArgument("track's layout must be \"ibug68\"");
+  FaceTrack result;
+  result.video = track["video"].cast<std::string>();
+  result.fps = track["fps"].cast<double>();
+  result.width = track["width"].cast<int>();
+  result.height = track["height"].cast<int>();
+  for (const py::handle item : track["frames"].cast<py::list>()) {
+    const py::dict entry = item.cast<py::dict>();
+    TrackedFrame frame;
+    frame.frame = entry["frame"].cast<int>();
+    frame.time = entry["time"].cast<double>();
+    frame.confidence = entry["confidence"].cast<double>();
+    if (!entry["points"].is_none()) frame.points = points_from(entry["points"].cast<DoubleArray>(), "a frame's points");
+    result.frames.push_back(std::move(frame));
+  }
+  return result;
+}
+
+}  // namespace
+
+void bind_performance(py::module_& m) {
+  const TrackingOptions defaults;
+  m.def(
+      "track",
+      [](const std::filesystem::path& video, bool smoothing, double min_cutoff, double beta,
+         std::optional<std::filesystem::path> shape_predictor, py::object progress) {
+        TrackingOptions options;
+        options.smoothing = smoothing;
+        options.one_euro.min_cutoff = min_cutoff;
+        options.one_euro.beta = beta;
+        check_tracking_options(options);  // before the GIL is released and the model is read
+        ProgressCallback callback;
+        if (!progress.is_none()) {
+          callback = [progress](double fraction, const std::string& stage) {
+            py::gil_scoped_acquire acquire;  // called from the tracking thread, which released the GIL
+            progress(fraction, stage);
+          };
+        }
+        FaceTrack track;
+        {
+          py::gil_scoped_release release;
+          const LandmarkDetector detector(shape_predictor.value_or(default_shape_predictor_path()));
+          track = track_video(video, detector, options, callback);
+        }
+        return track_to_dict(track);
+      },
+      py::arg("video"), py::kw_only(), py::arg("smoothing") = defaults.smoothing,
+      py::arg("min_cutoff") = defaults.one_euro.min_cutoff, py::arg("beta") = defaults.one_euro.beta,
+      py::arg("shape_predictor") = py::none(), py::arg("progress") = py::none(),
+      "dlib's 68 feature points on every frame of `video` (facesynth track): a dict with TRACK.json's fields\n"
+      "(video, fps, width, height, layout, frames: [{frame, time, points: (68, 2) float64 or None where the\n"
+      "face was lost, confidence}]). smoothing: the One Euro filter (min_cutoff in Hz, beta per eye distance\n"
+      "per second). progress: optional callable(fraction, stage) from the tracking thread; an exception from\n"
+      "it cancels. OSError when the video cannot be read or shows no face dlib can follow.");
+  m.def(
+      "read_track",
+      [](const std::filesystem::path& path) {
+        FaceTrack track;
+        {
+          py::gil_scoped_release release;
+          track = read_track(path);
+        }
+        return track_to_dict(track);
+      },
+      py::arg("path"), "Reads a TRACK.json (as track() returns it); OSError naming the file and the problem.");
+  m.def(
+      "write_track",
+      [](const std::filesystem::path& path, const py::dict& track) {
+        const FaceTrack converted = track_from_dict(track);
+        py::gil_scoped_release release;
+        write_track(path, converted);
+      },
+      py::arg("path"), py::arg("track"), "Writes a track (as track() returns it) as TRACK.json, atomically.");
+}
+
+}  // namespace facesynth::python
