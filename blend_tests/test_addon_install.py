@@ -36,9 +36,19 @@ for text in [manifest["tagline"], *manifest.get("permissions", {}).values()]:
     check(len(text) <= 64 and text[-1].isalnum(), f"manifest text too long or ending in punctuation: {text!r}")
 
 # The zip's video decoder plugin loads in this Blender (whose FFmpeg libraries it shares on Debian) and tracks.
+# dlib's 100 MB model is not in the zip: a Blender-only system (scripts/test-portable) lacks it, and says so;
+# there the test hands it the host's copy as a user would a downloaded one.
+import os  # noqa: E402
 from blend_support import SAMPLE_FACES  # noqa: E402
 clip = SAMPLE_FACES[0].parent / "cap13_edit2.mp4"
-track = module.native.core.track(clip)
+predictor = os.environ.get("FACESYNTH_TEST_SHAPE_PREDICTOR")
+if predictor:
+    try:
+        module.native.core.track(clip)
+        check(False, "tracked without dlib's model installed")
+    except OSError as error:
+        check("libdlib-data" in str(error), f"the missing model's message does not say what to install: {error}")
+track = module.native.core.track(clip, shape_predictor=predictor)
 tracked = sum(frame["points"] is not None for frame in track["frames"])
 check((track["width"], track["height"], len(track["frames"]), tracked) == (400, 300, 765, 765),
       f"tracking {clip.name} with the zip's module gave {track['width']} by {track['height']}, {tracked} of "

@@ -65,6 +65,9 @@ add_library(facesynth_core STATIC
   src/face_track.cpp
   src/face_tracking.cpp
   src/one_euro_filter.cpp
+  src/retargeting.cpp
+  src/animation.cpp
+  src/video_writer.cpp
 )
 add_dependencies(facesynth_core facesynth_video)
 target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -47,6 +47,12 @@ struct CommandLine {
   DetailOptions detail;
   std::string smoothing = "one-euro";  // track
   std::optional<double> min_cutoff, beta;
+  std::optional<std::string> to;  // retarget
+  std::optional<int> actor_neutral_frame;
+  std::string head_motion = "keep";
+  double strength = 1.0;
+  std::string second_input;  // animate: RIG_TRACK.json after MODEL
+  std::optional<std::string> frames, audio;
 };
 
 // A command: its CLI11 subcommand and what runs it.

@@ -13,5 +13,7 @@ Command synthesize_command(CLI::App& app, CommandLine& args);
 Command evaluate_command(CLI::App& app, CommandLine& args);
 Command info_command(CLI::App& app, CommandLine& args);
 Command track_command(CLI::App& app, CommandLine& args);  // performance_commands.cpp
+Command retarget_command(CLI::App& app, CommandLine& args);
+Command animate_command(CLI::App& app, CommandLine& args);
 
 }  // namespace facesynth::cli

@@ -1,8 +1,13 @@
-// The commands on recorded performances: track.
+// The commands on recorded performances: track, retarget, animate.
+#include <facesynth/animation.h>
+#include <facesynth/errors.h>
 #include <facesynth/face_track.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/file_io.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/model_file.h>
+#include <facesynth/prototype_set.h>
+#include <facesynth/retargeting.h>
 
 #include <filesystem>
 #include <iostream>
@@ -27,6 +32,87 @@ int run_track(const CommandLine& args) {
   write_track(out, track);
   std::cerr << args.input << ": " << track.tracked_count() << " of " << track.frames.size() << " frames tracked -> "
             << out.string() << "\n";
+  return 0;
+}
+
+// The rig's neutral points and image size, from a model file or a prototype folder.
+std::pair<Points, cv::Size> rig_neutral(const fs::path& rig) {
+  std::error_code error;
+  if (fs::is_directory(rig, error)) {
+    const PrototypeSet set = load_prototype_set(rig, {});
+    return {set.neutral().points, set.neutral().image.size()};
+  }
+  const Model model = load_model(rig);
+  if (model.kind != ModelKind::photo) throw FileError(rig, "is a UV-map model; a performance drives a photo rig");
+  return {model.neutral_points, model.image_size};
+}
+
+int run_retarget(const CommandLine& args) {
+  RetargetOptions options;
+  options.actor_neutral_frame = args.actor_neutral_frame;
+  options.keep_head_motion = args.head_motion == "keep";
+  options.strength = args.strength;
+  const fs::path out = *args.out;
+  check_destination(out);
+  const FaceTrack track = read_track(args.input);
+  const auto [neutral, size] = rig_neutral(*args.to);
+  if (neutral.rows() != 68)
+    throw FileError(*args.to,
+                    "has " + std::to_string(neutral.rows()) + " feature points; a tracked performance has dlib's 68");
+  const int actor_neutral = options.actor_neutral_frame.value_or(median_shape_frame(track));
+  options.actor_neutral_frame = actor_neutral;
+  FaceTrack rig;
+  try {
+    rig = retarget_track(track, neutral, size, options);
+  } catch (const InvalidArgument& problem) {
+    throw FileError(args.input, problem.what());
+  }
+  write_track(out, rig);
+  std::cerr << args.input << ": " << rig.tracked_count() << " frames retargeted onto " << *args.to
+            << " (actor neutral: frame " << actor_neutral << ") -> " << out.string() << "\n";
+  return 0;
+}
+
+// --frames A:B (B may be left out: to the end).
+FrameRange frame_range(const std::optional<std::string>& text) {
+  FrameRange range;
+  if (!text) return range;
+  const auto colon = text->find(':');
+  try {
+    std::size_t used = 0;
+    range.first = std::stoi(text->substr(0, colon), &used);
+    if (used != colon && colon != std::string::npos) throw std::invalid_argument("");
+    if (colon == std::string::npos) {
+      range.last = range.first;
+    } else if (colon + 1 < text->size()) {
+      range.last = std::stoi(text->substr(colon + 1), &used);
+      if (used != text->size() - colon - 1) throw std::invalid_argument("");
+    }
+  } catch (const std::exception&) {
+    throw UsageError("--frames: expected A:B, A: or A (frame numbers), got '" + *text + "'");
+  }
+  if (range.first < 0 || (range.last >= 0 && range.last < range.first))
+    throw UsageError("--frames: expected 0 <= A <= B, got '" + *text + "'");
+  return range;
+}
+
+int run_animate(const CommandLine& args) {
+  const fs::path out = *args.out;
+  const FrameRange range = frame_range(args.frames);
+  if (args.audio && !is_video_path(out)) throw UsageError("--audio needs a video output (.mp4, .mov or .mkv)");
+  const auto model = std::make_shared<const Model>(load_model(args.inputs[0]));
+  SynthesisOptions options = recommended_synthesis_options(*model);
+  args.detail.apply(options);
+  const FaceTrack track = read_track(args.second_input);
+  const Synthesizer synthesizer(model);
+  int frames = 0;
+  try {
+    frames = animate_to_file(synthesizer, track, options, range, out,
+                             args.audio ? std::optional<fs::path>(*args.audio) : std::nullopt, progress_printer());
+  } catch (const InvalidArgument& problem) {
+    throw FileError(args.second_input, problem.what());
+  }
+  std::cerr << args.second_input << ": " << frames << " frames animated -> " << out.string() << "\n";
   return 0;
 }
 
@@ -56,6 +142,42 @@ Command track_command(CLI::App& app, CommandLine& args) {
   command->add_option("--shape-predictor", args.shape_predictor,
                       "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
   return {command, run_track};
+}
+
+Command retarget_command(CLI::App& app, CommandLine& args) {
+  CLI::App* command = add_command(
+      app, "retarget", "carry a tracked performance onto a rig's face",
+      "Writes RIG_TRACK.json: the actor's expression (in the actor's neutral frame, head motion removed) carried "
+      "onto the rig's neutral points by the local linear map between the two neutral shapes, head motion "
+      "re-applied at the rig's scale or removed; in the rig's image, TRACK.json's format.");
+  add_input_and_output(*command, args, "TRACK", "A TRACK.json (facesynth track)", "The RIG_TRACK.json to write");
+  command->add_option("--to", args.to, "The rig: a model file or a prototype folder (its neutral's points)")
+      ->required();
+  command
+      ->add_option("--actor-neutral-frame", args.actor_neutral_frame,
+                   "The actor's neutral frame (default: the frame nearest the clip's median shape)")
+      ->check(in_range(0, 1e9));
+  command->add_option("--head-motion", args.head_motion, "keep (default: scaled to the rig) or remove")
+      ->check(CLI::IsMember({"keep", "remove"}));
+  command->add_option("--strength", args.strength, "Expression strength (default 1; 0 holds the neutral)")
+      ->check(in_range(0, 10));
+  return {command, run_retarget};
+}
+
+Command animate_command(CLI::App& app, CommandLine& args) {
+  CLI::App* command = add_command(
+      app, "animate", "every frame of a retargeted performance, synthesised",
+      "OUT ending in .mp4, .mov or .mkv: a video through the ffmpeg program (H.264, the track's fps; --audio adds "
+      "a file's sound from the first frame's time); otherwise a folder of frame_NNNNN.png by frame number, each "
+      "as 'facesynth synthesize' writes it. A frame the tracker lost holds the last tracked one.");
+  add_one_input(*command, args, "MODEL", "A model file (analyze)");
+  command->add_option("RIG_TRACK", args.second_input, "A track in the model's image (facesynth retarget onto it)")
+      ->required();
+  command->add_option("-o", args.out, "The video or the folder of frames to write")->required();
+  command->add_option("--frames", args.frames, "A:B, A: or A: the frames to animate (default: all)");
+  command->add_option("--audio", args.audio, "A video or sound file whose sound the video gets");
+  args.detail.add_to(*command);
+  return {command, run_animate};
 }
 
 }  // namespace facesynth::cli

@@ -11,6 +11,7 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <Eigen/Core>
+#include <functional>
 #include <opencv2/core.hpp>
 #include <string>
 
@@ -62,6 +63,15 @@ inline py::array_t<double> to_array(const Eigen::MatrixXd& matrix) {
   for (Eigen::Index i = 0; i < matrix.rows(); ++i)
     for (Eigen::Index d = 0; d < matrix.cols(); ++d) view(i, d) = matrix(i, d);
   return array;
+}
+
+// A progress callable (or None) as a ProgressCallback called from a thread that released the GIL.
+inline std::function<void(double, const std::string&)> progress_from(const py::object& progress) {
+  if (progress.is_none()) return {};
+  return [progress](double fraction, const std::string& stage) {
+    py::gil_scoped_acquire acquire;
+    progress(fraction, stage);
+  };
 }
 
 void bind_pyramid(py::module_& m);              // pyramid_binding.cpp: SteerablePyramid

@@ -1,4 +1,5 @@
 #include <facesynth/model.h>
+#include <facesynth/animation.h>
 #include <facesynth/model_file.h>
 #include <facesynth/synthesis.h>
 #include <facesynth/uv_analysis.h>
@@ -12,6 +13,7 @@
 #include <vector>
 
 #include "bindings.h"
+#include "performance_binding.h"
 #include "synthesis_options_binding.h"
 
 namespace facesynth::python {
@@ -64,6 +66,18 @@ class PyModel {
     return result;
   }
 
+  int animate(const py::dict& track, const std::filesystem::path& out, std::optional<std::pair<int, int>> frames,
+              std::optional<std::filesystem::path> audio, const py::object& progress,
+              const py::kwargs& keywords) const {
+    SynthesisOptions options = recommended_synthesis_options(*model_);
+    apply_synthesis_keywords(keywords, options);
+    const FaceTrack performance = track_from_dict(track);
+    const FrameRange range = frames ? FrameRange{frames->first, frames->second} : FrameRange{};
+    const ProgressCallback callback = progress_from(progress);
+    py::gil_scoped_release release;
+    return animate_to_file(*synthesizer_, performance, options, range, out, audio, callback);
+  }
+
   py::array weights(const DoubleArray& points) const {
     const Eigen::MatrixXd p = matrix_from(points, model_->point_dimensions(), "points");
     Eigen::MatrixXd w;
@@ -90,13 +104,7 @@ class PyModel {
       if (!py::isinstance<py::int_>(regions)) throw InvalidArgument("regions must be 'auto', None or an int");
       options.segmentation.regions = regions.cast<int>();
     }
-    ProgressCallback callback;
-    if (!progress.is_none()) {
-      callback = [progress](double fraction, const std::string& stage) {
-        py::gil_scoped_acquire acquire;  // called from the analysing thread, which released the GIL
-        progress(fraction, stage);
-      };
-    }
+    const ProgressCallback callback = progress_from(progress);
     py::gil_scoped_release release;
     if (is_uv_prototype_set(directory))
       return PyModel(analyze_uv_maps(load_uv_prototype_set(directory), options, callback));
@@ -227,6 +235,13 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
       .def("save", &PyModel::save, py::arg("path"), "Saves the model atomically.")
       .def("synthesize", &PyModel::synthesize, py::arg("points"), py::kw_only(), py::arg("out") = py::none(),
            py::arg("layout") = "hwc", synthesize_doc.c_str())
+      .def("animate", &PyModel::animate, py::arg("track"), py::arg("out"), py::kw_only(),
+           py::arg("frames") = py::none(), py::arg("audio") = py::none(), py::arg("progress") = py::none(),
+           "Every frame of `track` (a track in this model's image: facesynth.retarget onto model.neutral_points)\n"
+           "synthesised into `out` (facesynth animate): a video for .mp4, .mov or .mkv (through the ffmpeg\n"
+           "program; audio: a file whose sound it gets), else a folder of frame_NNNNN.png. frames: (first,\n"
+           "last) frame numbers, inclusive, last -1 for the end. Synthesis options as keywords, as synthesize\n"
+           "takes them. A lost frame holds the last tracked one. Returns the number of frames written.")
       .def(
           "warp_positions",
           [](const PyModel& m, const DoubleArray& points, const DoubleArray& positions) {

@@ -1,15 +1,14 @@
 #include <facesynth/face_track.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/retargeting.h>
 
 #include <optional>
 
-#include "bindings.h"
+#include "performance_binding.h"
 
 namespace facesynth::python {
-namespace {
 
-// TRACK.json's fields, as a dict: points as (68, 2) float64 arrays, None where the face was lost.
 py::dict track_to_dict(const FaceTrack& track) {
   py::list frames;
   for (const TrackedFrame& frame : track.frames) {
@@ -52,8 +51,6 @@ FaceTrack track_from_dict(const py::dict& track) {
   return result;
 }
 
-}  // namespace
-
 void bind_performance(py::module_& m) {
   const TrackingOptions defaults;
   m.def(
@@ -65,13 +62,7 @@ void bind_performance(py::module_& m) {
         options.one_euro.min_cutoff = min_cutoff;
         options.one_euro.beta = beta;
         check_tracking_options(options);  // before the GIL is released and the model is read
-        ProgressCallback callback;
-        if (!progress.is_none()) {
-          callback = [progress](double fraction, const std::string& stage) {
-            py::gil_scoped_acquire acquire;  // called from the tracking thread, which released the GIL
-            progress(fraction, stage);
-          };
-        }
+        const ProgressCallback callback = progress_from(progress);
         FaceTrack track;
         {
           py::gil_scoped_release release;
@@ -107,6 +98,34 @@ void bind_performance(py::module_& m) {
         write_track(path, converted);
       },
       py::arg("path"), py::arg("track"), "Writes a track (as track() returns it) as TRACK.json, atomically.");
+  m.def(
+      "median_shape_frame", [](const py::dict& track) { return median_shape_frame(track_from_dict(track)); },
+      py::arg("track"),
+      "The tracked frame nearest the clip's median shape (head motion removed): retarget's default actor neutral.");
+  m.def(
+      "retarget",
+      [](const py::dict& track, const DoubleArray& neutral_points, std::pair<int, int> size,
+         std::optional<int> actor_neutral_frame, bool head_motion, double strength) {
+        const FaceTrack actor = track_from_dict(track);
+        RetargetOptions options;
+        options.actor_neutral_frame = actor_neutral_frame;
+        options.keep_head_motion = head_motion;
+        options.strength = strength;
+        const Points neutral = points_from(neutral_points, "neutral_points");
+        FaceTrack rig;
+        {
+          py::gil_scoped_release release;
+          rig = retarget_track(actor, neutral, cv::Size(size.first, size.second), options);
+        }
+        return track_to_dict(rig);
+      },
+      py::arg("track"), py::arg("neutral_points"), py::arg("size"), py::kw_only(),
+      py::arg("actor_neutral_frame") = py::none(), py::arg("head_motion") = true, py::arg("strength") = 1.0,
+      "The performance `track` carried onto a rig whose neutral has `neutral_points` ((68, 2), e.g.\n"
+      "model.neutral_points) in an image of `size` (width, height) (facesynth retarget): the actor's\n"
+      "expression, head motion removed, through the local linear map between the two neutral shapes; head\n"
+      "motion re-applied at the rig's scale unless head_motion=False; strength scales the expression.\n"
+      "actor_neutral_frame: default median_shape_frame(track). Returns a track in the rig's image.");
 }
 
 }  // namespace facesynth::python

@@ -32,6 +32,8 @@ add_executable(facesynth_tests
   face_track_test.cpp
   face_tracking_test.cpp
   one_euro_filter_test.cpp
+  retargeting_test.cpp
+  animation_test.cpp
   video_reader_test.cpp
 )
 find_package(ZLIB REQUIRED)

@@ -5,6 +5,7 @@ and the Python call raises the documented exception, both naming the file (or fo
 that nothing was written where the output would have gone.
 """
 import dataclasses
+import json
 import os
 import pathlib
 import shutil
@@ -73,6 +74,20 @@ class Workspace:
     def track(self, video):
         output = self.tmp / "TRACK.json"
         return Case(["track", video, "-o", output], lambda: facesynth.track(video), OSError, "", video, output)
+
+    def retarget(self, track_file):
+        output = self.tmp / "RIG_TRACK.json"
+        return Case(["retarget", track_file, "--to", self.good_set, "-o", output],
+                    lambda: facesynth.read_track(track_file), OSError, "", track_file, output)
+
+    def track_file(self, frames=3, edit=lambda text: text):
+        """A valid TRACK.json of `frames` frames (68 points each), its text passed through `edit`."""
+        points = [[100.0 + i, 80.0 + (i % 17)] for i in range(68)]
+        track = {"video": "clip.mp4", "fps": 25.0, "width": 360, "height": 288, "layout": "ibug68",
+                 "frames": [{"frame": f, "time": f / 25, "points": points, "confidence": 0.9} for f in range(frames)]}
+        path = self.tmp / "TRACK.json"
+        path.write_text(edit(json.dumps(track)))
+        return path
 
     def ffmpeg(self, *arguments):
         """A test clip made by Debian's ffmpeg (scripts/install-deps installs it)."""
@@ -389,6 +404,24 @@ def video_with_the_face_lost_most_of_the_time(w):
     w.ffmpeg("-i", source, "-t", "2", "-vf", "drawbox=x=0:y=0:w=400:h=300:color=gray:t=fill:enable='gte(n,10)'",
              "-pix_fmt", "yuv420p", w.tmp / "covered.mp4")
     return expect(w.track(w.tmp / "covered.mp4"), OSError, "tracked in only 10 of 50 frames")
+
+
+@case
+def track_json_truncated(w):
+    path = w.track_file(edit=lambda text: text[: len(text) // 2])
+    return expect(w.retarget(path), OSError, "not a TRACK.json")
+
+
+@case
+def track_json_wrong_point_count(w):
+    path = w.track_file(edit=lambda text: text.replace("[[100.0, 80.0], ", "[", 1))
+    return expect(w.retarget(path), OSError, "frame 0: has 67 points; the ibug68 layout has 68")
+
+
+@case
+def track_json_negative_frame(w):
+    path = w.track_file(edit=lambda text: text.replace('"frame": 0', '"frame": -4', 1))
+    return expect(w.retarget(path), OSError, "frames must be numbered upwards from 0")
 
 
 # --- outputs -----------------------------------------------------------------------------------------------

@@ -94,3 +94,91 @@ def test_cancelling_from_progress_stops_the_tracking(clip):
 
     with pytest.raises(Cancelled):
         facesynth.track(clip, progress=progress)
+
+
+@pytest.fixture(scope="session")
+def small_rig(sample_faces, tmp_path_factory):
+    """Four sample stills at half size (360 by 288) and their model: franck.mp4 is this man at this size."""
+    folder = tmp_path_factory.mktemp("rig")
+    for face in sample_faces[::3]:
+        image = facesynth.read_image(face)[::2, ::2]
+        facesynth.write_image(folder / (face.stem + ".png"), image)
+        facesynth.write_pts(folder / (face.stem + ".pts"), facesynth.detect_landmarks(image))
+    model_path = folder.parent / "rig.fsm"
+    facesynth.Model.analyze(folder, grid=32).save(model_path)
+    return folder, model_path
+
+
+def test_retarget_onto_the_own_neutral_is_the_identity_and_the_cli_agrees(tracked, small_rig, tmp_path):
+    track, _ = tracked
+    neutral = facesynth.median_shape_frame(track)
+    same = facesynth.retarget(track, track["frames"][neutral]["points"], (400, 300))
+    worst = max(np.abs(a["points"] - b["points"]).max() for a, b in zip(same["frames"], track["frames"]))
+    assert worst < 1e-6
+    facesynth.write_track(tmp_path / "actor.json", track)
+    folder, model_path = small_rig
+    model = facesynth.Model.load(model_path)
+    for to in (folder, model_path):  # a prototype folder or a model file: the same neutral
+        result = subprocess.run([CLI, "retarget", str(tmp_path / "actor.json"), "--to", str(to), "-o",
+                                 str(tmp_path / "rig.json"), "--strength", "0.5"], capture_output=True, text=True,
+                                timeout=300)
+        assert result.returncode == 0, result.stderr
+        assert f"actor neutral: frame {neutral}" in result.stderr
+        cli = facesynth.read_track(tmp_path / "rig.json")
+        module = facesynth.retarget(facesynth.read_track(tmp_path / "actor.json"), model.neutral_points, (360, 288),
+                                    strength=0.5)  # the CLI's input as written: to the thousandth of a pixel
+        assert (cli["width"], cli["height"]) == (360, 288)
+        assert max(np.abs(a["points"] - b["points"]).max() for a, b in zip(cli["frames"], module["frames"])) <= 5e-4
+
+
+def test_animate_writes_the_frames_synthesize_writes_and_a_video_with_sound(tracked, small_rig, tmp_path):
+    track, _ = tracked
+    _, model_path = small_rig
+    model = facesynth.Model.load(model_path)
+    rig = facesynth.retarget(track, model.neutral_points, (360, 288))
+    facesynth.write_track(tmp_path / "rig.json", rig)
+    result = subprocess.run([CLI, "animate", str(model_path), str(tmp_path / "rig.json"), "-o",
+                             str(tmp_path / "frames"), "--frames", "10:14"], capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in (tmp_path / "frames").iterdir()) == [f"frame_{n:05d}.png" for n in range(10, 15)]
+    written = facesynth.read_track(tmp_path / "rig.json")  # the points as the CLI read them
+    facesynth.write_pts(tmp_path / "12.pts", written["frames"][12]["points"])
+    subprocess.run([CLI, "synthesize", str(model_path), "--points", str(tmp_path / "12.pts"), "-o",
+                    str(tmp_path / "12.png")], check=True, capture_output=True, timeout=300)
+    assert (tmp_path / "12.png").read_bytes() == (tmp_path / "frames" / "frame_00012.png").read_bytes()
+
+    # A clip with sound, made here: the clip with a generated tone.
+    sound = tmp_path / "with_sound.mp4"
+    subprocess.run(["ffmpeg", "-nostdin", "-v", "error", "-y", "-i", str(tracked_clip()), "-f", "lavfi", "-i",
+                    "sine=frequency=330", "-shortest", "-c:v", "copy", "-c:a", "aac", str(sound)], check=True)
+    assert model.animate(rig, tmp_path / "out.mp4", frames=(0, 49), audio=sound) == 50
+    probe = subprocess.run(["ffprobe", "-v", "error", "-show_entries", "stream=codec_type,width,height,nb_frames",
+                            "-of", "csv=p=0", str(tmp_path / "out.mp4")], capture_output=True, text=True, check=True)
+    streams = sorted(probe.stdout.split())
+    assert streams[0].startswith("audio") and streams[1] == "video,360,288,50", probe.stdout
+    assert not [p for p in tmp_path.iterdir() if "partial" in p.name]
+
+
+def test_animate_refuses_ranges_other_images_and_sound_for_a_folder(tracked, small_rig, tmp_path):
+    track, _ = tracked
+    _, model_path = small_rig
+    model = facesynth.Model.load(model_path)
+    with pytest.raises(ValueError, match=r"retarget the track onto the model first"):
+        model.animate(track, tmp_path / "frames")
+    rig = facesynth.retarget(track, model.neutral_points, (360, 288))
+    with pytest.raises(ValueError, match=r"frames 700:800 are not within the track's frames 0:764"):
+        model.animate(rig, tmp_path / "frames", frames=(700, 800))
+    facesynth.write_track(tmp_path / "rig.json", rig)
+    result = subprocess.run([CLI, "animate", str(model_path), str(tmp_path / "rig.json"), "-o",
+                             str(tmp_path / "x.mp4"), "--frames", "-3:2"], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2 and "--frames" in result.stderr, result.stderr
+    result = subprocess.run([CLI, "animate", str(model_path), str(tmp_path / "rig.json"), "-o",
+                             str(tmp_path / "frames"), "--audio", str(tmp_path / "rig.json")], capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 2 and "--audio needs a video output" in result.stderr, result.stderr
+    assert not (tmp_path / "x.mp4").exists() and not (tmp_path / "frames").exists()
+
+
+def tracked_clip():
+    return pathlib.Path(os.environ.get("FACESYNTH_SAMPLE_FACES", "")) / "cap13_edit2.mp4"
