@@ -4,9 +4,9 @@ import pathlib
 import threading
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
-from . import bake, cache, mesh_prototypes, mesh_rig, native, rig, runtime, viewport
+from . import bake, cache, mesh_prototypes, mesh_rig, native, performance, rig, runtime, viewport
 
 
 
@@ -19,6 +19,7 @@ class _Analysis:
 
     def __init__(self):
         self.fraction, self.stage = 0.0, "starting"
+        self.doing = "analysing"
         self.cancel = False
         self.model = None
         self.error = None
@@ -87,6 +88,7 @@ class _AnalysingOperator:
     (the long part, in a worker thread in the UI: the module releases the GIL), `_finish` (main thread:
     builds the rig), `_release` (always, at the end). In scripts and background mode all run in place,
     printing progress; in the UI progress shows in the panel and the status bar, and Esc cancels."""
+    _doing = "analysing"  # what the long part does, for the progress messages
 
     def _release(self):
         pass
@@ -100,7 +102,7 @@ class _AnalysingOperator:
         def progress(fraction, stage):
             if stage != last[0]:
                 last[0] = stage
-                print(f"FaceSynth: analysing {name}: {100 * fraction:3.0f}% {stage}", flush=True)
+                print(f"FaceSynth: {self._doing} {name}: {100 * fraction:3.0f}% {stage}", flush=True)
 
         try:
             self._finish(context, self._analyse(progress))
@@ -111,6 +113,10 @@ class _AnalysingOperator:
     def invoke(self, context, event):
         if bpy.app.background:
             return self.execute(context)
+        return self._start(context)
+
+    def _start(self, context):
+        """The long part in a worker thread, this operator modal until it ends."""
         global progress_of_setup
         try:
             self._name = self._prepare(context)
@@ -118,6 +124,7 @@ class _AnalysingOperator:
             self.report({"ERROR"}, str(exception))
             return {"CANCELLED"}
         self._state = progress_of_setup = _Analysis()
+        self._state.doing = self._doing
 
         def work():
             try:
@@ -153,14 +160,14 @@ class _AnalysingOperator:
         if self._thread.is_alive():
             context.window_manager.progress_update(int(100 * state.fraction))
             context.workspace.status_text_set(
-                f"FaceSynth: analysing {self._name}: {100 * state.fraction:.0f}% {state.stage} (Esc cancels)")
+                f"FaceSynth: {self._doing} {self._name}: {100 * state.fraction:.0f}% {state.stage} (Esc cancels)")
             for area in context.screen.areas:
                 if area.type == "VIEW_3D":
                     area.tag_redraw()
             return {"RUNNING_MODAL"}
         self._end(context)
         if isinstance(state.error, Cancelled):
-            self.report({"WARNING"}, "FaceSynth: set up cancelled")
+            self.report({"WARNING"}, f"FaceSynth: {self.bl_label} cancelled")
             return {"CANCELLED"}
         if state.error is not None:
             self.report({"ERROR"}, str(state.error))
@@ -220,6 +227,94 @@ class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
             viewport.frame_in_viewports(context, context.scene.facesynth.plane)
         self.report({"INFO"}, f"FaceSynth: {len(model.prototype_names)} prototypes, "
                               f"{model.shape[1]}x{model.shape[0]}, {len(model.region_points)} regions")
+
+
+def _shape_predictor(context):
+    """dlib's model as the add-on's preferences give it (None: the module's default, Debian's libdlib-data)."""
+    addon = context.preferences.addons.get(__package__)
+    chosen = getattr(addon.preferences, "shape_predictor", "") if addon and addon.preferences else ""
+    return bpy.path.abspath(chosen) if chosen else None
+
+
+class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
+    """Track a video of a face (or read a TRACK.json), carry the performance onto the rig's face and keyframe every feature point on every frame"""
+    bl_idname = "facesynth.import_performance"
+    bl_label = "Import Performance"
+    bl_options = {"REGISTER", "UNDO"}
+    _doing = "tracking"
+
+    filepath: StringProperty(name="Performance", subtype="FILE_PATH",
+                             description="A video of a face (any format FFmpeg reads) or a TRACK.json (facesynth track)")
+    filter_glob: StringProperty(default="*.mp4;*.mov;*.mkv;*.avi;*.webm;*.m4v;*.json", options={"HIDDEN"})
+    frame_start: IntProperty(name="Start Frame", default=1, min=-1048574, max=1048574,
+                             description="The scene frame the clip's first frame lands on")
+    actor_neutral_frame: IntProperty(name="Actor Neutral Frame", default=-1, min=-1,
+                                     description="The clip's frame (from 0) with the actor's neutral face "
+                                                 "(-1: the frame nearest the clip's median shape)")
+    head_motion: BoolProperty(name="Head Motion", default=True,
+                              description="Carry the actor's head motion over, scaled to the rig (off: the head stays)")
+    smoothing: BoolProperty(name="Smoothing", default=True,
+                            description="Remove tracking jitter (the One Euro filter); videos only")
+    strength: FloatProperty(name="Strength", default=1.0, min=0.0, max=10.0,
+                            description="Expression strength: 0 holds the neutral, above 1 exaggerates")
+    add_sound: BoolProperty(name="Add Sound", default=True,
+                            description="Put the clip's sound in the sequencer (playback syncs to it)")
+    show_video: BoolProperty(name="Show Video", default=True,
+                             description="The actor's video on a plane beside the rig, outside the camera's view")
+
+    @classmethod
+    def poll(cls, context):
+        if not _rig_ready(cls, context):
+            return False
+        settings = context.scene.facesynth
+        if settings.rig_kind != "PHOTO" or settings.point_count != 68:
+            cls.poll_message_set("A performance drives a photo rig of dlib's 68 points")
+            return False
+        return True
+
+    def invoke(self, context, event):
+        if not self.filepath:
+            self._browsed = True
+            context.window_manager.fileselect_add(self)
+            return {"RUNNING_MODAL"}
+        return super().invoke(context, event)
+
+    def execute(self, context):
+        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
+            return self._start(context)
+        return super().execute(context)
+
+    def _prepare(self, context):
+        path = pathlib.Path(bpy.path.abspath(self.filepath))
+        if not self.filepath or not path.is_file():
+            raise RuntimeError(f"{path}: no such file (choose a video of a face or a TRACK.json)")
+        self._source = path
+        model = runtime.load_model(context.scene.facesynth)
+        self._neutral, self._size = model.neutral_points, (model.shape[1], model.shape[0])
+        self._predictor = _shape_predictor(context)
+        return path.name
+
+    def _analyse(self, progress):
+        if self._source.suffix.lower() == ".json":
+            track = native.core.read_track(self._source)
+        else:
+            track = native.core.track(self._source, smoothing=self.smoothing, shape_predictor=self._predictor,
+                                      progress=progress)
+        neutral = None if self.actor_neutral_frame < 0 else self.actor_neutral_frame
+        try:
+            rig_track = native.core.retarget(track, self._neutral, self._size, actor_neutral_frame=neutral,
+                                             head_motion=self.head_motion, strength=self.strength)
+        except ValueError as error:
+            raise ValueError(f"{self._source}: {error}") from None
+        return track, rig_track
+
+    def _finish(self, context, result):
+        track, rig_track = result
+        summary = performance.import_track(context, rig_track, (track["width"], track["height"]), self._source,
+                                           self.frame_start, self.add_sound, self.show_video)
+        runtime.forget(context.scene)
+        runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
+        self.report({"INFO"}, f"FaceSynth: {summary}")
 
 
 class FACESYNTH_OT_update(bpy.types.Operator):
@@ -504,6 +599,6 @@ class FACESYNTH_OT_bake_shape_key(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (FACESYNTH_OT_setup, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
+classes = (FACESYNTH_OT_setup, FACESYNTH_OT_import_performance, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
            FACESYNTH_OT_keyframe_points, FACESYNTH_OT_bake, FACESYNTH_OT_use_live, FACESYNTH_OT_setup_mesh,
            FACESYNTH_OT_bake_shape_key)

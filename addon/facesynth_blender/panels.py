@@ -46,7 +46,7 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
         row.prop(settings, "directory", text="")
         state = operators.progress_of_setup
         if state is not None:
-            column.label(text=f"Analysing: {100 * state.fraction:.0f}% {state.stage}", icon="TIME")
+            column.label(text=f"{state.doing.capitalize()}: {100 * state.fraction:.0f}% {state.stage}", icon="TIME")
             column.label(text="Esc cancels")
         else:
             column.operator("facesynth.setup", icon="IMPORT")
@@ -74,6 +74,8 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
         row = column.row(align=True)
         row.operator("facesynth.reset", icon="LOOP_BACK")
         row.operator("facesynth.keyframe_points", text="", icon="KEY_HLT")
+        if settings.rig_kind == "PHOTO" and state is None:
+            column.operator("facesynth.import_performance", icon="FILE_MOVIE")
 
 
 class VIEW3D_PT_facesynth_poses(_FaceSynthSubpanel, bpy.types.Panel):

@@ -34,11 +34,17 @@ class VIEW3D_PT_facesynth_status(bpy.types.Panel):
 class FaceSynthPreferences(bpy.types.AddonPreferences):
     bl_idname = __package__
 
+    shape_predictor: bpy.props.StringProperty(
+        name="dlib 68-point model", subtype="FILE_PATH",
+        description="shape_predictor_68_face_landmarks.dat, for finding feature points in photos and videos "
+                    "(empty: Debian's libdlib-data, /usr/share/dlib); 100 MB, so not in the add-on")
+
     def draw(self, context):
         if native.core is None:
             draw_native_error(self.layout)
         else:
             self.layout.label(text=f"Native module {native.core.__version__} loaded", icon="CHECKMARK")
+            self.layout.prop(self, "shape_predictor")
 
 
 classes_without_numpy = (VIEW3D_PT_facesynth_status, FaceSynthPreferences)
