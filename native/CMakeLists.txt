@@ -67,6 +67,7 @@ add_library(facesynth_core STATIC
   src/one_euro_filter.cpp
   src/retargeting.cpp
   src/animation.cpp
+  src/prototype_picking.cpp
   src/video_writer.cpp
 )
 add_dependencies(facesynth_core facesynth_video)

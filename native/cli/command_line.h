@@ -52,6 +52,9 @@ struct CommandLine {
   std::string head_motion = "keep";
   double strength = 1.0;
   std::string second_input;  // animate: RIG_TRACK.json after MODEL
+  int count = 12;            // prototypes
+  std::optional<int> neutral_frame;
+  std::optional<std::string> track;
   std::optional<std::string> frames, audio;
 };
 

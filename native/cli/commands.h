@@ -15,5 +15,6 @@ Command info_command(CLI::App& app, CommandLine& args);
 Command track_command(CLI::App& app, CommandLine& args);  // performance_commands.cpp
 Command retarget_command(CLI::App& app, CommandLine& args);
 Command animate_command(CLI::App& app, CommandLine& args);
+Command prototypes_command(CLI::App& app, CommandLine& args);
 
 }  // namespace facesynth::cli

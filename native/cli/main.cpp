@@ -57,11 +57,11 @@ int main(int argc, char** argv) {
   app.footer(
       "'facesynth COMMAND --help' shows a command's options. Exit codes: 0 success, 2 usage error, 1 any "
       "other error (one line on stderr naming the file and the problem).");
-  const std::vector<Command> commands = {landmarks_command(app, args), align_command(app, args),
-                                         analyze_command(app, args),   synthesize_command(app, args),
-                                         evaluate_command(app, args),  info_command(app, args),
-                                         pyramid_command(app, args),   track_command(app, args),
-                                         retarget_command(app, args),  animate_command(app, args)};
+  const std::vector<Command> commands = {
+      landmarks_command(app, args),  align_command(app, args),     analyze_command(app, args),
+      synthesize_command(app, args), evaluate_command(app, args),  info_command(app, args),
+      pyramid_command(app, args),    track_command(app, args),     retarget_command(app, args),
+      animate_command(app, args),    prototypes_command(app, args)};
   const CLI::App* version = add_command(app, "version", "print the version", "Also: facesynth --version.");
   if (const std::optional<int> exit_code = parse(app, commands, argc, argv)) return *exit_code;
   try {

@@ -1,4 +1,4 @@
-// The commands on recorded performances: track, retarget, animate.
+// The commands on recorded performances: track, prototypes, retarget, animate.
 #include <facesynth/animation.h>
 #include <facesynth/errors.h>
 #include <facesynth/face_track.h>
@@ -6,6 +6,7 @@
 #include <facesynth/file_io.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/model_file.h>
+#include <facesynth/prototype_picking.h>
 #include <facesynth/prototype_set.h>
 #include <facesynth/retargeting.h>
 
@@ -32,6 +33,18 @@ int run_track(const CommandLine& args) {
   write_track(out, track);
   std::cerr << args.input << ": " << track.tracked_count() << " of " << track.frames.size() << " frames tracked -> "
             << out.string() << "\n";
+  return 0;
+}
+
+int run_prototypes(const CommandLine& args) {
+  PrototypePickOptions options;
+  options.count = args.count;
+  options.neutral_frame = args.neutral_frame;
+  const std::optional<FaceTrack> track = args.track ? std::optional<FaceTrack>(read_track(*args.track)) : std::nullopt;
+  const LandmarkDetector detector(args.shape_predictor.value_or(default_shape_predictor_path().string()));
+  const PickedPrototypes picked = pick_prototypes(args.input, *args.out, detector, options, track, progress_printer());
+  std::cerr << args.input << ": " << picked.frames.size() << " prototypes (neutral " << picked.neutral << ") -> "
+            << picked.folder.string() << "\n";
   return 0;
 }
 
@@ -142,6 +155,24 @@ Command track_command(CLI::App& app, CommandLine& args) {
   command->add_option("--shape-predictor", args.shape_predictor,
                       "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
   return {command, run_track};
+}
+
+Command prototypes_command(CLI::App& app, CommandLine& args) {
+  CLI::App* command = add_command(
+      app, "prototypes", "prototype stills picked out of a video of the face",
+      "Writes frame_NNNNN.png, its .pts and prototypes.json (the neutral) into DIR: a prototype set analyze and "
+      "Set up take as it is. The neutral: a frame near the clip's median shape with the mouth closed; then the "
+      "frames that cover the clip's expressions best (farthest-point sampling), never a blurred frame, a blink, "
+      "a head turned past analyze's warning, or a near-duplicate.");
+  add_input_and_output(*command, args, "VIDEO", "A video of one face", "The prototype folder to write");
+  command->add_option("--count", args.count, "How many prototypes, the neutral included (default 12)")
+      ->check(in_range(2, 200));
+  command->add_option("--neutral-frame", args.neutral_frame, "The neutral's frame (default: chosen as above)")
+      ->check(in_range(0, 1e9));
+  command->add_option("--track", args.track, "The video's TRACK.json (default: tracked here)");
+  command->add_option("--shape-predictor", args.shape_predictor,
+                      "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
+  return {command, run_prototypes};
 }
 
 Command retarget_command(CLI::App& app, CommandLine& args) {

@@ -1,6 +1,7 @@
 #include <facesynth/face_track.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/prototype_picking.h>
 #include <facesynth/retargeting.h>
 
 #include <optional>
@@ -98,6 +99,34 @@ void bind_performance(py::module_& m) {
         write_track(path, converted);
       },
       py::arg("path"), py::arg("track"), "Writes a track (as track() returns it) as TRACK.json, atomically.");
+  m.def(
+      "pick_prototypes",
+      [](const std::filesystem::path& video, const std::filesystem::path& folder, int count,
+         std::optional<int> neutral_frame, std::optional<py::dict> track,
+         std::optional<std::filesystem::path> shape_predictor, py::object progress) {
+        PrototypePickOptions options;
+        options.count = count;
+        options.neutral_frame = neutral_frame;
+        const std::optional<FaceTrack> given = track ? std::optional<FaceTrack>(track_from_dict(*track)) : std::nullopt;
+        const ProgressCallback callback = progress_from(progress);
+        PickedPrototypes picked;
+        {
+          py::gil_scoped_release release;
+          const LandmarkDetector detector(shape_predictor.value_or(default_shape_predictor_path()));
+          picked = pick_prototypes(video, folder, detector, options, given, callback);
+        }
+        py::dict result;
+        result["frames"] = picked.frames;
+        result["neutral"] = picked.neutral;
+        result["folder"] = picked.folder;
+        return result;
+      },
+      py::arg("video"), py::arg("folder"), py::kw_only(), py::arg("count") = 12, py::arg("neutral_frame") = py::none(),
+      py::arg("track") = py::none(), py::arg("shape_predictor") = py::none(), py::arg("progress") = py::none(),
+      "Prototype stills picked out of a video of the face (facesynth prototypes): frame_NNNNN.png, .pts and\n"
+      "prototypes.json into `folder`, a set Model.analyze takes as it is. count: the neutral and count - 1\n"
+      "expressions (fewer when the clip has too little variety); track: the video's track, else tracked here.\n"
+      "Returns {frames: [neutral first, then in picking order], neutral: its stem, folder}.");
   m.def(
       "median_shape_frame", [](const py::dict& track) { return median_shape_frame(track_from_dict(track)); },
       py::arg("track"),

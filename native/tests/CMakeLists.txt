@@ -34,6 +34,7 @@ add_executable(facesynth_tests
   one_euro_filter_test.cpp
   retargeting_test.cpp
   animation_test.cpp
+  prototype_picking_test.cpp
   video_reader_test.cpp
 )
 find_package(ZLIB REQUIRED)

@@ -195,3 +195,19 @@ def retarget(
     head_motion: bool = True,
     strength: float = 1.0,
 ) -> Track: ...
+
+class PickedPrototypes(TypedDict):
+    frames: List[int]
+    neutral: str
+    folder: str
+
+def pick_prototypes(
+    video: _Path,
+    folder: _Path,
+    *,
+    count: int = 12,
+    neutral_frame: Optional[int] = None,
+    track: Optional[Track] = None,
+    shape_predictor: Optional[_Path] = None,
+    progress: Optional[Callable[[float, str], None]] = None,
+) -> PickedPrototypes: ...

@@ -182,3 +182,20 @@ def test_animate_refuses_ranges_other_images_and_sound_for_a_folder(tracked, sma
 
 def tracked_clip():
     return pathlib.Path(os.environ.get("FACESYNTH_SAMPLE_FACES", "")) / "cap13_edit2.mp4"
+
+
+def test_prototypes_from_a_video_make_a_set_analyze_takes(clip, tracked, tmp_path):
+    track, _ = tracked
+    picked = facesynth.pick_prototypes(clip, tmp_path / "module", count=5, track=track)
+    assert len(picked["frames"]) == 5 and picked["neutral"] == f"frame_{picked['frames'][0]:05d}"
+    result = subprocess.run([CLI, "prototypes", str(clip), "-o", str(tmp_path / "cli"), "--count", "5"],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    assert "5 prototypes (neutral frame_" in result.stderr
+    assert len(list((tmp_path / "cli").glob("frame_*.png"))) == 5
+    model = facesynth.Model.analyze(tmp_path / "cli", grid=16)
+    assert model.shape == (300, 400, 3) and model.neutral == json.loads((tmp_path / "cli" / "prototypes.json")
+                                                                        .read_text())["neutral"]
+    result = subprocess.run([CLI, "prototypes", str(clip), "-o", str(tmp_path / "x"), "--track",
+                             str(tmp_path / "missing.json")], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1 and "missing.json" in result.stderr and not (tmp_path / "x").exists()
