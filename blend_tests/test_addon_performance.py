@@ -1,5 +1,5 @@
 """Import Performance on the sample rig, as an animator uses it: a real clip with sound (cap13_edit2.mp4 with a
-tone, made here by Blender itself: Audaspace writes the tone, Blender's FFmpeg output muxes it in) is tracked,
+tone, made here: Python's wave module writes the tone, Blender's FFmpeg output muxes it in) is tracked,
 retargeted and keyframed; the scene takes the clip's frames, fps and sound and shows the actor beside the rig;
 frame N shows `Model.animate`'s frame N; a farm's `-f N` renders it; a 4800-frame TRACK.json imports in
 seconds; a bad file reports one error and leaves the scene as it was."""
@@ -8,7 +8,8 @@ import pathlib
 import sys
 import time
 
-import aud
+import wave
+
 import bpy
 import numpy as np
 
@@ -23,9 +24,11 @@ FRAMES = 100
 
 def clip_with_sound():
     """The clip's first FRAMES frames with a 330 Hz tone, encoded by Blender (no ffmpeg program needed)."""
-    tone = work / "tone.wav"
-    aud.Sound.sine(330, 44100).limit(0, FRAMES / 25).write(str(tone), 44100, aud.CHANNELS_MONO, aud.FORMAT_S16,
-                                                            aud.CONTAINER_WAV, aud.CODEC_PCM)
+    tone = work / "tone.wav"  # Debian 13's Blender has no Python `aud` to make one
+    with wave.open(str(tone), "wb") as out:
+        out.setnchannels(1), out.setsampwidth(2), out.setframerate(44100)
+        t = np.arange(int(44100 * FRAMES / 25)) / 44100
+        out.writeframes((8000 * np.sin(2 * np.pi * 330 * t)).astype("<i2").tobytes())
     scene = bpy.data.scenes.new("FaceSynth Test Clip")
     editor = scene.sequence_editor_create()
     editor.sequences.new_movie("clip", str(clip), 1, 1)

@@ -68,6 +68,7 @@ add_library(facesynth_core STATIC
   src/retargeting.cpp
   src/animation.cpp
   src/prototype_picking.cpp
+  src/video_evaluation.cpp
   src/video_writer.cpp
 )
 add_dependencies(facesynth_core facesynth_video)

@@ -55,6 +55,8 @@ struct CommandLine {
   int count = 12;            // prototypes
   std::optional<int> neutral_frame;
   std::optional<std::string> track;
+  std::optional<std::string> video;  // evaluate --video
+  int every = 10;
   std::optional<std::string> frames, audio;
 };
 

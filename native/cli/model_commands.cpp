@@ -1,6 +1,8 @@
 // The commands on models: analyze, synthesize, evaluate, info.
 #include <facesynth/errors.h>
 #include <facesynth/evaluation.h>
+#include <facesynth/landmark_detector.h>
+#include <facesynth/video_evaluation.h>
 #include <facesynth/file_io.h>
 #include <facesynth/image_io.h>
 #include <facesynth/model.h>
@@ -155,6 +157,19 @@ int run_evaluate(const CommandLine& args) {
   EvaluationOptions options;
   options.analysis.alignment.equalize_colours = !args.no_equalize;
   args.detail.apply(options.synthesis);
+  if (args.video) {  // on the same person's clip (video_evaluation.h)
+    if (args.in_sample) throw UsageError("--in-sample and --video are two different evaluations: give one");
+    VideoEvaluationOptions video_options;
+    video_options.evaluation = options;
+    video_options.every = args.every;
+    fs::create_directories(*out);
+    const LandmarkDetector detector(args.shape_predictor.value_or(default_shape_predictor_path().string()));
+    const VideoEvaluation evaluation = evaluate_on_video(set, *args.video, detector, video_options,
+                                                         fs::path(*out) / "side_by_side.mp4", progress_printer());
+    write_video_evaluation_report(evaluation, *out);
+    std::cout << read_file(fs::path(*out) / (args.json ? "report.json" : "report.md"), 1 << 26);
+    return 0;
+  }
   const auto results = args.in_sample ? evaluate_in_sample(set, options, progress_printer())
                                       : evaluate_leave_one_out(set, options, progress_printer());
   write_evaluation_report(results, *out, args.in_sample);
@@ -233,6 +248,14 @@ Command evaluate_command(CLI::App& app, CommandLine& args) {
                     "One model of the whole set, each prototype at its own points "
                     "(what the model reproduces; ideally itself) instead of leave-one-out");
   add_no_equalize(*command, args);
+  command->add_option("--video", args.video,
+                      "Evaluate on this clip of the same person instead: every N-th frame re-synthesised at its "
+                      "tracked points and scored against itself (report and side_by_side.mp4)");
+  command->add_option("--every", args.every, "With --video: score every N-th frame (default 10)")
+      ->check(in_range(1, 10000));
+  command->add_option(
+      "--shape-predictor", args.shape_predictor,
+      "With --video: dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
   args.detail.add_to(*command, {"method", "post_warp"});  // both methods are scored, post-warped
   add_json(*command, args, "Print report.json instead of report.md");
   return {command, run_evaluate};

@@ -3,10 +3,13 @@
 #include <facesynth/landmark_detector.h>
 #include <facesynth/prototype_picking.h>
 #include <facesynth/retargeting.h>
+#include <facesynth/prototype_set.h>
+#include <facesynth/video_evaluation.h>
 
 #include <optional>
 
 #include "performance_binding.h"
+#include "synthesis_options_binding.h"
 
 namespace facesynth::python {
 
@@ -127,6 +130,43 @@ void bind_performance(py::module_& m) {
       "prototypes.json into `folder`, a set Model.analyze takes as it is. count: the neutral and count - 1\n"
       "expressions (fewer when the clip has too little variety); track: the video's track, else tracked here.\n"
       "Returns {frames: [neutral first, then in picking order], neutral: its stem, folder}.");
+  m.def(
+      "evaluate_video",
+      [](const std::filesystem::path& prototypes, const std::filesystem::path& video, const std::filesystem::path& out,
+         int every, std::optional<std::filesystem::path> shape_predictor, py::object progress,
+         const py::kwargs& keywords) {
+        VideoEvaluationOptions options;
+        options.every = every;
+        apply_synthesis_keywords(keywords, options.evaluation.synthesis);
+        const ProgressCallback callback = progress_from(progress);
+        VideoEvaluation evaluation;
+        {
+          py::gil_scoped_release release;
+          const PrototypeSet set = load_prototype_set(prototypes);
+          const LandmarkDetector detector(shape_predictor.value_or(default_shape_predictor_path()));
+          std::filesystem::create_directories(out);
+          evaluation = evaluate_on_video(set, video, detector, options, out / "side_by_side.mp4", callback);
+          write_video_evaluation_report(evaluation, out);
+        }
+        py::dict mean;
+        for (const auto& [name, scores] :
+             {std::pair<const char*, const ImageScores&>{"multilayer", evaluation.mean_multilayer},
+              {"blendshape", evaluation.mean_blendshape}})
+          mean[name] = py::dict(py::arg("ssim") = scores.ssim, py::arg("blurred_ssim") = scores.blurred_ssim,
+                                py::arg("detail_ratio") = scores.detail_ratio,
+                                py::arg("finest_band_ratio") = scores.finest_band_ratio);
+        py::dict result;
+        result["frames"] = evaluation.frames.size();
+        result["prototype_frames"] = evaluation.prototype_frames;
+        result["mean"] = mean;
+        return result;
+      },
+      py::arg("prototypes"), py::arg("video"), py::arg("out"), py::kw_only(), py::arg("every") = 10,
+      py::arg("shape_predictor") = py::none(), py::arg("progress") = py::none(),
+      "Evaluation on a clip of the same person (facesynth evaluate PROTOTYPE_DIR --video): every N-th frame\n"
+      "re-synthesised from the prototypes at its tracked points by both methods and scored against itself;\n"
+      "report.json, report.md, report.html and side_by_side.mp4 into `out`. Synthesis options as keywords.\n"
+      "Returns {frames: scored count, prototype_frames, mean: {multilayer, blendshape: {ssim, ...}}}.");
   m.def(
       "median_shape_frame", [](const py::dict& track) { return median_shape_frame(track_from_dict(track)); },
       py::arg("track"),

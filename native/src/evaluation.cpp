@@ -11,6 +11,8 @@
 #include <opencv2/imgproc.hpp>
 #include <sstream>
 
+#include "report_text.h"
+
 namespace facesynth {
 namespace fs = std::filesystem;
 namespace {
@@ -89,9 +91,9 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   // The output has the neutral's size; a held-out photo of another size is compared in that frame.
   held.image.copyTo(result.truth);
   if (result.truth.size() != neutral.image.size()) cv::resize(result.truth, result.truth, neutral.image.size());
-  const Points scaled = held.points.array().rowwise() *
-                        Eigen::Array<double, 1, 2>(double(neutral.image.cols) / held.image.cols,
-                                                   double(neutral.image.rows) / held.image.rows);
+  const Points scaled =
+      held.points.array().rowwise() * Eigen::Array<double, 1, 2>(double(neutral.image.cols) / held.image.cols,
+                                                                 double(neutral.image.rows) / held.image.rows);
   result.mask = face_mask(scaled, neutral.image.size());
   // The truth's colours through the tone curves alignment gives this photo (align_to_neutral's, fitted on it
   // in the neutral geometry; on its face, as alignment applies them), so that a model reproducing it exactly
@@ -107,7 +109,8 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
     data_range = std::max(high - low, 1e-12);
   } else if (options.analysis.alignment.equalize_colours) {
     apply_tone_curves_on_face(
-        align_to_neutral(held.image, held.points, neutral.image, neutral.points, options.analysis.alignment).tone_curves,
+        align_to_neutral(held.image, held.points, neutral.image, neutral.points, options.analysis.alignment)
+            .tone_curves,
         scaled, result.truth);
   }
   SynthesisOptions multilayer = options.synthesis, blendshape = options.synthesis;
@@ -120,9 +123,9 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range, finest);
   const int band = synthesizer.neutral_band_pixels(options.synthesis);
   if (band > 0)
-    cv::erode(result.mask, result.inside_mask, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1)));
-  else
-    result.inside_mask = result.mask;  // read only from here on
+    cv::erode(result.mask, result.inside_mask,
+              cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * band + 1, 2 * band + 1)));
+  else result.inside_mask = result.mask;  // read only from here on
   if (cv::countNonZero(result.inside_mask) > 0) {
     result.multilayer_inside =
         score_image(result.multilayer_image, result.truth, result.inside_mask, data_range, finest);
@@ -131,6 +134,23 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   }
   return result;
 }
+
+}  // namespace
+
+ImageScores mean_scores(const std::vector<ImageScores>& scores) {
+  ImageScores mean;
+  for (const ImageScores& s : scores) {
+    mean.ssim += s.ssim, mean.blurred_ssim += s.blurred_ssim, mean.psnr += s.psnr;
+    mean.detail_ratio += s.detail_ratio, mean.equivalent_blur += s.equivalent_blur;
+    mean.finest_band_ratio += s.finest_band_ratio;
+  }
+  const double n = std::max<double>(scores.size(), 1);
+  mean.ssim /= n, mean.blurred_ssim /= n, mean.psnr /= n, mean.detail_ratio /= n, mean.equivalent_blur /= n,
+      mean.finest_band_ratio /= n;
+  return mean;
+}
+
+namespace {
 
 void require_three(const PrototypeSet& set, const char* what) {
   if (set.prototypes.size() < 3)
@@ -170,8 +190,9 @@ std::vector<HeldOutResult> evaluate_in_sample(const PrototypeSet& set, const Eva
   std::vector<HeldOutResult> results;
   for (size_t t = 0; t < set.prototypes.size(); ++t) {
     if (t == set.neutral_index) continue;
-    if (progress) progress(0.5 + 0.5 * double(results.size()) / double(set.prototypes.size() - 1),
-                           "synthesise " + set.prototypes[t].name);
+    if (progress)
+      progress(0.5 + 0.5 * double(results.size()) / double(set.prototypes.size() - 1),
+               "synthesise " + set.prototypes[t].name);
     results.push_back(score_prototype(set.prototypes[t], set.neutral(), synthesizer, options));
   }
   if (progress) progress(1.0, "done");
@@ -180,31 +201,17 @@ std::vector<HeldOutResult> evaluate_in_sample(const PrototypeSet& set, const Eva
 
 namespace {
 
-nlohmann::json scores_json(const ImageScores& s) {
-  return {{"ssim", s.ssim}, {"blurred_ssim", s.blurred_ssim}, {"psnr", s.psnr},
-          {"detail_ratio", s.detail_ratio}, {"equivalent_blur", s.equivalent_blur},
-          {"finest_band_ratio", s.finest_band_ratio}};
-}
-
 // The mean of one method's scores: over the whole face, or (inside) over the results that have inside
 // scores (unset when none has).
 std::optional<ImageScores> mean_of(const std::vector<HeldOutResult>& results, bool multilayer, bool inside = false) {
-  ImageScores mean;
-  size_t n = 0;
+  std::vector<ImageScores> scores;
   for (const auto& r : results) {
-    const std::optional<ImageScores> scores =
+    const std::optional<ImageScores>& s =
         inside ? (multilayer ? r.multilayer_inside : r.blendshape_inside) : (multilayer ? r.multilayer : r.blendshape);
-    if (!scores) continue;
-    const ImageScores& s = *scores;
-    mean.ssim += s.ssim, mean.blurred_ssim += s.blurred_ssim, mean.psnr += s.psnr;
-    mean.detail_ratio += s.detail_ratio, mean.equivalent_blur += s.equivalent_blur;
-    mean.finest_band_ratio += s.finest_band_ratio;
-    ++n;
+    if (s) scores.push_back(*s);
   }
-  if (n == 0) return std::nullopt;
-  mean.ssim /= double(n), mean.blurred_ssim /= double(n), mean.psnr /= double(n), mean.detail_ratio /= double(n),
-      mean.equivalent_blur /= double(n), mean.finest_band_ratio /= double(n);
-  return mean;
+  if (scores.empty()) return std::nullopt;
+  return mean_scores(scores);
 }
 
 nlohmann::json inside_json(const std::optional<ImageScores>& multilayer, const std::optional<ImageScores>& blendshape) {
@@ -263,14 +270,15 @@ void vertical_text(cv::Mat& chart, const std::string& text, cv::Point at, double
   cv::putText(label, text, {1, size.height + 1}, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
   cv::Mat turned;
   cv::rotate(label, turned, cv::ROTATE_90_COUNTERCLOCKWISE);
-  const cv::Rect where = cv::Rect(at.x - turned.cols / 2, at.y, turned.cols, turned.rows) &
-                         cv::Rect(0, 0, chart.cols, chart.rows);
+  const cv::Rect where =
+      cv::Rect(at.x - turned.cols / 2, at.y, turned.cols, turned.rows) & cv::Rect(0, 0, chart.cols, chart.rows);
   turned(cv::Rect(0, 0, where.width, where.height)).copyTo(chart(where));
 }
 
 // Two bar charts, detail ratio and SSIM, of both methods per held-out prototype and their mean: a y axis with
 // ticks and gridlines, each bar's value above it, the full names under the bars, a legend.
-cv::Mat figures(const std::vector<HeldOutResult>& results, const ImageScores& mean_blend, const ImageScores& mean_multi) {
+cv::Mat figures(const std::vector<HeldOutResult>& results, const ImageScores& mean_blend,
+                const ImageScores& mean_multi) {
   struct Group {
     std::string name;
     ImageScores blend, multi;
@@ -298,7 +306,8 @@ cv::Mat figures(const std::vector<HeldOutResult>& results, const ImageScores& me
     cv::putText(chart, heading, {left, top_y - 14}, cv::FONT_HERSHEY_SIMPLEX, 0.55, black, 1, cv::LINE_AA);
     for (double tick = 0; tick <= top + 1e-9; tick += step) {
       const int y = base - int(std::lround(plot * tick / top));
-      cv::line(chart, {left, y}, {width - 10, y}, std::abs(tick - 1) < 1e-9 && panel == 0 ? cv::Scalar(0.3, 0.7, 0.3) : grid, 1);
+      cv::line(chart, {left, y}, {width - 10, y},
+               std::abs(tick - 1) < 1e-9 && panel == 0 ? cv::Scalar(0.3, 0.7, 0.3) : grid, 1);
       cv::line(chart, {left - 5, y}, {left, y}, black, 1);
       std::ostringstream label;
       label << std::fixed << std::setprecision(2) << tick;
@@ -331,21 +340,6 @@ cv::Mat figures(const std::vector<HeldOutResult>& results, const ImageScores& me
 }
 
 // Text for HTML: the five characters that would otherwise be markup.
-std::string html_escaped(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
-
 // report.html: the table, the figures and every held-out frame's montage, as local files beside it (no
 // network, no scripts).
 std::string html_report(const std::vector<HeldOutResult>& results, const ImageScores& mean_multi,
@@ -353,26 +347,28 @@ std::string html_report(const std::vector<HeldOutResult>& results, const ImageSc
   const std::string title = in_sample ? "facesynth in-sample evaluation" : "facesynth leave-one-out evaluation";
   std::ostringstream html;
   html << std::fixed << std::setprecision(3);
-  html << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
-       << "<title>" << title << "</title>\n<style>\n"
-       << "body{font-family:sans-serif;margin:2em;max-width:1400px;color:#222}\n"
-       << "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}\n"
-       << "th{background:#f3f3f3}td.name,th.name{text-align:left}tr.mean td{font-weight:bold;background:#fafafa}\n"
-       << "td.better,tr.mean td.better{background:#e1f0e1}figure{margin:1.5em 0}figcaption{color:#555;margin-top:.3em}\n"
-       << "img{max-width:100%;border:1px solid #ddd}\n</style></head><body>\n"
-       << "<h1>" << title << "</h1>\n"
-       << (in_sample ? "<p>Each non-neutral prototype is synthesised at its own feature points from a model of the "
-                       "whole set, by blend shape and by facesynth's multi-layer method, then compared with itself "
-                       "(ideally identical: what the model reproduces). SSIM and "
-                     : "<p>Each non-neutral prototype is held out and synthesised at its own feature points from the "
-                       "others, by blend shape and by facesynth's multi-layer method, then compared with the photo it "
-                       "never saw. SSIM and ")
-       << "blurred SSIM: structural similarity (1 = identical); PSNR in dB; detail ratio: the synthesis's fine "
-       << "detail over the truth's (1 = as much, below 1 = blurred); equivalent blur: the Gaussian &sigma; (px) "
-       << "that blurs the truth to the same detail; finest band: the energy of the finest band (the image less its "
-       << "blur by &sigma; 1 px) over the truth's, on the face less the eyes and the mouth (1 = as much, above 1 = "
-       << "invented). The better value of each pair is shaded.</p>\n";
-  html << "<table>\n<tr><th class=\"name\">" << (in_sample ? "prototype" : "held out") << "</th><th class=\"name\">method</th><th>SSIM</th>"
+  html
+      << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n"
+      << "<title>" << title << "</title>\n<style>\n"
+      << "body{font-family:sans-serif;margin:2em;max-width:1400px;color:#222}\n"
+      << "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #ccc;padding:4px 10px;text-align:right}\n"
+      << "th{background:#f3f3f3}td.name,th.name{text-align:left}tr.mean td{font-weight:bold;background:#fafafa}\n"
+      << "td.better,tr.mean td.better{background:#e1f0e1}figure{margin:1.5em 0}figcaption{color:#555;margin-top:.3em}\n"
+      << "img{max-width:100%;border:1px solid #ddd}\n</style></head><body>\n"
+      << "<h1>" << title << "</h1>\n"
+      << (in_sample ? "<p>Each non-neutral prototype is synthesised at its own feature points from a model of the "
+                      "whole set, by blend shape and by facesynth's multi-layer method, then compared with itself "
+                      "(ideally identical: what the model reproduces). SSIM and "
+                    : "<p>Each non-neutral prototype is held out and synthesised at its own feature points from the "
+                      "others, by blend shape and by facesynth's multi-layer method, then compared with the photo it "
+                      "never saw. SSIM and ")
+      << "blurred SSIM: structural similarity (1 = identical); PSNR in dB; detail ratio: the synthesis's fine "
+      << "detail over the truth's (1 = as much, below 1 = blurred); equivalent blur: the Gaussian &sigma; (px) "
+      << "that blurs the truth to the same detail; finest band: the energy of the finest band (the image less its "
+      << "blur by &sigma; 1 px) over the truth's, on the face less the eyes and the mouth (1 = as much, above 1 = "
+      << "invented). The better value of each pair is shaded.</p>\n";
+  html << "<table>\n<tr><th class=\"name\">" << (in_sample ? "prototype" : "held out")
+       << "</th><th class=\"name\">method</th><th>SSIM</th>"
        << "<th>blurred SSIM</th><th>PSNR</th><th>detail ratio</th><th>equivalent blur</th><th>finest band</th></tr>\n";
   const auto rows = [&](const std::string& name, const ImageScores& multi, const ImageScores& blend, bool mean) {
     // A value, shaded when it is the better of the pair: `merit` of each (higher is better).
@@ -400,7 +396,8 @@ std::string html_report(const std::vector<HeldOutResult>& results, const ImageSc
   for (const HeldOutResult& r : results)
     html << "<h2>" << html_escaped(r.name) << "</h2>\n<figure><img src=\"" << html_escaped(r.name) << ".png\" alt=\""
          << html_escaped(r.name) << ": truth, blend shape, multi-layer\"><figcaption>Left to right: the held-out "
-         << (r.measurements ? "map (shaded relief)" : "photo") << ", blend shape, multi-layer; below, the centre of each face "
+         << (r.measurements ? "map (shaded relief)" : "photo")
+         << ", blend shape, multi-layer; below, the centre of each face "
          << "enlarged.</figcaption></figure>\n";
   html << "</body></html>\n";
   return html.str();
@@ -422,8 +419,8 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs
   const auto row = [](std::ostringstream& to, const std::string& name, const char* method,
                       const std::optional<ImageScores>& s) {
     if (s)
-      to << "| " << name << " | " << method << " | " << s->ssim << " | " << s->blurred_ssim << " | " << s->psnr
-         << " | " << s->detail_ratio << " | " << s->equivalent_blur << " | " << s->finest_band_ratio << " |\n";
+      to << "| " << name << " | " << method << " | " << s->ssim << " | " << s->blurred_ssim << " | " << s->psnr << " | "
+         << s->detail_ratio << " | " << s->equivalent_blur << " | " << s->finest_band_ratio << " |\n";
   };
   for (const HeldOutResult& r : results) {
     report["prototypes"].push_back({{"name", r.name},
@@ -438,7 +435,8 @@ void write_evaluation_report(const std::vector<HeldOutResult>& results, const fs
   }
   const ImageScores mean_multi = mean_of(results, true).value_or(ImageScores{});
   const ImageScores mean_blend = mean_of(results, false).value_or(ImageScores{});
-  const std::optional<ImageScores> inside_multi = mean_of(results, true, true), inside_blend = mean_of(results, false, true);
+  const std::optional<ImageScores> inside_multi = mean_of(results, true, true),
+                                   inside_blend = mean_of(results, false, true);
   report["mean"] = {{"multilayer", scores_json(mean_multi)},
                     {"blendshape", scores_json(mean_blend)},
                     {"inside", inside_json(inside_multi, inside_blend)}};

@@ -35,10 +35,12 @@ add_executable(facesynth_tests
   retargeting_test.cpp
   animation_test.cpp
   prototype_picking_test.cpp
+  video_evaluation_test.cpp
   video_reader_test.cpp
 )
 find_package(ZLIB REQUIRED)
 target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main ZLIB::ZLIB
+  nlohmann_json::nlohmann_json
   TIFF::TIFF)
 target_compile_definitions(facesynth_tests PRIVATE FACESYNTH_SAMPLE_FACES="${FACESYNTH_SAMPLE_FACES}")
 target_include_directories(facesynth_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -43,6 +43,9 @@ struct ImageScores {
 ImageScores score_image(const cv::Mat& image, const cv::Mat& truth, const cv::Mat& mask, double data_range = 1.0,
                         const cv::Mat& finest_mask = cv::Mat());
 
+// Each figure's mean over `scores` (all zero for none).
+ImageScores mean_scores(const std::vector<ImageScores>& scores);
+
 struct HeldOutResult {
   std::string name;
   ImageScores multilayer, blendshape;
@@ -50,9 +53,9 @@ struct HeldOutResult {
   // through (Synthesizer::neutral_band_pixels: the mask eroded by it); unset when nothing is left of the mask.
   std::optional<ImageScores> multilayer_inside, blendshape_inside;
   cv::Mat truth, multilayer_image, blendshape_image;  // H by W by C, CV_32F (truth colour-matched)
-  cv::Mat mask;                                        // H by W CV_8U: the held-out face
-  cv::Mat inside_mask;                                 // H by W CV_8U: mask eroded by that band
-  bool measurements = false;                           // float maps (displacements): not colour-matched
+  cv::Mat mask;                                       // H by W CV_8U: the held-out face
+  cv::Mat inside_mask;                                // H by W CV_8U: mask eroded by that band
+  bool measurements = false;                          // float maps (displacements): not colour-matched
 };
 
 struct EvaluationOptions {

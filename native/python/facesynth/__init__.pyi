@@ -211,3 +211,13 @@ def pick_prototypes(
     shape_predictor: Optional[_Path] = None,
     progress: Optional[Callable[[float, str], None]] = None,
 ) -> PickedPrototypes: ...
+def evaluate_video(
+    prototypes: _Path,
+    video: _Path,
+    out: _Path,
+    *,
+    every: int = 10,
+    shape_predictor: Optional[_Path] = None,
+    progress: Optional[Callable[[float, str], None]] = None,
+    **options: Union[float, int, bool, str, None],  # synthesize's keywords
+) -> Dict[str, object]: ...
