@@ -1,5 +1,7 @@
 #include "command_line.h"
 
+#include <facesynth/landmark_detector.h>
+
 #include <facesynth/errors.h>
 
 #include <algorithm>
@@ -100,6 +102,11 @@ void add_no_equalize(CLI::App& command, CommandLine& args) {
 }
 
 void add_json(CLI::App& command, CommandLine& args, const char* what) { command.add_flag("--json", args.json, what); }
+
+void add_shape_predictor(CLI::App& command, CommandLine& args) {
+  command.add_option("--shape-predictor", args.shape_predictor,
+                     "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
+}
 
 fs::path output_folder(const CommandLine& args) {
   fs::create_directories(*args.out);

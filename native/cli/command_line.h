@@ -75,6 +75,8 @@ void add_input_and_output(CLI::App& command, CommandLine& args, const char* name
 void add_neutral(CLI::App& command, CommandLine& args);
 void add_no_equalize(CLI::App& command, CommandLine& args);
 void add_json(CLI::App& command, CommandLine& args, const char* what);
+// --shape-predictor FILE: dlib's 68-point model, for the commands that find feature points.
+void add_shape_predictor(CLI::App& command, CommandLine& args);
 
 // The output folder, created.
 std::filesystem::path output_folder(const CommandLine& args);

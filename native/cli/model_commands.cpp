@@ -253,9 +253,7 @@ Command evaluate_command(CLI::App& app, CommandLine& args) {
                       "tracked points and scored against itself (report and side_by_side.mp4)");
   command->add_option("--every", args.every, "With --video: score every N-th frame (default 10)")
       ->check(in_range(1, 10000));
-  command->add_option(
-      "--shape-predictor", args.shape_predictor,
-      "With --video: dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
+  add_shape_predictor(*command, args);                    // with --video
   args.detail.add_to(*command, {"method", "post_warp"});  // both methods are scored, post-warped
   add_json(*command, args, "Print report.json instead of report.md");
   return {command, run_evaluate};

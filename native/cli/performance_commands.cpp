@@ -152,8 +152,7 @@ Command track_command(CLI::App& app, CommandLine& args) {
                    "One Euro filter: cutoff rise with speed, per eye distance per second (default " +
                        std::to_string(defaults.one_euro.beta) + "; higher: less lag in fast moves)")
       ->check(in_range(0.0));
-  command->add_option("--shape-predictor", args.shape_predictor,
-                      "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
+  add_shape_predictor(*command, args);
   return {command, run_track};
 }
 
@@ -170,8 +169,7 @@ Command prototypes_command(CLI::App& app, CommandLine& args) {
   command->add_option("--neutral-frame", args.neutral_frame, "The neutral's frame (default: chosen as above)")
       ->check(in_range(0, 1e9));
   command->add_option("--track", args.track, "The video's TRACK.json (default: tracked here)");
-  command->add_option("--shape-predictor", args.shape_predictor,
-                      "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
+  add_shape_predictor(*command, args);
   return {command, run_prototypes};
 }
 

@@ -99,8 +99,7 @@ Command landmarks_command(CLI::App& app, CommandLine& args) {
   command->add_option("IMAGE", args.inputs, "Images with one face each")->required();
   CLI::Option* out = command->add_option("-o", args.out, "Folder for the .pts files");
   command->add_flag("--in-place", args.in_place, "Write each .pts beside its image")->excludes(out);
-  command->add_option("--shape-predictor", args.shape_predictor,
-                      "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
+  add_shape_predictor(*command, args);
   return {command, run_landmarks};
 }
 

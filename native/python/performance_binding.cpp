@@ -70,6 +70,7 @@ void bind_performance(py::module_& m) {
         FaceTrack track;
         {
           py::gil_scoped_release release;
+          if (callback) callback(0.0, "loading dlib's model");  // a second or two for its 100 MB
           const LandmarkDetector detector(shape_predictor.value_or(default_shape_predictor_path()));
           track = track_video(video, detector, options, callback);
         }

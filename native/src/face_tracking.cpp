@@ -139,26 +139,33 @@ void smooth_track(FaceTrack& track, const OneEuroParameters& parameters) {
   }
 }
 
-FaceTrack track_video(const std::filesystem::path& video, const LandmarkDetector& detector,
-                      const TrackingOptions& options, const ProgressCallback& progress) {
-  check_tracking_options(options);
-  VideoReader reader(video);
+FaceTrack track_frames(VideoReader& reader, const LandmarkDetector& detector, double lost_below,
+                       const std::function<void(const cv::Mat&, const TrackedFrame&)>& each,
+                       const ProgressCallback& progress, double progress_share) {
   FaceTrack track;
-  track.video = video.filename().string();
+  track.video = reader.path().filename().string();
   track.fps = reader.info().fps;
   track.width = reader.info().width;
   track.height = reader.info().height;
-  FaceTracker tracker(detector, options.lost_below);
+  FaceTracker tracker(detector, lost_below);
   const double expected = std::max<double>(reader.info().frame_count_estimate, 1);
   cv::Mat rgb;
   double time = 0.0, last_time = -1.0;
   for (int frame = 0; reader.read(rgb, time); ++frame) {
-    // Some containers repeat or reorder a timestamp; the filter and the animation need increasing times.
     if (!(time > last_time)) time = last_time + 1.0 / track.fps;
     last_time = time;
     track.frames.push_back(tracker.track(rgb, frame, time));
-    if (progress) progress(std::min(1.0, (frame + 1) / expected), "tracking");
+    if (each) each(rgb, track.frames.back());
+    if (progress) progress(progress_share * std::min(1.0, (frame + 1) / expected), "tracking");
   }
+  return track;
+}
+
+FaceTrack track_video(const std::filesystem::path& video, const LandmarkDetector& detector,
+                      const TrackingOptions& options, const ProgressCallback& progress) {
+  check_tracking_options(options);
+  VideoReader reader(video);
+  FaceTrack track = track_frames(reader, detector, options.lost_below, {}, progress);
   if (track.frames.empty()) throw FileError(video, "has no frames");
   const int tracked = track.tracked_count(), total = static_cast<int>(track.frames.size());
   if (tracked == 0) throw FileError(video, "no face found in any of its " + std::to_string(total) + " frames");

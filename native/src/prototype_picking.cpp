@@ -157,22 +157,27 @@ PickedPrototypes pick_prototypes(const fs::path& video, const fs::path& folder, 
   FrameMeasures measures;
   {
     VideoReader reader(video);
-    FaceTracker tracker(detector, TrackingOptions().lost_below);
-    if (given) track = *given;
-    else track = {video.filename().string(), reader.info().fps, reader.info().width, reader.info().height, {}};
     if (given && (given->width != reader.info().width || given->height != reader.info().height))
       throw FileError(video, "is " + std::to_string(reader.info().width) + " by " +
                                  std::to_string(reader.info().height) + ", its track " + std::to_string(given->width) +
                                  " by " + std::to_string(given->height) + ": not this video's track");
-    const double expected = std::max<double>(reader.info().frame_count_estimate, 1);
-    cv::Mat rgb;
-    double time;
-    for (int frame = 0; reader.read(rgb, time); ++frame) {
-      if (!given) track.frames.push_back(tracker.track(rgb, frame, time));
-      const std::size_t index = measures.sharpness.size();
-      const bool has = index < track.frames.size() && track.frames[index].points;
-      measures.sharpness.push_back(has ? frame_sharpness(rgb, *track.frames[index].points) : 0.0);
-      if (progress) progress(0.9 * std::min(1.0, (frame + 1) / expected), "measuring frames");
+    if (given) {
+      track = *given;
+      const double expected = std::max<double>(reader.info().frame_count_estimate, 1);
+      cv::Mat rgb;
+      double time;
+      for (std::size_t index = 0; reader.read(rgb, time); ++index) {
+        const bool has = index < track.frames.size() && track.frames[index].points;
+        measures.sharpness.push_back(has ? frame_sharpness(rgb, *track.frames[index].points) : 0.0);
+        if (progress) progress(0.9 * std::min(1.0, (index + 1) / expected), "measuring frames");
+      }
+    } else {
+      track = track_frames(
+          reader, detector, TrackingOptions().lost_below,
+          [&](const cv::Mat& rgb, const TrackedFrame& frame) {
+            measures.sharpness.push_back(frame.points ? frame_sharpness(rgb, *frame.points) : 0.0);
+          },
+          progress, 0.9);
     }
     if (measures.sharpness.size() != track.frames.size())
       throw FileError(video, "has " + std::to_string(measures.sharpness.size()) + " frames, its track " +

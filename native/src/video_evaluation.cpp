@@ -61,23 +61,17 @@ FaceTrack track_and_match(const fs::path& video, const PrototypeSet& set, const 
   for (const Prototype& p : set.prototypes) targets.push_back(small_gray(p.image, quarter));
   result.prototype_frames.assign(set.prototypes.size(), -1);
   result.prototype_match.assign(set.prototypes.size(), INFINITY);
-  FaceTrack track{video.filename().string(), reader.info().fps, reader.info().width, reader.info().height, {}};
-  FaceTracker tracker(detector, TrackingOptions().lost_below);
-  const double expected = std::max<double>(reader.info().frame_count_estimate, 1);
-  cv::Mat rgb;
-  double time = 0.0, last_time = -1.0;
-  for (int frame = 0; reader.read(rgb, time); ++frame) {
-    if (!(time > last_time)) time = last_time + 1.0 / track.fps;
-    last_time = time;
-    track.frames.push_back(tracker.track(rgb, frame, time));
-    const cv::Mat small = small_gray(rgb, quarter);
-    for (std::size_t p = 0; p < targets.size(); ++p) {
-      const double difference = cv::norm(small, targets[p], cv::NORM_L1) / double(small.total());
-      if (difference < result.prototype_match[p])
-        result.prototype_match[p] = difference, result.prototype_frames[p] = frame;
-    }
-    if (progress) progress(0.4 * std::min(1.0, (frame + 1) / expected), "tracking");
-  }
+  FaceTrack track = track_frames(
+      reader, detector, TrackingOptions().lost_below,
+      [&](const cv::Mat& rgb, const TrackedFrame& frame) {
+        const cv::Mat small = small_gray(rgb, quarter);
+        for (std::size_t p = 0; p < targets.size(); ++p) {
+          const double difference = cv::norm(small, targets[p], cv::NORM_L1) / double(small.total());
+          if (difference < result.prototype_match[p])
+            result.prototype_match[p] = difference, result.prototype_frames[p] = frame.frame;
+        }
+      },
+      progress, 0.4);
   if (track.tracked_count() == 0) throw FileError(video, "no face found in any of its frames");
   smooth_track(track, TrackingOptions().one_euro);
   return track;

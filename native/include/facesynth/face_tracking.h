@@ -22,6 +22,7 @@
 #include <facesynth/progress.h>
 
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <opencv2/core.hpp>
 
@@ -56,6 +57,15 @@ class FaceTracker {
   std::optional<BoxRelation> relation_;
   std::optional<Points> previous_;
 };
+
+class VideoReader;
+
+// Tracks every frame `reader` has left (raw fits: no smoothing), calling `each(rgb, frame)` after each
+// (callers that also measure the frames); progress rises to `progress_share` over the clip (from its frame
+// count estimate). Times that do not increase (some containers repeat one) are moved to 1/fps after the last.
+FaceTrack track_frames(VideoReader& reader, const LandmarkDetector& detector, double lost_below,
+                       const std::function<void(const cv::Mat& rgb, const TrackedFrame& frame)>& each = {},
+                       const ProgressCallback& progress = {}, double progress_share = 1.0);
 
 // Applies the One Euro filter to the tracked frames of `track` in place (each run of consecutive tracked
 // frames filtered on its own; lost frames stay lost).

@@ -36,7 +36,8 @@ def test_track_gives_every_frame_its_points_time_and_confidence(tracked):
     assert np.allclose([f["time"] for f in frames], np.arange(765) / 25.0)
     assert all(f["points"] is not None and f["points"].shape == (68, 2) for f in frames)
     assert min(f["confidence"] for f in frames) > 0.3
-    assert stages[-1] == (1.0, "tracking") and len(stages) == 765
+    assert stages[0] == (0.0, "loading dlib's model")
+    assert stages[-1] == (1.0, "tracking") and len(stages) == 766
 
 
 def test_the_module_and_the_cli_write_the_same_track(tracked, clip, tmp_path):
