@@ -2,7 +2,9 @@
 import json
 import os
 import pathlib
+import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -200,3 +202,25 @@ def test_prototypes_from_a_video_make_a_set_analyze_takes(clip, tracked, tmp_pat
     result = subprocess.run([CLI, "prototypes", str(clip), "-o", str(tmp_path / "x"), "--track",
                              str(tmp_path / "missing.json")], capture_output=True, text=True, timeout=60)
     assert result.returncode == 1 and "missing.json" in result.stderr and not (tmp_path / "x").exists()
+
+
+def test_without_the_video_plugin_the_module_loads_and_says_why_it_cannot_read_videos(clip, tmp_path):
+    """As in a Blender without FFmpeg's libraries: the module's copy with no RUNPATH cannot find the plugin."""
+    package = pathlib.Path(facesynth.__file__).parent
+    copy = tmp_path / "facesynth"
+    shutil.copytree(package, copy)
+    for module in copy.glob("_facesynth*.so"):
+        subprocess.run(["patchelf", "--remove-rpath", str(module)], check=True)
+    script = ("import facesynth, sys\n"
+              "print(facesynth.__version__)\n"
+              "try:\n"
+              f"    facesynth.track({str(clip)!r})\n"
+              "except OSError as error:\n"
+              "    print('ERROR', error)\n")
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
+                            env=dict(os.environ, PYTHONPATH=str(tmp_path)))
+    assert result.returncode == 0, result.stderr
+    assert facesynth.__version__ in result.stdout
+    assert "cap13_edit2.mp4: cannot read videos: the FFmpeg decoder plugin did not load (libfacesynth_video.so" \
+        in result.stdout, result.stdout
+    assert "libavformat59" in result.stdout and "TRACK.json" in result.stdout
