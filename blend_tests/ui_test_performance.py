@@ -52,6 +52,11 @@ def step_setup(settings, window, area, region):
 def step_analysing(settings, window, area, region):
     if wait_for_operator(300):
         return 0.25
+    state["step"] = "tab"
+    return 1.5  # Set up's framing of the viewport and its sidebar tab take effect on the next redraws
+
+
+def step_tab(settings, window, area, region):
     ui_show_facesynth_tab(window, area)
     state["step"] = "import"
     return 1.5
@@ -117,7 +122,7 @@ def step_undone(settings, window, area, region):
     return None
 
 
-STEPS = {"setup": step_setup, "analysing": step_analysing, "import": step_import, "tracking": step_tracking, "cancelled": step_cancelled,
+STEPS = {"setup": step_setup, "analysing": step_analysing, "tab": step_tab, "import": step_import, "tracking": step_tracking, "cancelled": step_cancelled,
          "importing": step_importing, "look": step_look, "undone": step_undone}
 
 
