@@ -145,7 +145,6 @@ void bind_performance(py::module_& m) {
           py::gil_scoped_release release;
           const PrototypeSet set = load_prototype_set(prototypes);
           const LandmarkDetector detector(shape_predictor.value_or(default_shape_predictor_path()));
-          std::filesystem::create_directories(out);
           evaluation = evaluate_on_video(set, video, detector, options, out / "side_by_side.mp4", callback);
           write_video_evaluation_report(evaluation, out);
         }

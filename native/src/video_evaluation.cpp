@@ -118,8 +118,10 @@ VideoEvaluation evaluate_on_video(const PrototypeSet& original, const fs::path& 
   multilayer.method = SynthesisMethod::multilayer;
   blendshape.method = SynthesisMethod::blendshape;
   std::optional<VideoWriter> writer;
-  if (!side_by_side.empty())
+  if (!side_by_side.empty()) {
+    fs::create_directories(side_by_side.parent_path());  // only now: every check before made nothing
     writer.emplace(side_by_side, cv::Size(3 * size.width, size.height), track.fps / options.every);
+  }
 
   // Pass 2: the scored frames synthesised by both methods at their points and scored against themselves.
   VideoReader reader(video);

@@ -224,3 +224,22 @@ def test_without_the_video_plugin_the_module_loads_and_says_why_it_cannot_read_v
     assert "cap13_edit2.mp4: cannot read videos: the FFmpeg decoder plugin did not load (libfacesynth_video.so" \
         in result.stdout, result.stdout
     assert "libavformat59" in result.stdout and "TRACK.json" in result.stdout
+
+
+def test_evaluate_video_through_the_module_and_the_cli(clip, tracked, tmp_path):
+    track, _ = tracked
+    facesynth.pick_prototypes(clip, tmp_path / "set", count=4, track=track)
+    result = facesynth.evaluate_video(tmp_path / "set", clip, tmp_path / "module", every=150)
+    assert result["frames"] >= 1 and len(result["prototype_frames"]) == 4
+    for method in ("multilayer", "blendshape"):
+        assert 0.5 < result["mean"][method]["ssim"] < 1.0
+    report = json.loads((tmp_path / "module" / "report.json").read_text())
+    assert len(report["frames"]) == result["frames"]
+    assert (tmp_path / "module" / "side_by_side.mp4").is_file() and (tmp_path / "module" / "report.html").is_file()
+    cli = subprocess.run([CLI, "evaluate", str(tmp_path / "set"), "--video", str(clip), "--every", "150", "-o",
+                          str(tmp_path / "cli"), "--json"], capture_output=True, text=True, timeout=300)
+    assert cli.returncode == 0, cli.stderr
+    assert json.loads(cli.stdout)["mean"]["multilayer"]["ssim"] == pytest.approx(result["mean"]["multilayer"]["ssim"])
+    with pytest.raises(ValueError, match=r"every must be in \[1, 10000\]"):
+        facesynth.evaluate_video(tmp_path / "set", clip, tmp_path / "bad", every=0)
+    assert not (tmp_path / "bad").exists()
