@@ -4,10 +4,12 @@
 #include "video_decoder_plugin.h"
 
 #include <dlfcn.h>
+#include <link.h>
 
 #include <mutex>
 #include <string>
 #include <system_error>
+#include <vector>
 
 namespace facesynth {
 namespace {
@@ -15,17 +17,54 @@ namespace {
 constexpr const char* kPluginName = "libfacesynth_video.so";
 using OpenFunction = decltype(&facesynth_video_open);
 
+// The directories the loader searches for this object (the module or program the core is linked into): its
+// RUNPATH, LD_LIBRARY_PATH and the system's. Asked of glibc itself (dlinfo RTLD_DI_SERINFO), because a dlopen
+// by bare name searches the RUNPATH of its caller, and under AddressSanitizer that caller is the sanitizer's
+// interceptor, not this object.
+std::vector<std::string> own_search_path() {
+  std::vector<std::string> directories;
+  Dl_info info;
+  if (!dladdr(reinterpret_cast<void*>(&own_search_path), &info) || !info.dli_fname) return directories;
+  void* self = dlopen(info.dli_fname, RTLD_LAZY | RTLD_NOLOAD);
+  if (!self) self = dlopen(nullptr, RTLD_LAZY);  // the main program, which the loader knows by no name
+  if (!self) return directories;
+  Dl_serinfo size;
+  if (dlinfo(self, RTLD_DI_SERINFOSIZE, &size) == 0) {
+    std::vector<char> buffer(size.dls_size);
+    auto* paths = reinterpret_cast<Dl_serinfo*>(buffer.data());
+    *paths = size;
+    if (dlinfo(self, RTLD_DI_SERINFO, paths) == 0)
+      for (unsigned i = 0; i < paths->dls_cnt; ++i) directories.push_back(paths->dls_serpath[i].dls_name);
+  }
+  dlclose(self);
+  return directories;
+}
+
+void* load_plugin(std::string& reason) {
+  if (void* handle = dlopen(kPluginName, RTLD_NOW | RTLD_LOCAL)) return handle;
+  const char* first = dlerror();
+  reason = first ? first : kPluginName;
+  for (const std::string& directory : own_search_path()) {
+    const std::string path = directory + "/" + kPluginName;
+    std::error_code error;
+    if (!std::filesystem::exists(path, error)) continue;
+    if (void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL)) return handle;
+    const char* why = dlerror();
+    reason = why ? why : path;  // found but not loadable: FFmpeg's libraries missing, say
+  }
+  return nullptr;
+}
+
 // The plugin is loaded once per process and never unloaded (decoders may outlive any one reader).
 OpenFunction plugin_entry(const std::filesystem::path& video) {
   static std::once_flag once;
   static OpenFunction entry = nullptr;
   static std::string failure;
   std::call_once(once, [] {
-    void* handle = dlopen(kPluginName, RTLD_NOW | RTLD_LOCAL);
+    std::string reason;
+    void* handle = load_plugin(reason);
     if (!handle) {
-      const char* reason = dlerror();
-      failure = std::string("cannot read videos: the FFmpeg decoder plugin did not load (") +
-                (reason ? reason : kPluginName) +
+      failure = "cannot read videos: the FFmpeg decoder plugin did not load (" + reason +
                 "); it needs FFmpeg's libavformat, libavcodec, libswscale and libavutil, which Blender on Debian "
                 "brings (packages libavformat59 and libswscale6 on Debian 12, libavformat61 and libswscale8 on "
                 "Debian 13); a TRACK.json made by `facesynth track` elsewhere can be imported instead";
