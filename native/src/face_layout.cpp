@@ -132,6 +132,10 @@ cv::Mat finest_band_mask(const Points& points, cv::Size size) {
   return mask;
 }
 
+double eye_distance(const Points& face68) {
+  return (face68.middleRows(42, 6).colwise().mean() - face68.middleRows(36, 6).colwise().mean()).norm();
+}
+
 double head_turn_degrees(const Points& points) {
   if (points.rows() != kDlibPointCount) return std::numeric_limits<double>::quiet_NaN();
   // Along the jaw's ends' axis, so a tilted head (roll) reads the same.

@@ -13,12 +13,6 @@ namespace {
 
 constexpr double kConsistencyScale = 0.04;  // d_0 in face_tracking.h
 
-double eye_distance(const Points& points) {
-  const Eigen::RowVector2d right = points.middleRows(36, 6).colwise().mean();
-  const Eigen::RowVector2d left = points.middleRows(42, 6).colwise().mean();
-  return (left - right).norm();
-}
-
 // Centroid and RMS radius of a shape: the frame a detector box is placed in.
 void centre_and_radius(const Points& points, Eigen::RowVector2d& centre, double& radius) {
   centre = points.colwise().mean();

@@ -26,10 +26,6 @@ constexpr double kClosedMouth = 0.05, kNearDuplicate = 0.015;
 
 double distance(const Points& p, int a, int b) { return (p.row(a) - p.row(b)).norm(); }
 
-double eye_distance(const Points& p) {
-  return (p.middleRows(42, 6).colwise().mean() - p.middleRows(36, 6).colwise().mean()).norm();
-}
-
 // The smaller of the two eyes' aspect ratios.
 double eye_opening(const Points& p) {
   auto ratio = [&](int first) {

@@ -31,10 +31,6 @@ Similarity head_motion(const Points& neutral, const Points& frame) {
   return fit_similarity(rows_of(neutral, head_points()), rows_of(frame, head_points()));
 }
 
-double eye_distance(const Points& p) {
-  return (p.middleRows(42, 6).colwise().mean() - p.middleRows(36, 6).colwise().mean()).norm();
-}
-
 void check_face(const Points& points, const std::string& what) {
   if (points.rows() != kDlibPointCount)
     throw InvalidArgument(what + " must have 68 points (the ibug68 layout), got " + std::to_string(points.rows()));

@@ -36,6 +36,10 @@ std::vector<std::vector<int>> dlib68_feature_lines();
 // instead of sliding the hairline. Returns 7 by 2.
 Points forehead_points(const Points& face68);
 
+// The distance between the two eyes' centres (the means of points 36-41 and 42-47) of a 68-point face: the
+// scale tracking, retargeting and prototype picking measure shapes in.
+double eye_distance(const Points& face68);
+
 // Face mask (H by W, CV_8U, 255 inside): the convex hull of the landmarks plus, for the 68 layout, the
 // virtual forehead points; for other layouts the hull is extended upward by 40% of its height (a forehead
 // margin). Empty hull (fewer than 3 points) gives an empty mask.
