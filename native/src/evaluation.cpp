@@ -88,13 +88,34 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
                               const EvaluationOptions& options) {
   HeldOutResult result;
   result.name = held.name;
-  // The output has the neutral's size; a held-out photo of another size is compared in that frame.
-  held.image.copyTo(result.truth);
-  if (result.truth.size() != neutral.image.size()) cv::resize(result.truth, result.truth, neutral.image.size());
-  const Points scaled =
-      held.points.array().rowwise() * Eigen::Array<double, 1, 2>(double(neutral.image.cols) / held.image.cols,
-                                                                 double(neutral.image.rows) / held.image.rows);
-  result.mask = face_mask(scaled, neutral.image.size());
+  // The output has the neutral's size. A held-out photo of another size is compared in that frame at its own
+  // pixel coordinates (cropped or padded, the padding left out of the mask) when its points lie in it: resized
+  // to the frame instead, its face was squeezed (stock-emotions-a: 1024 wide onto the neutral's 954), its
+  // points no longer its own — so not even in sample did it come back — and its finest band was blurred by the
+  // resize (in-sample finest-band ratio 1.15 where the synthesis had in fact lost 10 %). Points outside the
+  // frame leave the resize as the only comparison.
+  const cv::Size frame = neutral.image.size();
+  const bool own_coordinates = (held.points.col(0).array() >= 0).all() && (held.points.col(1).array() >= 0).all() &&
+                               (held.points.col(0).array() < frame.width).all() &&
+                               (held.points.col(1).array() < frame.height).all();
+  cv::Mat valid(frame, CV_8U, cv::Scalar(255));
+  if (held.image.size() == frame) {
+    held.image.copyTo(result.truth);
+  } else if (own_coordinates) {
+    const cv::Rect shared = cv::Rect(cv::Point(0, 0), held.image.size()) & cv::Rect(cv::Point(0, 0), frame);
+    cv::copyMakeBorder(held.image(shared), result.truth, 0, frame.height - shared.height, 0,
+                       frame.width - shared.width, cv::BORDER_REPLICATE);
+    valid.setTo(0);
+    valid(shared).setTo(255);
+  } else {
+    cv::resize(held.image, result.truth, frame, 0, 0, cv::INTER_AREA);
+  }
+  const Points scaled = own_coordinates ? held.points
+                                        : Points(held.points.array().rowwise() *
+                                                 Eigen::Array<double, 1, 2>(double(frame.width) / held.image.cols,
+                                                                            double(frame.height) / held.image.rows));
+  result.mask = face_mask(scaled, frame);
+  result.mask &= valid;
   // The truth's colours through the tone curves alignment gives this photo (align_to_neutral's, fitted on it
   // in the neutral geometry; on its face, as alignment applies them), so that a model reproducing it exactly
   // scores 1 (a curve fitted on the photo in its own geometry, over its own skin, is another curve: in-sample
@@ -118,7 +139,7 @@ HeldOutResult score_prototype(const Prototype& held, const Prototype& neutral, c
   blendshape.method = SynthesisMethod::blendshape;
   synthesizer.synthesize(scaled, multilayer, result.multilayer_image);
   synthesizer.synthesize(scaled, blendshape, result.blendshape_image);
-  const cv::Mat finest = finest_band_mask(scaled, neutral.image.size());
+  const cv::Mat finest = finest_band_mask(scaled, frame);
   result.multilayer = score_image(result.multilayer_image, result.truth, result.mask, data_range, finest);
   result.blendshape = score_image(result.blendshape_image, result.truth, result.mask, data_range, finest);
   const int band = synthesizer.neutral_band_pixels(options.synthesis);

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <tuple>
 
+#include "sample_model.h"
 #include "test_support.h"
 
 namespace facesynth {
@@ -87,6 +88,29 @@ TEST(EvaluateInSample, EveryStillComesBackWholeWithTheOutsideFromTheDominantProt
     const auto [multilayer, blendshape] = finest.at(result.name);
     EXPECT_NEAR(result.multilayer.finest_band_ratio, multilayer, 0.01) << result.name;
     EXPECT_NEAR(result.blendshape.finest_band_ratio, blendshape, 0.01) << result.name;
+  }
+}
+
+// A prototype photographed larger than the neutral (stock-emotions-a: 1024 wide, its neutral 954) is compared
+// in the neutral's frame at its own pixel coordinates. Resized onto the frame instead, its face was squeezed,
+// its points were no longer its own, and in sample it came back at SSIM 0.77-0.91 (0.99 when of one size).
+TEST(EvaluateInSample, APrototypeOfAnotherSizeComesBackAtItsOwnCoordinates) {
+  const PrototypeSet& small = testing::small_set();
+  PrototypeSet set = small;
+  const size_t wider = set.neutral_index == 1 ? 2 : 1;
+  cv::copyMakeBorder(small.prototypes[wider].image, set.prototypes[wider].image, 0, 24, 0, 40, cv::BORDER_REPLICATE);
+  EvaluationOptions options;
+  options.analysis.segmentation.grid = 32;
+  options.synthesis.outside = OutsideSource::dominant;
+  const auto same_size = evaluate_in_sample(small, options);
+  const auto padded = evaluate_in_sample(set, options);
+  ASSERT_EQ(padded.size(), same_size.size());
+  for (size_t i = 0; i < padded.size(); ++i) {
+    SCOPED_TRACE(padded[i].name);
+    EXPECT_EQ(padded[i].truth.size(), small.neutral().image.size());
+    EXPECT_GE(padded[i].multilayer.ssim, 0.97);
+    EXPECT_NEAR(padded[i].multilayer.ssim, same_size[i].multilayer.ssim, 0.002);
+    EXPECT_NEAR(padded[i].multilayer.finest_band_ratio, same_size[i].multilayer.finest_band_ratio, 0.01);
   }
 }
 
