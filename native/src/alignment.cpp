@@ -170,7 +170,9 @@ AlignedPrototype align_to_neutral(const cv::Mat& image, const Points& points, co
   AlignedPrototype aligned;
   aligned.head_pose = warp.head_pose;
   aligned.points = warp.points;
-  remap_image(image, warp.map, aligned.image);
+  // From the image upsampled 2x band-limited: Lanczos-4 on the image itself kept 0.89-0.96 of its finest band
+  // (issue 28), and synthesis resamples it once more on the way out.
+  remap_image_band_limited(image, warp.map, aligned.image);
   aligned.motion = motion_field(warp);
   aligned.tone_curves.resize(size_t(image.channels()));
   if (options.equalize_colours) {

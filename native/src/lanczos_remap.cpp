@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -496,6 +497,88 @@ void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target) {
   if (source.channels() == 1) planes.push_back(source);  // already a plane: no copy
   else cv::split(source, planes);
   remap_planes_through(planes, map, target);
+}
+
+double lanczos_energy_response(double phase, double frequency) {
+  if (!(phase >= 0 && phase <= 1) || !(std::abs(frequency) <= 0.5))
+    throw InvalidArgument("lanczos_energy_response: phase must be in [0, 1] and |frequency| <= 0.5");
+  const LanczosWeights& w = lanczos_table()[size_t(std::lround(phase * kLanczosPhases))];
+  const double t = std::round(phase * kLanczosPhases) / kLanczosPhases;
+  double re = 0, im = 0;
+  for (int k = 0; k < kLanczosTaps; ++k) {
+    const double angle = -2 * M_PI * frequency * (k - 3 - t);
+    re += w[size_t(k)] * std::cos(angle), im += w[size_t(k)] * std::sin(angle);
+  }
+  return re * re + im * im;
+}
+
+namespace {
+
+// remap_image_band_limited's half-sample interpolator: a sinc under a Kaiser window (β 5), 64 taps at
+// distances k - 0.5 (k = -31 .. 32) from the half-sample point. Its energy response is flat within 0.4 % up to
+// 0.45 cycles per pixel (Lanczos-4's falls to 0.6 there) and 0.89 at 0.48. Shorter, it fell off before the
+// finest band of small photos (48 taps: 0.60 at 0.48, and yalefaces' alignment kept 0.96-0.97 of the band
+// instead of 0.97-0.98).
+constexpr int kHalfSampleTaps = 64;
+const cv::Mat& half_sample_kernel() {
+  static const cv::Mat kernel = [] {
+    cv::Mat k(1, kHalfSampleTaps, CV_32F);
+    constexpr double beta = 5.0;
+    const auto bessel_i0 = [](double x) {  // the series of I0: 30 terms reach double precision for x <= 6
+      double sum = 1, term = 1;
+      for (int n = 1; n < 30; ++n) term *= (x / (2 * n)) * (x / (2 * n)), sum += term;
+      return sum;
+    };
+    double total = 0;
+    std::vector<double> taps(kHalfSampleTaps);
+    for (int i = 0; i < kHalfSampleTaps; ++i) {
+      const double d = (i - (kHalfSampleTaps / 2 - 1)) - 0.5;  // -31.5 .. 31.5
+      const double r = 2.0 * (i + 0.5) / kHalfSampleTaps - 1;  // -1 .. 1 across the window
+      taps[size_t(i)] = std::sin(M_PI * d) / (M_PI * d) * bessel_i0(beta * std::sqrt(std::max(0.0, 1 - r * r)));
+      total += taps[size_t(i)];
+    }
+    for (int i = 0; i < kHalfSampleTaps; ++i) k.at<float>(i) = float(taps[size_t(i)] / total);
+    return k;
+  }();
+  return kernel;
+}
+
+// `plane` (H by W CV_32FC1) upsampled 2x: sample (x, y) lands on (2x, 2y) unchanged, the samples between by
+// the half-sample interpolator, rows then columns (taps past the edge mirror it).
+cv::Mat upsampled_twice_band_limited(const cv::Mat& plane) {
+  const cv::Mat& kernel = half_sample_kernel();
+  const cv::Mat one = cv::Mat::ones(1, 1, CV_32F);
+  const cv::Point anchor(kHalfSampleTaps / 2 - 1, 0);
+  cv::Mat between;
+  cv::sepFilter2D(plane, between, CV_32F, kernel, one, anchor, 0, cv::BORDER_REFLECT_101);
+  cv::Mat wide(plane.rows, 2 * plane.cols, CV_32F);
+  for (int y = 0; y < plane.rows; ++y) {
+    const float* a = plane.ptr<float>(y);
+    const float* b = between.ptr<float>(y);
+    float* out = wide.ptr<float>(y);
+    for (int x = 0; x < plane.cols; ++x) out[2 * x] = a[x], out[2 * x + 1] = b[x];
+  }
+  cv::sepFilter2D(wide, between, CV_32F, one, kernel.t(), cv::Point(0, kHalfSampleTaps / 2 - 1), 0,
+                  cv::BORDER_REFLECT_101);
+  cv::Mat fine(2 * plane.rows, 2 * plane.cols, CV_32F);
+  for (int y = 0; y < plane.rows; ++y) {
+    wide.row(y).copyTo(fine.row(2 * y));
+    between.row(y).copyTo(fine.row(2 * y + 1));
+  }
+  return fine;
+}
+
+}  // namespace
+
+void remap_image_band_limited(const cv::Mat& source, const cv::Mat& map, cv::Mat& target) {
+  if (source.empty() || source.depth() != CV_32F) throw InvalidArgument("remap: source must be a float32 image");
+  if (target.data == source.data && !target.empty()) throw InvalidArgument("remap: target must not alias source");
+  if (map.type() != CV_32FC2) throw InvalidArgument("remap: the map must be CV_32FC2");
+  std::vector<cv::Mat> planes;
+  cv::split(source, planes);
+  for (cv::Mat& plane : planes) plane = upsampled_twice_band_limited(plane);
+  const cv::Mat fine_map = map * 2.0;
+  remap_planes_through(planes, fine_map, target);
 }
 
 }  // namespace facesynth

@@ -48,6 +48,56 @@ TEST(RemapImage, LanczosKeepsFarMoreDetailThanBilinearOverAWarpAndBack) {
   EXPECT_GT(lanczos, bilinear + 0.1);
 }
 
+TEST(LanczosEnergyResponse, IsOneAtWholePixelsAndFallsTowardsNyquistHalfWayBetween) {
+  for (double f : {0.0, 0.2, 0.45}) {
+    EXPECT_NEAR(lanczos_energy_response(0.0, f), 1.0, 1e-9);
+    EXPECT_NEAR(lanczos_energy_response(1.0, f), 1.0, 1e-9);
+  }
+  EXPECT_NEAR(lanczos_energy_response(0.5, 0.0), 1.0, 1e-6);
+  EXPECT_LT(lanczos_energy_response(0.5, 0.45), 0.6);
+  EXPECT_NEAR(lanczos_energy_response(0.5, 0.5), 0.0, 1e-6);
+  EXPECT_NEAR(lanczos_energy_response(0.3, 0.4), lanczos_energy_response(0.7, 0.4), 1e-6);  // symmetric kernel
+  EXPECT_THROW(lanczos_energy_response(1.5, 0.1), InvalidArgument);
+  EXPECT_THROW(lanczos_energy_response(0.5, 0.6), InvalidArgument);
+}
+
+// A stripe pattern at 0.42 cycles per pixel read half a pixel over: Lanczos-4 on the image itself keeps
+// under two thirds of its amplitude (the kernel's response there at phase 0.5); from the 2x band-limited
+// upsampling nearly all of it. Whole-pixel positions read the samples themselves.
+TEST(RemapImageBandLimited, KeepsTheFinestBandWhereLanczosOnTheImageLosesIt) {
+  const cv::Size size(96, 80);
+  cv::Mat stripes(size, CV_32FC2);
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x)
+      stripes.at<cv::Vec2f>(y, x) = {float(0.5 + 0.4 * std::cos(2 * M_PI * 0.42 * x)), float(y) / size.height};
+  cv::Mat shifted(size, CV_32FC2), identity(size, CV_32FC2);
+  for (int y = 0; y < size.height; ++y)
+    for (int x = 0; x < size.width; ++x)
+      shifted.at<cv::Vec2f>(y, x) = {float(x) + 0.5f, float(y)}, identity.at<cv::Vec2f>(y, x) = {float(x), float(y)};
+  cv::Mat plain, band_limited, copied;
+  remap_image(stripes, shifted, plain);
+  remap_image_band_limited(stripes, shifted, band_limited);
+  remap_image_band_limited(stripes, identity, copied);
+  // The amplitude over the middle (away from the mirrored frame edge), against the ideal half-pixel shift.
+  const auto amplitude = [&](const cv::Mat& image) {
+    double dot = 0, norm = 0;
+    for (int y = 20; y < 60; ++y)
+      for (int x = 24; x < 72; ++x) {
+        const double ideal = 0.4 * std::cos(2 * M_PI * 0.42 * (x + 0.5));
+        dot += (image.at<cv::Vec2f>(y, x)[0] - 0.5) * ideal, norm += ideal * ideal;
+      }
+    return dot / norm;
+  };
+  EXPECT_LT(amplitude(plain), 0.7);
+  EXPECT_GT(amplitude(band_limited), 0.97);
+  EXPECT_LT(amplitude(band_limited), 1.02);
+  double worst = 0;
+  const cv::Mat difference = cv::abs(copied - stripes);
+  cv::minMaxLoc(difference.reshape(1), nullptr, &worst);
+  EXPECT_LT(worst, 1e-4);
+  EXPECT_THROW(remap_image_band_limited(cv::Mat(), identity, copied), InvalidArgument);
+}
+
 // Lanczos-4 evaluated directly, in double: the weights sinc(d) sinc(d / 4) at the 8 taps around x, normalised
 // to sum to one, at x's sub-pixel phase rounded to 1/1024 (remap_image's table), taps mirrored at the edges.
 double reference_lanczos(const cv::Mat& plane, double x, double y) {

@@ -18,6 +18,21 @@ namespace facesynth {
 // smoother with the distance. Errors: InvalidArgument. Cost: 64 multiply-adds per pixel and channel.
 void remap_image(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
 
+// What remap_image does to a frequency: |Σ_k w_k(t) e^{-2πi f (k - 3 - t)}|², the energy response of its
+// Lanczos-4 taps w_k at sub-pixel phase `phase` (t in [0, 1], the tabulated phase nearest it) along one axis
+// at `frequency` (cycles per pixel, |f| <= 0.5). 1 at phase 0 (the samples themselves); at phase 0.5 it
+// falls to 0.6 at 0.45 cycles per pixel and 0 at 0.5. A 2-D position's is the product of its axes'.
+double lanczos_energy_response(double phase, double frequency);
+
+// remap_image from `source` upsampled 2x first by a long half-sample interpolator (a 64-tap Kaiser-windowed
+// sinc, flat within 0.4 % up to 0.45 cycles per pixel): at 2x Lanczos-4 is flat over the original band, where
+// on the image itself it keeps 0.89-0.96 of a face's finest band (finest_band_path, issue 28: its
+// phase-averaged energy response falls to 0.6 at 0.45 cycles per pixel). For one-off resamplings that carry
+// detail on (alignment), not per frame: 4x the pixels, plus 192 multiply-adds per source pixel and plane.
+// Positions at whole pixels read the source's samples (the upsampling keeps them), so an identity map copies
+// the source. Same arguments, boundary policy and errors as remap_image.
+void remap_image_band_limited(const cv::Mat& source, const cv::Mat& map, cv::Mat& target);
+
 // The edge lines remap's boundary policy extends past a source: for each of C planes its top and bottom
 // rows (W values) and left and right columns (H values), lines[4 c + k] with k = top, bottom, left, right.
 struct FrameEdges {
