@@ -48,6 +48,7 @@ add_library(facesynth_core STATIC
   src/model.cpp
   src/model_file.cpp
   src/points.cpp
+  src/post_warp_gain.cpp
   src/prototype_set.cpp
   src/region_weights.cpp
   src/segmentation.cpp

@@ -58,6 +58,7 @@ void synthesize_between(benchmark::State& state, int size, int count, bool gray)
   SynthesisOptions options;
   options.method = state.range(0) ? SynthesisMethod::blendshape : SynthesisMethod::multilayer;
   options.post_warp = state.range(1) != 0;
+  options.compensate_post_warp = state.range(1) != 2;
   const Points points = 0.4 * model->prototypes[1].points + 0.6 * model->prototypes[3].points;
   cv::Mat out(model->image_size, CV_32FC(model->channels));
   for (auto _ : state) {
@@ -65,7 +66,8 @@ void synthesize_between(benchmark::State& state, int size, int count, bool gray)
     benchmark::DoNotOptimize(out.data);
   }
   state.SetLabel(std::string(options.method == SynthesisMethod::blendshape ? "blendshape" : "multilayer") +
-                 (options.post_warp ? "" : ", no post-warp"));
+                 (options.post_warp ? (options.compensate_post_warp ? "" : ", post-warp uncompensated")
+                                    : ", no post-warp"));
 }
 
 void BM_Synthesis512Rgb22(benchmark::State& state) { synthesize_between(state, 512, 22, false); }
@@ -121,7 +123,8 @@ void BM_PostWarp2048Gray(benchmark::State& state) { post_warp_halves(state, mode
 BENCHMARK(BM_PostWarp512)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PostWarp1024)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_PostWarp2048Gray)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
-// Arguments: {method (0 multilayer, 1 blendshape), post-warp (1 on, 0 off)}.
-BENCHMARK(BM_Synthesis512Rgb22)->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Synthesis1024Rgb22)->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Synthesis2048Gray4)->ArgsProduct({{0, 1}, {1, 0}})->Unit(benchmark::kMillisecond)->UseRealTime();
+// Arguments: {method (0 multilayer, 1 blendshape), post-warp (1 on, 0 off, 2 on without multilayer's
+// compensation of its resampling: post_warp_gain.h)}.
+BENCHMARK(BM_Synthesis512Rgb22)->ArgsProduct({{0, 1}, {1, 0}})->Args({0, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Synthesis1024Rgb22)->ArgsProduct({{0, 1}, {1, 0}})->Args({0, 2})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Synthesis2048Gray4)->ArgsProduct({{0, 1}, {1, 0}})->Args({0, 2})->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -7,6 +7,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <opencv2/imgproc.hpp>
 
 #include "cpu_features.h"
@@ -511,6 +512,73 @@ void choose_layer_weights(const Model& m, const std::vector<float>& sigma,
   }
 }
 
+// Per prototype, the terms of post-warp compensation (post_warp_gain.h), from a patch of the neutral's face
+// (its bounding box, at most 256 by 256 pixels about its centre: the background's smooth spectrum would
+// understate the face's loss): the sum of its full-size layers and its finest layer. About 10 ms per prototype.
+std::vector<PostWarpGain> post_warp_gains(const Model& m) {
+  constexpr int kPatch = 256;
+  const cv::Rect face = cv::boundingRect(m.face_mask) & cv::Rect(cv::Point(0, 0), m.image_size);
+  const cv::Size size(std::min({kPatch, m.image_size.width, std::max(face.width, 8)}),
+                      std::min({kPatch, m.image_size.height, std::max(face.height, 8)}));
+  const cv::Point centre = face.area() > 0 ? (face.tl() + face.br()) / 2
+                                           : cv::Point(m.image_size.width / 2, m.image_size.height / 2);
+  const cv::Rect patch(std::clamp(centre.x - size.width / 2, 0, m.image_size.width - size.width),
+                       std::clamp(centre.y - size.height / 2, 0, m.image_size.height - size.height), size.width,
+                       size.height);
+  std::vector<PostWarpGain> gains;
+  for (const ModelPrototype& p : m.prototypes) {
+    cv::Mat full = cv::Mat::zeros(size, CV_32F), finest, layer;
+    for (int g = 0; g < m.layout.layer_count(); ++g) {
+      if (m.layout.layer_size(g) != m.image_size) continue;
+      p.layers[size_t(g)](patch).convertTo(layer, CV_32F);
+      full += layer;
+      if (g == 0) layer.copyTo(finest);
+    }
+    gains.emplace_back(full, finest);
+  }
+  return gains;
+}
+
+// The largest gain post-warp compensation gives (PostWarpGain::gain's limit): the resampling keeps at least
+// 0.6 of any frequency the finest band weighs (lanczos_energy_response), so this is never reached on faces.
+constexpr double kPostWarpGainLimit = 2.0;
+
+// Step 5's compensation (post_warp_gain.h): each cell's picks of layer `finest` scaled by the gain of its
+// prototype over the phases the post-warp `map` reads in that cell (its positions sampled every `stride`
+// pixels along both axes; a cell read nowhere keeps gain 1).
+void compensate_post_warp(const Model& m, const BandedWarpMap& map, const std::vector<PostWarpGain>& gains, int stride,
+                          CellWeights& finest) {
+  const int G = m.grid, W = m.image_size.width, H = m.image_size.height;
+  std::vector<PostWarpGain::Terms> sums;  // per pick, in CellWeights' flat order
+  std::vector<int> counts(size_t(G * G), 0);
+  const Pick* first_pick = finest[0].begin();
+  sums.assign(size_t(finest[finest.size() - 1].end() - first_pick), PostWarpGain::Terms{0, 0, 0});
+  cv::Mat row;
+  for (int y = stride / 2; y < map.size().height; y += stride) {
+    map.rows(y, y + 1, row);
+    const cv::Vec2f* positions = row.ptr<cv::Vec2f>(0);
+    for (int x = stride / 2; x < map.size().width; x += stride) {
+      const double sx = positions[x][0], sy = positions[x][1];
+      if (!(sx >= 0 && sx <= W - 1 && sy >= 0 && sy <= H - 1)) continue;  // read off the frame: edge fill
+      const int k = std::min(G - 1, int((sy + 0.5) * G / H)) * G + std::min(G - 1, int((sx + 0.5) * G / W));
+      ++counts[size_t(k)];
+      for (const Pick& pick : finest[size_t(k)]) {
+        const PostWarpGain::Terms& t = gains[size_t(pick.prototype)].terms(sx, sy);
+        PostWarpGain::Terms& sum = sums[size_t(&pick - first_pick)];
+        sum.a += t.a, sum.b += t.b, sum.c += t.c;
+      }
+    }
+  }
+  for (size_t k = 0; k < finest.size(); ++k) {
+    if (counts[k] == 0) continue;
+    for (Pick& pick : finest[k]) {
+      const PostWarpGain::Terms& sum = sums[size_t(&pick - first_pick)];
+      const PostWarpGain::Terms mean{sum.a / counts[k], sum.b / counts[k], sum.c / counts[k]};
+      pick.weight *= float(PostWarpGain::gain(mean, kPostWarpGainLimit));
+    }
+  }
+}
+
 // Every layer summed with its weights and the pyramid collapsed, into work.planes.back() (C full-size planes).
 // sizes: the distinct layer sizes, smallest first; size_index: each layer's.
 void collapse_layers(const Model& m, const std::vector<cv::Size>& sizes, const std::vector<int>& size_index,
@@ -619,6 +687,7 @@ Synthesizer::Synthesizer(std::shared_ptr<const Model> model, double feather_cell
   const int L = m.layout.layer_count();
   covariance_.resize(size_t(L));
   for (int g = 1; g < L - 1; ++g) covariance_[size_t(g)] = cell_covariances(m, g);
+  if (m.kind == ModelKind::photo && m.layer_planes() == 1) post_warp_gains_ = post_warp_gains(m);
   // The face's size (√ of its mask's area) and a cell's, in pixels: a rim fraction's width in cells.
   face_px_ = std::sqrt(double(cv::countNonZero(m.face_mask)));
   cell_px_ = std::sqrt(double(m.image_size.area())) / m.grid;
@@ -746,12 +815,21 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
   std::vector<const CellWeights*> cell_weights;
   std::vector<bool> tiles;
   choose_layer_weights(m, sigma_, covariance_, w, outside, blended, options, own, cell_weights, tiles);
+  const bool warped = options.post_warp && m.kind != ModelKind::uv_map;  // a UV map is in its own geometry
+  std::optional<BandedWarpMap> map;
+  if (warped) map.emplace(post_warp_bands(Points(points), m.neutral_points, m.image_size, m.options.alignment));
+  if (warped && options.method == SynthesisMethod::multilayer && options.compensate_post_warp &&
+      !post_warp_gains_.empty()) {
+    if (cell_weights[0] != &own[0]) own[0] = *cell_weights[0], cell_weights[0] = &own[0];
+    const int stride = std::clamp(int(cell_px_ / 2), 1, 8);
+    compensate_post_warp(m, *map, post_warp_gains_, stride, own[0]);
+  }
   thread_local Workspace work;
   collapse_layers(m, sizes_, size_index_, cell_weights, tiles, work);
   std::vector<cv::Mat>& full = work.planes.back();
   if (colour) blend_chroma(m, blended, work.chroma);
 
-  if (!options.post_warp || m.kind == ModelKind::uv_map) {  // a UV map is in its own geometry already
+  if (!warped) {
     if (colour) merge_luma_chroma(full[0], work.chroma, out);
     else if (C == 1) full[0].copyTo(out);
     else cv::merge(full, out);
@@ -759,16 +837,14 @@ void Synthesizer::synthesize(const Eigen::MatrixXd& points, const SynthesisOptio
     if (stitcher_) stitcher_->stitch(out);
     return;
   }
-  post_warp(points, outside.share, full, colour ? &work.chroma : nullptr, work.warped_luma, work.warped_chroma, out);
+  post_warp(*map, outside.share, full, colour ? &work.chroma : nullptr, work.warped_luma, work.warped_chroma, out);
 }
 
-void Synthesizer::post_warp(const Eigen::MatrixXd& points, double outside_share, const std::vector<cv::Mat>& full,
+void Synthesizer::post_warp(const BandedWarpMap& map, double outside_share, const std::vector<cv::Mat>& full,
                             const std::vector<cv::Mat>* chroma, cv::Mat& warped_luma,
                             std::vector<cv::Mat>& warped_chroma, cv::Mat& out) const {
-  const Model& m = *model_;
   // Resampled once, straight from the planes (in place when `out` is preallocated), each band of the warp
   // map made just before it is used; colour's chroma at half size through the same map's 2 by 2 means.
-  const BandedWarpMap map = post_warp_bands(Points(points), m.neutral_points, m.image_size, m.options.alignment);
   // Past the frame's edge, where the post-warp uncovers it, the outside's source is extended: the neutral's
   // edge for its share (step 3), not a dominant prototype's hair (a laugh moved down grew a plume above the
   // head from it).

@@ -18,6 +18,7 @@ add_executable(facesynth_tests
   model_file_test.cpp
   model_test.cpp
   points_test.cpp
+  post_warp_gain_test.cpp
   prototype_set_test.cpp
   region_weights_test.cpp
   segmentation_test.cpp

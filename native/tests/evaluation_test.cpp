@@ -29,9 +29,9 @@ PrototypeSet sample_stills(const testing::TemporaryFolder& folder) {
 // its own points. Its region weights are one-hot there, so the ideal answer is the prototype itself: the
 // post-warp inverts the alignment exactly and the truth gets the very tone curve alignment gave it. Inside
 // the face, less the band where the neutral shows through (the rim, synthesis.h step 3, and the outside's
-// feathering: Synthesizer::neutral_band_pixels, 50 px here), that is what comes back — measured SSIM 0.990-0.998 and
-// detail 0.95-0.99 of the prototype's for multi-layer, 0.94-0.98 for blend shape (mean 0.97 and 0.96: two
-// Lanczos-4 resamplings, and an open mouth's stretched skin held at the neutral's smaller size). Over the
+// feathering: Synthesizer::neutral_band_pixels, 50 px here), that is what comes back — measured SSIM 0.989-0.998 and
+// detail 0.99-1.00 of the prototype's for multi-layer, 0.95-0.99 for blend shape (whose post-warp resampling
+// is left uncompensated, post_warp_gain.h; before issue 28 multi-layer too kept 0.95-0.99). Over the
 // whole face mask the band keeps the neutral's silhouette by design (no ghost of blended jaw lines): SSIM
 // 0.91-0.96, detail 0.80-1.18 (a blurred video frame against the neutral's sharp rim).
 TEST(EvaluateInSample, EveryStillComesBackAsItselfInsideTheNeutralsRim) {
@@ -62,20 +62,23 @@ TEST(EvaluateInSample, EveryStillComesBackAsItselfInsideTheNeutralsRim) {
 
 // With the outside of the face and its rim from the prototype that dominates (OutsideSource::dominant), each
 // still comes back whole, over the entire face mask (issue 17's bounds): measured SSIM 0.995-0.999, detail
-// 0.96-0.99 for both methods. Its finest band (σ 1 px, the face less eyes and mouth) comes back at 0.92-0.95
-// of the colour-matched photo's: pinned, so that a change to it shows (issue 28).
+// 0.96-0.99 for both methods. Its finest band (σ 1 px, the face less eyes and mouth) comes back at 0.99-1.00
+// of the colour-matched photo's for multi-layer (0.92-0.95 before issue 28): pinned, so that a change shows.
 TEST(EvaluateInSample, EveryStillComesBackWholeWithTheOutsideFromTheDominantPrototype) {
   EvaluationOptions options;
   options.synthesis.outside = OutsideSource::dominant;
   testing::TemporaryFolder folder;
   const auto results = evaluate_in_sample(sample_stills(folder), options);
   ASSERT_EQ(results.size(), 10u);
-  // As measured when pinned, right after issue 26 (multi-layer, blend shape), per still.
+  // As measured when pinned (multi-layer, blend shape), per still, after issue 28: alignment resamples from the
+  // photo upsampled 2x and multi-layer gives back what the post-warp's resampling takes (post_warp_gain.h). Before,
+  // both came back at 0.918-0.949 of the colour-matched photo's finest band; blend shape, left uncompensated,
+  // now at 0.94-0.96 (the alignment's share back).
   const std::map<std::string, std::pair<double, double>> finest = {
-      {"franck_02045", {0.932, 0.926}}, {"franck_02159", {0.943, 0.942}}, {"franck_02221", {0.949, 0.943}},
-      {"franck_02683", {0.918, 0.918}}, {"franck_02888", {0.947, 0.947}}, {"franck_03909", {0.939, 0.939}},
-      {"franck_03979", {0.936, 0.936}}, {"franck_04000", {0.934, 0.934}}, {"franck_04035", {0.943, 0.942}},
-      {"franck_04117", {0.941, 0.941}}};
+      {"franck_02045", {0.995, 0.943}}, {"franck_02159", {0.993, 0.955}}, {"franck_02221", {0.996, 0.956}},
+      {"franck_02683", {0.987, 0.938}}, {"franck_02888", {0.992, 0.959}}, {"franck_03909", {0.986, 0.952}},
+      {"franck_03979", {1.001, 0.956}}, {"franck_04000", {0.995, 0.949}}, {"franck_04035", {0.994, 0.955}},
+      {"franck_04117", {0.989, 0.954}}};
   for (const HeldOutResult& result : results) {
     for (const auto& [method, whole] :
          {std::pair{"multilayer", result.multilayer}, std::pair{"blendshape", result.blendshape}}) {
@@ -84,6 +87,9 @@ TEST(EvaluateInSample, EveryStillComesBackWholeWithTheOutsideFromTheDominantProt
       EXPECT_GE(whole.detail_ratio, 0.95);
       EXPECT_LE(whole.detail_ratio, 1.05);
     }
+    // Issue 28's goal: the finest band back as it was, within 5 %.
+    EXPECT_GE(result.multilayer.finest_band_ratio, 0.95) << result.name;
+    EXPECT_LE(result.multilayer.finest_band_ratio, 1.05) << result.name;
     ASSERT_EQ(finest.count(result.name), 1u) << result.name;
     const auto [multilayer, blendshape] = finest.at(result.name);
     EXPECT_NEAR(result.multilayer.finest_band_ratio, multilayer, 0.01) << result.name;

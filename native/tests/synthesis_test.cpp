@@ -1,4 +1,5 @@
 #include <facesynth/errors.h>
+#include <facesynth/face_layout.h>
 #include <facesynth/synthesis.h>
 
 #include <opencv2/imgproc.hpp>
@@ -369,6 +370,44 @@ TEST(Synthesis, EnergyRestorationGivesBackTheContrastABlendLoses) {
   synthesizer().synthesize(own, plain, without);
   // Inside the rim, where the prototype is alone (the rim blends it with the neutral: that blend is restored).
   EXPECT_LT(mean_abs_difference(with, without, face_band(model, 0.15, 1.0)), 2e-3);
+}
+
+// Step 5's compensation (post_warp_gain.h): where the post-warp reads whole pixels (the neutral's own points)
+// it changes nothing; at a prototype's own points, where the map reads between pixels, it gives the finest
+// band back towards the photo's, and blend shape is left as it was.
+TEST(Synthesis, PostWarpCompensationGivesTheFinestBandBackOnlyWhereTheResamplingTookIt) {
+  const Model& model = *shared_model();
+  SynthesisOptions compensated, plain;
+  plain.compensate_post_warp = false;
+  compensated.outside = plain.outside = OutsideSource::dominant;
+  cv::Mat with, without;
+  synthesizer().synthesize(model.neutral_points, compensated, with);
+  synthesizer().synthesize(model.neutral_points, plain, without);
+  EXPECT_EQ(cv::norm(with, without, cv::NORM_INF), 0.0);
+  const auto finest = [](const cv::Mat& image, const cv::Mat& mask) {
+    const cv::Mat gray = luminance(image);
+    cv::Mat blurred;
+    cv::GaussianBlur(gray, blurred, cv::Size(0, 0), 1.0);
+    const cv::Mat band = gray - blurred;
+    return cv::mean(band.mul(band), mask)[0];
+  };
+  for (size_t i = 0; i < model.prototypes.size(); ++i) {
+    if (int(i) == model.neutral_index) continue;
+    const ModelPrototype& p = model.prototypes[i];
+    const cv::Mat mask = finest_band_mask(p.points, model.image_size);
+    synthesizer().synthesize(p.points, compensated, with);
+    synthesizer().synthesize(p.points, plain, without);
+    // Lanczos-4 keeps 0.90-0.97 of this band in one resampling (finest_band_path): the gain is that much.
+    const double gained = finest(with, mask) / finest(without, mask);
+    RecordProperty("finest_band_gain_" + p.name, std::to_string(gained));
+    EXPECT_GT(gained, 1.02) << p.name;
+    EXPECT_LT(gained, 1.15) << p.name;
+    SynthesisOptions blendshape = compensated, blendshape_plain = plain;
+    blendshape.method = blendshape_plain.method = SynthesisMethod::blendshape;
+    synthesizer().synthesize(p.points, blendshape, with);
+    synthesizer().synthesize(p.points, blendshape_plain, without);
+    EXPECT_EQ(cv::norm(with, without, cv::NORM_INF), 0.0) << p.name;
+  }
 }
 
 // Step 2: the soft threshold leaves convex weights, drops the ones within the floor, and is continuous.

@@ -11,6 +11,8 @@
 //      `blended_levels` levels are blended instead, their finest `restored_levels` energy-restored;
 //   5. the pyramid is collapsed in the neutral's geometry and post-warped to the points (the exact inverse
 //      of the alignment warp, Lanczos-4); colour: half-size chroma blended with the lowpass's weights.
+//      Multilayer first scales each cell's finest layer by the gain that gives back what that resampling
+//      takes of the finest band at the phases the map reads there (post_warp_gain.h): 1 at whole pixels.
 // Method "blendshape" (Zhang et al.): the same weights blend every layer, then the same post-warp.
 // Output: H by W by C float32 (the model's size and channels), or Blender's RGBA layout.
 // Errors: InvalidArgument for points of the wrong count or shape, non-finite or far outside the frame
@@ -20,6 +22,7 @@
 #pragma once
 
 #include <facesynth/model.h>
+#include <facesynth/post_warp_gain.h>
 #include <facesynth/uv_maps.h>
 #include <facesynth/region_weights.h>
 #include <facesynth/synthesis_options.h>
@@ -76,8 +79,8 @@ class Synthesizer {
     int band_pixels = 0;        // neutral_band_pixels for this rim
   };
   const Feathering& feathering(const SynthesisOptions& options) const;
-  // Step 5: `full` (C planes in the neutral's geometry) and colour's half-size `chroma` warped to `points`.
-  void post_warp(const Eigen::MatrixXd& points, double outside_share, const std::vector<cv::Mat>& full,
+  // Step 5: `full` (C planes in the neutral's geometry) and colour's half-size `chroma` warped through `map`.
+  void post_warp(const BandedWarpMap& map, double outside_share, const std::vector<cv::Mat>& full,
                  const std::vector<cv::Mat>* chroma, cv::Mat& warped_luma, std::vector<cv::Mat>& warped_chroma,
                  cv::Mat& out) const;
   int rim_cells(const SynthesisOptions& options) const;
@@ -88,6 +91,7 @@ class Synthesizer {
   std::shared_ptr<FeatheringCache> feathering_;
   std::vector<std::vector<float>> covariance_;    // [layer][cell][packed i <= j]: smoothed cell covariances
                                                   // of the prototypes' luminance (levels only)
+  std::vector<PostWarpGain> post_warp_gains_;     // [prototype]: photos with one layer plane, else empty
   std::shared_ptr<const GutterPadding> padding_;  // UV maps, else null
   std::shared_ptr<const SeamStitcher> stitcher_;  // UV maps with seams, else null
   // Photos: the neutral's planes' (and half chroma's) frame edges, which the post-warp extends where a dominant

@@ -38,6 +38,8 @@ struct SynthesisOptions {
   double threshold_softness = 0.05;   // the §4.5 switch ramps over [threshold - s, threshold + s]
   double selection_softness = 0.005;  // softmin temperature of the σ match (relative σ distance)
   double weight_floor = 0.02;         // soft threshold of the region weights (step 2), in [0, 1)
+  bool compensate_post_warp = true;   // multilayer: the finest layer scaled by what the post-warp's
+                                      // resampling takes of the finest band there (post_warp_gain.h)
   RegionWeightOptions weights;
 };
 
