@@ -11,7 +11,6 @@
 #include <facesynth/alignment.h>
 #include <facesynth/colour.h>
 #include <facesynth/face_layout.h>
-#include <facesynth/lanczos_remap.h>
 #include <facesynth/model.h>
 #include <facesynth/prototype_set.h>
 #include <facesynth/synthesis.h>
@@ -41,7 +40,7 @@ cv::Mat fft_upsampled(const cv::Mat& plane, int factor) {
   const int h = plane.rows, w = plane.cols;
   cv::Mat big = cv::Mat::zeros(h * factor, w * factor, CV_32FC2);
   const int hh = (h + 1) / 2, hw = (w + 1) / 2;  // non-negative frequencies (the Nyquist bin of an even side
-                                                   // goes with the negative ones: negligible energy)
+                                                 // goes with the negative ones: negligible energy)
   const auto copy = [&](int y0, int x0, int rows, int cols, int Y0, int X0) {
     if (rows > 0 && cols > 0) spectrum(cv::Rect(x0, y0, cols, rows)).copyTo(big(cv::Rect(X0, Y0, cols, rows)));
   };
@@ -55,12 +54,13 @@ cv::Mat fft_upsampled(const cv::Mat& plane, int factor) {
   return out * double(factor * factor);
 }
 
-// `plane` resampled through `map` the ideal way: 4x FFT upsampling, then Lanczos-4 at 4x.
+// `plane` resampled through `map` the ideal way: 4x FFT upsampling, then OpenCV's Lanczos-4 at 4x (not
+// facesynth's remap, whose kernel is what is measured).
 cv::Mat ideal_remap(const cv::Mat& plane, const cv::Mat& map) {
   constexpr int kFactor = 4;
   const cv::Mat fine = fft_upsampled(plane, kFactor);
   cv::Mat fine_map = map * double(kFactor), out;
-  remap_image(fine, fine_map, out);
+  cv::remap(fine, out, fine_map, cv::noArray(), cv::INTER_LANCZOS4, cv::BORDER_REFLECT_101);
   return out;
 }
 
@@ -112,11 +112,12 @@ int main(int argc, char** argv) {
       const cv::Mat aligned_mask = finest_band_mask(aligned_plain.points, frame);
       const cv::Mat ideal_aligned = ideal_remap(luminance(p.image), warp.map);
       const double e_ideal_aligned = finest_energy(ideal_aligned, aligned_mask);
-      row.ratio["1_alignment_resampling"] = finest_energy(luminance(aligned_plain.image), aligned_mask) / e_ideal_aligned;
+      row.ratio["1_alignment_resampling"] =
+          finest_energy(luminance(aligned_plain.image), aligned_mask) / e_ideal_aligned;
       row.ratio["1g_alignment_geometry"] = e_ideal_aligned / finest_energy(photo, photo_mask);
       // Colour equalisation (the truth is matched by the same curves, so the ratio scores it as neutral).
-      const AlignedPrototype aligned = align_to_neutral(p.image, p.points, neutral.image, neutral.points,
-                                                        model->options.alignment);
+      const AlignedPrototype aligned =
+          align_to_neutral(p.image, p.points, neutral.image, neutral.points, model->options.alignment);
       const cv::Mat aligned_luma = luminance(aligned.image);
       row.ratio["2_equalisation"] =
           finest_energy(aligned_luma, aligned_mask) / finest_energy(luminance(aligned_plain.image), aligned_mask);
@@ -126,7 +127,8 @@ int main(int argc, char** argv) {
         std::vector<cv::Mat> chroma;
         split_luma_chroma(aligned.image, luma, chroma);
         merge_luma_chroma(luma, chroma, merged);
-        row.ratio["3_chroma_420"] = finest_energy(luminance(merged), aligned_mask) / finest_energy(aligned_luma, aligned_mask);
+        row.ratio["3_chroma_420"] =
+            finest_energy(luminance(merged), aligned_mask) / finest_energy(aligned_luma, aligned_mask);
       }
       // The pyramid in the neutral geometry (float16 layers, picks, blends, restore gain, the collapse), per
       // method, without the post-warp.
@@ -139,7 +141,8 @@ int main(int argc, char** argv) {
         cv::Mat unwarped, warped;
         synthesizer.synthesize(p.points, options, unwarped);
         const cv::Mat unwarped_luma = luminance(unwarped);
-        row.ratio["4_pyramid_" + tag] = finest_energy(unwarped_luma, aligned_mask) / finest_energy(aligned_luma, aligned_mask);
+        row.ratio["4_pyramid_" + tag] =
+            finest_energy(unwarped_luma, aligned_mask) / finest_energy(aligned_luma, aligned_mask);
         options.post_warp = true;
         synthesizer.synthesize(p.points, options, warped);
         // The post-warp's resampling against the ideal one of the same (unwarped) synthesis.
@@ -152,7 +155,8 @@ int main(int argc, char** argv) {
         // The whole path against the photo (with equalisation's curves, as evaluation scores it).
         cv::Mat truth = in_frame.clone();
         apply_tone_curves_on_face(aligned.tone_curves, p.points, truth);
-        row.ratio["6_total_" + tag] = finest_energy(luminance(warped), photo_mask) / finest_energy(luminance(truth), photo_mask);
+        row.ratio["6_total_" + tag] =
+            finest_energy(luminance(warped), photo_mask) / finest_energy(luminance(truth), photo_mask);
       }
       print(row);
       rows.push_back(row);

@@ -13,7 +13,9 @@
 //                 synthesis has lost (0 when it lost none): the objective twin of the paper's detail scale
 // The truth's colours are first mapped through the tone curve alignment gives that photo (fitted on it
 // aligned to the neutral, on the neutral's skin: alignment.h fit_tone_curves), so colour equalisation is not
-// scored as an error; with equalisation off, the truth keeps its colours.
+// scored as an error; with equalisation off, the truth keeps its colours. A photo of another size than the
+// neutral's is compared in the neutral's frame at its own pixel coordinates (cropped or padded, the padding
+// left out of the mask); only when its points fall outside that frame is it resized onto it.
 #pragma once
 
 #include <facesynth/model.h>
