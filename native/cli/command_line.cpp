@@ -108,6 +108,10 @@ void add_shape_predictor(CLI::App& command, CommandLine& args) {
                      "dlib's 68-point model file (default: " + default_shape_predictor_path().string() + ")");
 }
 
+LandmarkDetector landmark_detector(const CommandLine& args) {
+  return LandmarkDetector(args.shape_predictor.value_or(default_shape_predictor_path().string()));
+}
+
 fs::path output_folder(const CommandLine& args) {
   fs::create_directories(*args.out);
   return *args.out;

@@ -3,6 +3,7 @@
 // name, and the progress bar.
 #pragma once
 
+#include <facesynth/landmark_detector.h>
 #include <facesynth/model.h>
 #include <facesynth/synthesis_options.h>
 
@@ -77,6 +78,8 @@ void add_no_equalize(CLI::App& command, CommandLine& args);
 void add_json(CLI::App& command, CommandLine& args, const char* what);
 // --shape-predictor FILE: dlib's 68-point model, for the commands that find feature points.
 void add_shape_predictor(CLI::App& command, CommandLine& args);
+// The detector of that model (dlib's default one without the flag).
+LandmarkDetector landmark_detector(const CommandLine& args);
 
 // The output folder, created.
 std::filesystem::path output_folder(const CommandLine& args);

@@ -162,7 +162,7 @@ int run_evaluate(const CommandLine& args) {
     VideoEvaluationOptions video_options;
     video_options.evaluation = options;
     video_options.every = args.every;
-    const LandmarkDetector detector(args.shape_predictor.value_or(default_shape_predictor_path().string()));
+    const LandmarkDetector detector = landmark_detector(args);
     const VideoEvaluation evaluation = evaluate_on_video(set, *args.video, detector, video_options,
                                                          fs::path(*out) / "side_by_side.mp4", progress_printer());
     write_video_evaluation_report(evaluation, *out);

@@ -28,7 +28,7 @@ int run_track(const CommandLine& args) {
   check_tracking_options(options);
   const fs::path out = *args.out;
   check_destination(out);  // before minutes of tracking, not after
-  const LandmarkDetector detector(args.shape_predictor.value_or(default_shape_predictor_path().string()));
+  const LandmarkDetector detector = landmark_detector(args);
   const FaceTrack track = track_video(args.input, detector, options, progress_printer());
   write_track(out, track);
   std::cerr << args.input << ": " << track.tracked_count() << " of " << track.frames.size() << " frames tracked -> "
@@ -41,7 +41,7 @@ int run_prototypes(const CommandLine& args) {
   options.count = args.count;
   options.neutral_frame = args.neutral_frame;
   const std::optional<FaceTrack> track = args.track ? std::optional<FaceTrack>(read_track(*args.track)) : std::nullopt;
-  const LandmarkDetector detector(args.shape_predictor.value_or(default_shape_predictor_path().string()));
+  const LandmarkDetector detector = landmark_detector(args);
   const PickedPrototypes picked = pick_prototypes(args.input, *args.out, detector, options, track, progress_printer());
   std::cerr << args.input << ": " << picked.frames.size() << " prototypes (neutral " << picked.neutral << ") -> "
             << picked.folder.string() << "\n";

@@ -23,7 +23,7 @@ namespace fs = std::filesystem;
 int run_landmarks(const CommandLine& args) {
   const auto& out = args.out;
   if (out) fs::create_directories(*out);
-  const LandmarkDetector detector(args.shape_predictor.value_or(default_shape_predictor_path().string()));
+  const LandmarkDetector detector = landmark_detector(args);
   for (const fs::path image_path : args.inputs) {
     const Points points = detector.detect(read_image(image_path).pixels, image_path.string());
     fs::path target = image_path;
