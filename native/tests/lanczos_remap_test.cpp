@@ -96,6 +96,16 @@ TEST(RemapImageBandLimited, KeepsTheFinestBandWhereLanczosOnTheImageLosesIt) {
   cv::minMaxLoc(difference.reshape(1), nullptr, &worst);
   EXPECT_LT(worst, 1e-4);
   EXPECT_THROW(remap_image_band_limited(cv::Mat(), identity, copied), InvalidArgument);
+  // Images narrower than the interpolator's 64 taps, down to one pixel, are upsampled and copied too.
+  for (const cv::Size tiny : {cv::Size(1, 1), cv::Size(3, 2), cv::Size(17, 40)}) {
+    cv::Mat source(tiny, CV_32FC3), map(tiny, CV_32FC2), out;
+    cv::randu(source, 0.0, 1.0);
+    for (int y = 0; y < tiny.height; ++y)
+      for (int x = 0; x < tiny.width; ++x) map.at<cv::Vec2f>(y, x) = {float(x), float(y)};
+    remap_image_band_limited(source, map, out);
+    ASSERT_EQ(out.size(), tiny);
+    EXPECT_LT(cv::norm(out, source, cv::NORM_INF), 1e-5) << tiny;
+  }
 }
 
 // Lanczos-4 evaluated directly, in double: the weights sinc(d) sinc(d / 4) at the 8 taps around x, normalised
