@@ -1,6 +1,6 @@
-// The video decoder plugin (libfacesynth_video.so): FFmpeg's libavformat demuxes, libavcodec decodes the best
-// video stream and libswscale converts each frame to packed RGB. See src/video_decoder_plugin.h for why this
-// is a plugin.
+// The video decoder plugin (libfacesynth_video_avformat<MAJOR>.so): FFmpeg's libavformat demuxes, libavcodec
+// decodes the best video stream and libswscale converts each frame to packed RGB. See src/video_decoder_plugin.h
+// for why this is a plugin. Builds against FFmpeg 4.3 (libavformat 58) to 7.1 (61).
 #include "../src/video_decoder_plugin.h"
 
 extern "C" {
@@ -38,7 +38,11 @@ class FfmpegDecoder final : public facesynth::video_plugin::Decoder {
       return "not a video FFmpeg can read (" + av_error_text(code) + ")";
     if (int code = avformat_find_stream_info(format_, nullptr); code < 0)
       return "no stream information (" + av_error_text(code) + ")";
+#if LIBAVFORMAT_VERSION_MAJOR < 59
+    AVCodec* decoder = nullptr;  // FFmpeg 4's av_find_best_stream hands back a non-const decoder
+#else
     const AVCodec* decoder = nullptr;
+#endif
     stream_ = av_find_best_stream(format_, AVMEDIA_TYPE_VIDEO, -1, -1, &decoder, 0);
     if (stream_ < 0 || !decoder) return "no video stream in the file";
     const AVStream* stream = format_->streams[stream_];
@@ -152,7 +156,7 @@ extern "C" __attribute__((visibility("default"))) facesynth::video_plugin::Decod
   };
   if (interface_version != facesynth::video_plugin::kInterfaceVersion) {
     report("the video plugin speaks interface " + std::to_string(facesynth::video_plugin::kInterfaceVersion) +
-           ", the caller " + std::to_string(interface_version) + " (a stale libfacesynth_video.so)");
+           ", the caller " + std::to_string(interface_version) + " (a stale libfacesynth_video plugin)");
     return nullptr;
   }
   try {

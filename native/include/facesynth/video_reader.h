@@ -1,6 +1,8 @@
 // Reading a video's frames in order, for tracking a performance (face_tracking.h). Decoding is FFmpeg's, in a
-// plugin loaded on first use (libfacesynth_video.so, found through the loading program's or module's RUNPATH):
-// everything else in facesynth works where FFmpeg's libraries are missing.
+// plugin loaded on first use: one per FFmpeg release (libfacesynth_video_avformat<MAJOR>.so, found in the
+// directories the loader searches for the loading program or module: its RUNPATH first), the newest whose
+// libraries load. Where none loads, the ffmpeg and ffprobe programs on PATH decode instead (same pixels, over a
+// pipe). Everything else in facesynth works where FFmpeg is missing altogether.
 #pragma once
 
 #include <cstdint>
@@ -21,7 +23,8 @@ struct VideoInfo {
 class VideoReader {
  public:
   // Opens `video`. Throws FileError naming it when it is missing, not a video, or has no video stream, and
-  // when the decoder plugin or FFmpeg's libraries cannot be loaded (the loader's reason in the message).
+  // when no plugin loads and no ffmpeg program is on PATH (each plugin's loader reason and each way out in the
+  // message).
   explicit VideoReader(const std::filesystem::path& video);
   ~VideoReader();
   VideoReader(VideoReader&&) noexcept;

@@ -204,26 +204,53 @@ def test_prototypes_from_a_video_make_a_set_analyze_takes(clip, tracked, tmp_pat
     assert result.returncode == 1 and "missing.json" in result.stderr and not (tmp_path / "x").exists()
 
 
-def test_without_the_video_plugin_the_module_loads_and_says_why_it_cannot_read_videos(clip, tmp_path):
-    """As in a Blender without FFmpeg's libraries: the module's copy with no RUNPATH cannot find the plugin."""
+def _package_without_plugins(tmp_path):
+    """A copy of the module with no RUNPATH, so it finds no decoder plugin: as a Blender on a system with none
+    of the FFmpeg releases the plugins are built for (FFmpeg 6, or none at all)."""
     package = pathlib.Path(facesynth.__file__).parent
-    copy = tmp_path / "facesynth"
+    copy = tmp_path / "package" / "facesynth"
     shutil.copytree(package, copy)
     for module in copy.glob("_facesynth*.so"):
         subprocess.run(["patchelf", "--remove-rpath", str(module)], check=True)
-    script = ("import facesynth, sys\n"
+    return copy.parent
+
+
+def _run_without_plugins(tmp_path, script, path):
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300,
+                            env=dict(os.environ, PYTHONPATH=str(_package_without_plugins(tmp_path)), PATH=path))
+    assert result.returncode == 0, result.stderr
+    return result.stdout
+
+
+def test_without_a_plugin_or_the_ffmpeg_program_the_module_loads_and_names_each_way_out(clip, tmp_path):
+    empty = tmp_path / "no-programs"
+    empty.mkdir()
+    script = ("import facesynth\n"
               "print(facesynth.__version__)\n"
               "try:\n"
               f"    facesynth.track({str(clip)!r})\n"
               "except OSError as error:\n"
               "    print('ERROR', error)\n")
-    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
-                            env=dict(os.environ, PYTHONPATH=str(tmp_path)))
-    assert result.returncode == 0, result.stderr
-    assert facesynth.__version__ in result.stdout
-    assert "cap13_edit2.mp4: cannot read videos: the FFmpeg decoder plugin did not load (libfacesynth_video.so" \
-        in result.stdout, result.stdout
-    assert "libavformat59" in result.stdout and "TRACK.json" in result.stdout
+    out = _run_without_plugins(tmp_path, script, str(empty))
+    assert facesynth.__version__ in out
+    assert ("cap13_edit2.mp4: cannot read videos: no FFmpeg decoder plugin loaded (no "
+            "libfacesynth_video_avformat*.so beside the module) and no ffmpeg program on PATH") in out, out
+    for way_out in ("libavformat61", "libavformat59", "libavformat58", "package ffmpeg", "TRACK.json"):
+        assert way_out in out, way_out
+
+
+def test_without_a_plugin_the_ffmpeg_program_decodes_and_tracks_as_the_plugin_does(clip, tracked, tmp_path):
+    track, _ = tracked
+    out_file = tmp_path / "program.json"
+    script = ("import facesynth\n"
+              f"facesynth.write_track({str(out_file)!r}, facesynth.track({str(clip)!r}))\n")
+    _run_without_plugins(tmp_path, script, os.environ["PATH"])
+    program = facesynth.read_track(out_file)
+    assert (program["fps"], program["width"], program["height"]) == (track["fps"], track["width"], track["height"])
+    assert len(program["frames"]) == len(track["frames"])
+    assert np.allclose([f["time"] for f in program["frames"]], [f["time"] for f in track["frames"]], atol=1e-6)
+    worst = max(np.abs(a["points"] - b["points"]).max() for a, b in zip(program["frames"], track["frames"]))
+    assert worst <= 0.05, f"the ffmpeg program's frames track {worst:.3f} px away from the plugin's"
 
 
 def test_evaluate_video_through_the_module_and_the_cli(clip, tracked, tmp_path):
