@@ -2,6 +2,8 @@
 #include <facesynth/file_io.h>
 #include <facesynth/points.h>
 
+#include "number_text.h"
+
 #include <charconv>
 #include <cmath>
 #include <sstream>
@@ -39,9 +41,9 @@ bool parse_double(std::string_view& text, double& value) {
   const char* begin = text.data();
   const char* end = begin + text.size();
   if (begin != end && *begin == '+') ++begin;
-  const auto result = std::from_chars(begin, end, value);
-  if (result.ec != std::errc() || (result.ptr != end && *result.ptr != ' ' && *result.ptr != '\t')) return false;
-  text.remove_prefix(static_cast<size_t>(result.ptr - text.data()));
+  const char* stop = detail::parse_double(begin, end, value);
+  if (!stop || (stop != end && *stop != ' ' && *stop != '\t')) return false;
+  text.remove_prefix(static_cast<size_t>(stop - text.data()));
   return true;
 }
 
@@ -86,12 +88,9 @@ Points read_pts(const std::filesystem::path& path) {
 
 std::string format_pts(const Points& points) {
   std::string text = "version: 1\nn_points: " + std::to_string(points.rows()) + "\n{\n";
-  char buffer[64];
   for (Eigen::Index i = 0; i < points.rows(); ++i) {
     for (int c = 0; c < 2; ++c) {
-      // Shortest text that reads back to the same double.
-      const auto result = std::to_chars(buffer, buffer + sizeof buffer, points(i, c));
-      text.append(buffer, result.ptr);
+      text += detail::shortest_text(points(i, c));  // reads back to the same double
       text += c == 0 ? ' ' : '\n';
     }
   }

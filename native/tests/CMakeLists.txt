@@ -17,6 +17,7 @@ add_executable(facesynth_tests
   landmark_detector_test.cpp
   model_file_test.cpp
   model_test.cpp
+  number_text_test.cpp
   points_test.cpp
   post_warp_gain_test.cpp
   prototype_set_test.cpp
