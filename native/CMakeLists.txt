@@ -20,17 +20,26 @@ find_package(CLI11 2 REQUIRED CONFIG)
 find_package(ZLIB REQUIRED)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
-find_package(TIFF 4.5 REQUIRED)  # 4.5: per-handle error handlers (TIFFOpenOptions)
-find_package(OpenEXR 3 REQUIRED CONFIG)
 find_package(PkgConfig REQUIRED)
+find_package(TIFF 4.5 REQUIRED)  # 4.5: per-handle error handlers (TIFFOpenOptions)
+if(TIFF_LIBRARY MATCHES "[.]a$")
+  # A static libtiff (the zip's, Debian 12's built in Debian 11 by scripts/build-modules-debian11): the libraries
+  # of its codecs too, as its pkg-config file lists them.
+  pkg_check_modules(TIFF_STATIC REQUIRED libtiff-4)
+  list(REMOVE_ITEM TIFF_STATIC_STATIC_LIBRARIES tiff)
+  set_property(TARGET TIFF::TIFF APPEND PROPERTY INTERFACE_LINK_LIBRARIES ${TIFF_STATIC_STATIC_LIBRARIES})
+endif()
+find_package(OpenEXR 3 QUIET CONFIG)
+if(OpenEXR_FOUND)
+  set(FACESYNTH_OPENEXR OpenEXR::OpenEXR)
+else()
+  find_package(OpenEXR 2.5 REQUIRED CONFIG)  # Debian 11's (the zip's build): the library was IlmImf
+  set(FACESYNTH_OPENEXR OpenEXR::IlmImf)
+endif()
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
-pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
 
 # --- the video decoder plugin (src/video_decoder_plugin.h): FFmpeg is loaded only when a video is read ---------
-add_library(facesynth_video MODULE video/ffmpeg_decoder.cpp)
-set_target_properties(facesynth_video PROPERTIES PREFIX lib LIBRARY_OUTPUT_DIRECTORY ${FACESYNTH_PLUGIN_DIR})
-target_link_libraries(facesynth_video PRIVATE PkgConfig::FFMPEG)
-target_compile_options(facesynth_video PRIVATE -Wall -Wextra)
+add_subdirectory(video)
 
 # --- the core: C++ only, no Python, no Blender --------------------------------------------------------------
 add_library(facesynth_core STATIC
@@ -47,6 +56,7 @@ add_library(facesynth_core STATIC
   src/landmark_detector.cpp
   src/model.cpp
   src/model_file.cpp
+  src/number_text.cpp
   src/points.cpp
   src/post_warp_gain.cpp
   src/prototype_set.cpp
@@ -63,6 +73,8 @@ add_library(facesynth_core STATIC
   src/thin_plate_spline.cpp
   src/warp_map.cpp
   src/video_reader.cpp
+  src/ffmpeg_program_decoder.cpp
+  src/child_process.cpp
   src/face_track.cpp
   src/face_tracking.cpp
   src/one_euro_filter.cpp
@@ -83,7 +95,7 @@ target_compile_definitions(facesynth_core PUBLIC FACESYNTH_VERSION="${PROJECT_VE
 target_link_libraries(facesynth_core
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}
   PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F ZLIB::ZLIB PNG::PNG JPEG::JPEG TIFF::TIFF
-          OpenEXR::OpenEXR ${CMAKE_DL_LIBS})
+          ${FACESYNTH_OPENEXR} ${CMAKE_DL_LIBS})
 
 # --- the command-line tool -------------------------------------------------------------------------------------
 add_executable(facesynth cli/main.cpp cli/command_line.cpp cli/images.cpp cli/model_commands.cpp

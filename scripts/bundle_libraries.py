@@ -4,19 +4,19 @@ is copied beside it under a name of its own (its content's hash in it, so no oth
 library in Blender's process is taken for it), its DT_NEEDED entries renamed to match and its RPATH set
 to $ORIGIN.
 
-What stays the system's (and is not descended into): glibc (the floor is the build system's, 2.36 on
-Debian 12), libstdc++ and libgcc_s, and the OpenGL/X11 libraries that Blender itself links (a second copy
+What stays the system's (and is not descended into): glibc (the floor is the build system's: 2.31 for the zip,
+built on Debian 11 by scripts/build-modules-debian11), libstdc++ and libgcc_s, and the OpenGL/X11 libraries that Blender itself links (a second copy
 of the GL dispatch library in one process breaks its OpenGL); these are auditwheel's manylinux whitelist.
 
 Each bundled library's Debian copyright file goes beside it (libs/<tag>/copyright/PACKAGE): some are under
 the GPL (FFTW, JBIG-KIT), which then covers the zip as a whole, as it covers Blender.
 
-The video decoder plugin (libfacesynth_video.so, which the module dlopens by name through its RUNPATH) goes
-into libs/<tag>/ as it is: FFmpeg's libraries, which it links, are left to the system, because Blender on
-Debian links the same ones (libavformat59 on Debian 12, 61 on 13) and they reach 165 MB with their codecs.
-Where they are missing only reading a video fails, with the loader's reason.
+The video decoder plugins (libfacesynth_video_avformat<MAJOR>.so, one per FFmpeg release, which the module
+finds in its RUNPATH) go into libs/<tag>/ as they are: FFmpeg's libraries, which they link, are left to the
+system, because Blender on Debian links the same ones and they reach 165 MB with their codecs. Where none of
+those releases is installed the module decodes through the ffmpeg program instead (video_reader.h).
 
-Usage: bundle_libraries.py MODULE.so OUT_DIR [--plugin PLUGIN.so]
+Usage: bundle_libraries.py MODULE.so OUT_DIR [--plugin PLUGIN.so]...
   -> OUT_DIR/MODULE.so and OUT_DIR/libs/<python tag>/*.so* (the python tag, cp311 or cp313, from the
   module's file name). Prints what it bundled. Needs patchelf and dpkg.
 """
@@ -91,7 +91,7 @@ def add_plugin(plugin, libs):
     print(f"{plugin.name} -> {libs.name}/{plugin.name} (FFmpeg's libraries from the system)")
 
 
-def main(module, out, plugin=None):
+def main(module, out, plugins=()):
     module, out = pathlib.Path(module), pathlib.Path(out)
     tag = re.search(r"cpython-(\d)(\d+)", module.name)
     if not tag:
@@ -135,16 +135,12 @@ def main(module, out, plugin=None):
         run("patchelf", "--set-rpath", origin, str(copy))
     for soname, name in sorted(names.items()):
         print(f"{soname} ({files[soname]}) -> {libs.relative_to(out)}/{name}")
-    if plugin:
+    for plugin in plugins:
         add_plugin(pathlib.Path(plugin), libs)
 
 
 if __name__ == "__main__":
-    arguments = sys.argv[1:]
-    plugin = None
-    if len(arguments) == 4 and arguments[2] == "--plugin":
-        plugin = arguments[3]
-        arguments = arguments[:2]
-    if len(arguments) != 2:
+    arguments, plugins = sys.argv[1:3], sys.argv[3:]
+    if len(arguments) != 2 or len(plugins) % 2 or any(flag != "--plugin" for flag in plugins[::2]):
         raise SystemExit(__doc__)
-    main(*arguments, plugin=plugin)
+    main(*arguments, plugins=plugins[1::2])

@@ -59,3 +59,58 @@ make_chroot() {
   mv "$dir.partial" "$dir"
   echo "$dir"
 }
+
+# Another Debian release's packages, fetched without touching the host's apt: an apt of its own per suite
+# (its lists in $chroot_root/apt-SUITE, updated at most once a day), verified by the host's keyring as the
+# host's own downloads are.
+foreign_apt() {
+  local suite=$1
+  shift
+  local dir=$chroot_root/apt-$suite
+  mkdir -p "$dir/lists/partial" "$dir/cache/archives/partial"
+  printf 'deb %s %s main\ndeb-src %s %s main\n' "$debian_mirror" "$suite" "$debian_mirror" "$suite" >"$dir/sources.list"
+  local options=(-o "Dir::Etc::SourceList=$dir/sources.list" -o Dir::Etc::SourceParts=/dev/null
+                 -o "Dir::State::Lists=$dir/lists" -o "Dir::Cache=$dir/cache" -o Dir::State::status=/dev/null
+                 -o APT::Sandbox::User=root)
+  if [ -z "$(find "$dir/lists" -maxdepth 1 -name '*Packages*' -mtime -1 2>/dev/null | head -n 1)" ]; then
+    apt-get "${options[@]}" update -qq >&2
+  fi
+  apt-get "${options[@]}" "$@"
+}
+
+# debs_of SUITE DIR PACKAGE...: the newest .deb of each PACKAGE in Debian SUITE, downloaded into DIR (kept).
+debs_of() {
+  local suite=$1 dir=$2
+  shift 2
+  mkdir -p "$dir"
+  (cd "$dir" && foreign_apt "$suite" download -qq "$@" >/dev/null)
+}
+
+# source_of SUITE DIR PACKAGE [SKIP]: PACKAGE's source in Debian SUITE unpacked into DIR/PACKAGE with
+# Debian's patches applied (its debian/ folder beside, for the copyright), the files whose names match the
+# regular expression SKIP not downloaded (dlib's 200 MB of models). Each file's hash is checked by apt.
+source_of() {
+  local suite=$1 dir=$2 package=$3 skip=${4:-^$}
+  local downloads=$dir/$package.downloads
+  mkdir -p "$downloads"
+  foreign_apt "$suite" source --print-uris -qq "$package" | while read -r uri name _ hash; do
+    uri=${uri//\'/}
+    [[ $name =~ $skip ]] && continue
+    [ -f "$downloads/$name" ] || /usr/lib/apt/apt-helper -o APT::Sandbox::User=root download-file "$uri" "$downloads/$name" "$hash" >/dev/null
+  done
+  local stamp
+  stamp=$(cd "$downloads" && ls)
+  if [ -f "$dir/$package/.unpacked" ] && [ "$(cat "$dir/$package/.unpacked")" = "$stamp" ]; then return 0; fi
+  rm -rf "$dir/$package"
+  mkdir -p "$dir/$package"
+  local orig
+  orig=$(ls "$downloads"/*.orig.tar.* | grep -v -- '-[a-z-]*\.tar\.' | head -n 1)
+  tar -xf "$orig" -C "$dir/$package" --strip-components=1
+  tar -xf "$(ls "$downloads"/*.debian.tar.*)" -C "$dir/$package"
+  if [ -f "$dir/$package/debian/patches/series" ]; then
+    grep -v '^\s*\(#\|$\)' "$dir/$package/debian/patches/series" | while read -r patch _; do
+      patch -d "$dir/$package" -p1 -s <"$dir/$package/debian/patches/$patch"
+    done
+  fi
+  echo "$stamp" >"$dir/$package/.unpacked"
+}

@@ -36,7 +36,8 @@ def _explain(exception):
                 f"{' and '.join(pythons)} only. Install a FaceSynth zip built for Python {PYTHON}")
     if "GLIBC_" in str(exception):
         return (f"{text}. This system's C library is older than the one this module was built against (the "
-                f"Python 3.11 module needs glibc 2.36, Debian 12's; the 3.13 one 2.41, Debian 13's)")
+                f"FaceSynth zip's modules need glibc 2.31 or newer: Debian 11, Ubuntu 20.04, RHEL 9 and later; a "
+                f"module built on this machine needs this machine's)")
     return f"{text}. Remove FaceSynth and install the FaceSynth zip again; if this persists, report this message"
 
 
