@@ -89,8 +89,10 @@ target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 # GCC 12 reports a false -Wstringop-overread inside Eigen's umeyama (Eigen bug 2597).
 # No floating-point contraction: FMA-capable and older CPUs (and the two builds of the SIMD loops in
 # synthesis.cpp) must compute bit-identical frames, as render farms mix machines.
+# GCC before 12 splits every unaligned 256-bit load and store of the AVX2 loops in two (its generic tuning then):
+# the zip's build (gcc 10) ran the post-warp's remap 1.4x slower for it. Loads are loads: frames unchanged.
 target_compile_options(facesynth_core PRIVATE -Wall -Wextra -ffp-contract=off
-  $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overread>)
+  $<$<CXX_COMPILER_ID:GNU>:-Wno-stringop-overread -mno-avx256-split-unaligned-load -mno-avx256-split-unaligned-store>)
 target_compile_definitions(facesynth_core PUBLIC FACESYNTH_VERSION="${PROJECT_VERSION}")
 target_link_libraries(facesynth_core
   PUBLIC Eigen3::Eigen ${OpenCV_LIBS}

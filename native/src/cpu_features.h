@@ -23,10 +23,14 @@
 namespace facesynth::detail {
 
 #if FACESYNTH_X86_SIMD
-// CPUID leaf 1, ECX bit 29 (asked directly: clang 14's __builtin_cpu_supports does not know "f16c").
+// CPUID leaf 1, ECX bit 29 (asked directly: clang 14's __builtin_cpu_supports does not know "f16c"). The asm
+// is volatile, unlike gcc 10's <cpuid.h>: gcc 10 took that one for a pure computation and hoisted it out of
+// the once-only static initialisation below into the synthesis's row loop, and a virtual machine traps every
+// CPUID (the zip's module, built with gcc 10, ran a frame 1.5x slower).
 inline bool has_f16c() {
-  unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
-  return __get_cpuid(1, &eax, &ebx, &ecx, &edx) && (ecx & bit_F16C) != 0;
+  unsigned eax = 1, ebx = 0, ecx = 0, edx = 0;
+  __asm__ __volatile__("cpuid" : "+a"(eax), "=b"(ebx), "+c"(ecx), "=d"(edx));
+  return (ecx & bit_F16C) != 0;
 }
 #endif
 
