@@ -10,15 +10,17 @@ from blend_support import addon_folder, check, enable_addon, install_addon  # no
 
 install_addon(enable=False)
 bundled = addon_folder() / "facesynth" / "libs" / f"cp{sys.version_info[0]}{sys.version_info[1]}"
-dlib = list(bundled.glob("libdlib-*.so*"))
-check(len(dlib) == 1, f"expected the zip's own dlib in {bundled}, found {dlib}")
-dlib[0].unlink()
+# FFTW: a shared library of both the developer's zip and the one users get (whose dlib, OpenCV and libtiff
+# are linked into the module).
+fftw = list(bundled.glob("libfftw3f-*.so*"))
+check(len(fftw) == 1, f"expected the zip's own FFTW in {bundled}, found {fftw}")
+fftw[0].unlink()
 
 module = enable_addon()
-check(module.native.core is None, "the native module loaded without its dlib")
+check(module.native.core is None, "the native module loaded without its FFTW")
 reason = module.native.error
 print("message:", reason)
-check(dlib[0].name in reason and "comes with the add-on" in reason and "install the FaceSynth zip again" in reason,
+check(fftw[0].name in reason and "comes with the add-on" in reason and "install the FaceSynth zip again" in reason,
       f"unhelpful reason: {reason!r}")
 check(hasattr(bpy.types, "VIEW3D_PT_facesynth") and not bpy.ops.facesynth.setup.poll(),
       "the add-on did not register, or offers Set up without its module")

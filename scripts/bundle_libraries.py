@@ -79,7 +79,13 @@ def debian_package(file):
 
 
 def add_plugin(plugin, libs):
-    """Copies the decoder plugin into libs/, refusing it if it needs more than FFmpeg and the base system."""
+    """Copies the decoder plugin into libs/, refusing it if it needs more than FFmpeg and the base system, or
+    another libavformat than the one it is named for."""
+    major = re.search(r"avformat(\d+)\.so$", plugin.name)
+    linked = [soname for soname in needed(plugin) if soname.startswith("libavformat.so.")]
+    if not major or linked != [f"libavformat.so.{major.group(1)}"]:
+        raise SystemExit(f"bundle_libraries: {plugin.name} links {', '.join(linked) or 'no libavformat'}, not the "
+                         "libavformat its name says")
     for soname in needed(plugin):
         if not (SYSTEM.match(soname) or FFMPEG.match(soname)):
             raise SystemExit(f"bundle_libraries: {plugin.name} needs {soname}, which is neither FFmpeg's nor the base "

@@ -60,6 +60,17 @@ make_chroot() {
   echo "$dir"
 }
 
+# debian11_build_system: prints the folder of the Debian 11 system the zip's native parts are built in
+# (scripts/build-modules-debian11) and the test Python with them (scripts/build-test-python-debian11).
+# OpenCV's core and imgproc alone: libopencv-dev would pull every OpenCV module with VTK, GDAL and Qt. The
+# codec libraries are libtiff's (it is built against them there).
+debian11_build_system() {
+  make_chroot debian11-build bullseye g++ cmake make pkg-config patchelf python3 ccache libopencv-core-dev \
+    libopencv-imgproc-dev libblas-dev liblapack-dev libfftw3-dev nlohmann-json3-dev zlib1g-dev libpng-dev \
+    libjpeg-dev libopenexr-dev libavformat-dev libavcodec-dev libswscale-dev libavutil-dev libzstd-dev \
+    liblzma-dev libwebp-dev libjbig-dev libdeflate-dev
+}
+
 # Another Debian release's packages, fetched without touching the host's apt: an apt of its own per suite
 # (its lists in $chroot_root/apt-SUITE, updated at most once a day), verified by the host's keyring as the
 # host's own downloads are.
@@ -108,9 +119,20 @@ source_of() {
   tar -xf "$orig" -C "$dir/$package" --strip-components=1
   tar -xf "$(ls "$downloads"/*.debian.tar.*)" -C "$dir/$package"
   if [ -f "$dir/$package/debian/patches/series" ]; then
-    grep -v '^\s*\(#\|$\)' "$dir/$package/debian/patches/series" | while read -r patch _; do
-      patch -d "$dir/$package" -p1 -s <"$dir/$package/debian/patches/$patch"
-    done
+    local patch file
+    while read -r patch _; do
+      file=$dir/$package/debian/patches/$patch
+      if patch -d "$dir/$package" -p1 -s -f --dry-run <"$file" >/dev/null; then
+        patch -d "$dir/$package" -p1 -s -f <"$file" >/dev/null
+      elif grep '^+++ ' "$file" | sed 's|^+++ [^/]*/||; s|\s.*||' | while read -r target; do
+             [ ! -e "$dir/$package/$target" ] && [ ! -e "$dir/$package/$(dirname "$target")" ] || exit 1
+           done; then
+        :  # every file it patches is in a part of the source not downloaded (opencv's contrib, say)
+      else
+        echo "source_of: Debian's $patch does not apply to $package" >&2
+        return 1
+      fi
+    done < <(grep -v '^\s*\(#\|$\)' "$dir/$package/debian/patches/series")
   fi
   echo "$stamp" >"$dir/$package/.unpacked"
 }
