@@ -34,10 +34,10 @@ def _explain(exception):
     if isinstance(exception, ModuleNotFoundError) and pythons and PYTHON not in pythons:
         return (f"This Blender embeds Python {PYTHON}; this FaceSynth zip has native modules for Python "
                 f"{' and '.join(pythons)} only. Install a FaceSynth zip built for Python {PYTHON}")
-    if "GLIBC_" in str(exception):
-        return (f"{text}. This system's C library is older than the one this module was built against (the "
-                f"FaceSynth zip's modules need glibc 2.31 or newer: Debian 11, Ubuntu 20.04, RHEL 9 and later; a "
-                f"module built on this machine needs this machine's)")
+    if "GLIBC_" in str(exception) or "GLIBCXX_" in str(exception):
+        return (f"{text}. This system's C or C++ library is older than the ones this module was built against "
+                f"(the FaceSynth zip's modules need glibc 2.31 and gcc 9's libstdc++ or newer: Debian 11, Ubuntu "
+                f"20.04, RHEL 9 and later; a module built on this machine needs this machine's)")
     return f"{text}. Remove FaceSynth and install the FaceSynth zip again; if this persists, report this message"
 
 
