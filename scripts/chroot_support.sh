@@ -104,10 +104,17 @@ source_of() {
   local suite=$1 dir=$2 package=$3 skip=${4:-^$}
   local downloads=$dir/$package.downloads
   mkdir -p "$downloads"
-  foreign_apt "$suite" source --print-uris -qq "$package" | while read -r uri name _ hash; do
+  local uri name hash wanted=()
+  while read -r uri name _ hash; do
     uri=${uri//\'/}
     [[ $name =~ $skip ]] && continue
-    [ -f "$downloads/$name" ] || /usr/lib/apt/apt-helper -o APT::Sandbox::User=root download-file "$uri" "$downloads/$name" "$hash" >/dev/null
+    wanted+=("$name")
+    [ -f "$downloads/$name" ] || /usr/lib/apt/apt-helper -o APT::Sandbox::User=root download-file "$uri" \
+      "$downloads/$name" "$hash" >/dev/null
+  done < <(foreign_apt "$suite" source --print-uris -qq "$package")
+  [ ${#wanted[@]} -gt 0 ] || { echo "source_of: no source package $package in $suite" >&2; return 1; }
+  for name in "$downloads"/*; do  # a version the archive has since replaced
+    [[ " ${wanted[*]} " == *" $(basename "$name") "* ]] || rm -f "$name"
   done
   local stamp
   stamp=$(cd "$downloads" && ls)
