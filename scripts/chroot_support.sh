@@ -1,4 +1,4 @@
-# Minimal Debian systems for scripts/build-module-debian13 and scripts/test-portable (sourced, not run).
+# Minimal Debian systems for scripts/build-modules-debian11, build-test-python-debian11 and test-portable (sourced, not run).
 # Each is made by `debootstrap --variant=minbase` from Debian's archive plus the packages asked for
 # (--no-install-recommends), and kept in $FACESYNTH_CHROOT_DIR under a key of its suite and package list:
 # a second run with the same list reuses it and downloads nothing; another list makes it anew. Downloaded

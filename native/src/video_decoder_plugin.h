@@ -1,8 +1,9 @@
-// The interface between the core's VideoReader (video_reader.cpp) and the FFmpeg decoder plugin
-// (video/ffmpeg_decoder.cpp, built as libfacesynth_video.so). The plugin is loaded with dlopen on first use, so
-// the core and the Python module load on a system without FFmpeg's libraries (a Blender built with FFmpeg
-// inside); only reading a video then fails, with the loader's reason. Both sides are built by one compiler from
-// one tree, so a C++ vtable crosses the boundary; errors come back as text, never as exceptions.
+// The interface between the core's VideoReader (video_reader.cpp) and the FFmpeg decoder plugins
+// (video/ffmpeg_decoder.cpp, built as libfacesynth_video_avformat<MAJOR>.so once per FFmpeg release). A plugin is
+// loaded with dlopen on first use, so the core and the Python module load on a system without FFmpeg's
+// libraries (a Blender built with FFmpeg inside); there the ffmpeg program decodes through the same interface
+// (ffmpeg_program_decoder.h). All sides are built by one compiler from one tree (the zip's in Debian 11), so a
+// C++ vtable crosses the boundary; errors come back as text, never as exceptions.
 #pragma once
 
 #include <cstddef>
