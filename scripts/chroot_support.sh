@@ -5,7 +5,9 @@
 # .debs are kept per suite, so making one anew downloads only what is new. Commands run in a mount
 # namespace of their own, so no mount outlives them. Needs root, debootstrap and unshare.
 chroot_root=${FACESYNTH_CHROOT_DIR:-/var/cache/facesynth/chroots}
-debian_mirror=${FACESYNTH_DEBIAN_MIRROR:-http://deb.debian.org/debian}
+# The archive: debootstrap's own default unless FACESYNTH_DEBIAN_MIRROR names one; other releases' packages
+# (foreign_apt) from the Debian archive the host's apt already uses.
+debian_mirror=${FACESYNTH_DEBIAN_MIRROR:-}
 
 # in_chroot DIR COMMAND: runs the bash command line COMMAND inside DIR with /proc, /sys, /dev, /dev/pts, a
 # fresh /dev/shm and /tmp, and a clean environment. CHROOT_BINDS="HOST:INSIDE[:ro] ..." binds more folders.
@@ -43,7 +45,7 @@ make_chroot() {
   rm -rf "$dir" "$dir.partial"
   mkdir -p "$debs/partial"
   echo "chroot: making $name ($suite, with $*) in $dir" >&2
-  if ! debootstrap --variant=minbase --cache-dir="$debs" "$suite" "$dir.partial" "$debian_mirror" \
+  if ! debootstrap --variant=minbase --cache-dir="$debs" "$suite" "$dir.partial" ${debian_mirror:+"$debian_mirror"} \
       >"$chroot_root/$name.log" 2>&1; then
     tail -n 20 "$chroot_root/$name.log" >&2
     echo "chroot: debootstrap $suite failed (log: $chroot_root/$name.log)" >&2
@@ -78,8 +80,10 @@ foreign_apt() {
   local suite=$1
   shift
   local dir=$chroot_root/apt-$suite
+  local mirror=${debian_mirror:-$(apt-get indextargets --format '$(REPO_URI)' 2>/dev/null | grep -m 1 '/debian/$')}
+  [ -n "$mirror" ] || { echo "chroot: no Debian archive in the host's apt sources; set FACESYNTH_DEBIAN_MIRROR" >&2; return 1; }
   mkdir -p "$dir/lists/partial" "$dir/cache/archives/partial"
-  printf 'deb %s %s main\ndeb-src %s %s main\n' "$debian_mirror" "$suite" "$debian_mirror" "$suite" >"$dir/sources.list"
+  printf 'deb %s %s main\ndeb-src %s %s main\n' "$mirror" "$suite" "$mirror" "$suite" >"$dir/sources.list"
   local options=(-o "Dir::Etc::SourceList=$dir/sources.list" -o Dir::Etc::SourceParts=/dev/null
                  -o "Dir::State::Lists=$dir/lists" -o "Dir::Cache=$dir/cache" -o Dir::State::status=/dev/null
                  -o APT::Sandbox::User=root)
