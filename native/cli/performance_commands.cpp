@@ -86,7 +86,7 @@ int run_retarget(const CommandLine& args) {
   return 0;
 }
 
-// --frames A:B (B may be left out: to the end).
+// --frames A:B (B included), A: (to the end) or A (one frame).
 FrameRange frame_range(const std::optional<std::string>& text) {
   FrameRange range;
   if (!text) return range;
@@ -203,7 +203,7 @@ Command animate_command(CLI::App& app, CommandLine& args) {
   command->add_option("RIG_TRACK", args.second_input, "A track in the model's image (facesynth retarget onto it)")
       ->required();
   command->add_option("-o", args.out, "The video or the folder of frames to write")->required();
-  command->add_option("--frames", args.frames, "A:B, A: or A: the frames to animate (default: all)");
+  command->add_option("--frames", args.frames, "the frames to animate: A:B (A to B, B included), A: (A to the end) or A (frame A alone); default: all");
   command->add_option("--audio", args.audio, "A video or sound file whose sound the video gets");
   args.detail.add_to(*command);
   return {command, run_animate};

@@ -21,10 +21,10 @@ std::string number_text(double value) {
 std::vector<SynthesisOptionField> make_fields() {
   using O = SynthesisOptions;
   return {
-      {"method", "Method", "Multi-layer (the paper's) or blend shape (Zhang et al.: every band blended, the baseline)",
+      {"method", "Method", "Multi-layer (the paper's) or blend shape (Zhang et al.'s, the baseline)",
        OptionType::choice, 0, 1,
        {{"multilayer", "Multi-layer", "Coarse band blended, detail matched per cell: keeps wrinkles and pores"},
-        {"blendshape", "Blend shape", "Every band blended: the baseline, smoother"}},
+        {"blendshape", "Blend shape", "Every band blended: smoother"}},
        "",
        [](const O& o) { return double(o.method); },
        [](O& o, double v) { o.method = SynthesisMethod(int(v)); }},
