@@ -29,8 +29,8 @@ endif()
 # The compiled module is private (facesynth._facesynth); the package in facesynth/ re-exports it, as
 # pybind11's scikit_build_example does. Everything lands in build/python/facesynth.
 set(FACESYNTH_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/facesynth)
-# Libraries linked statically (the zip's dlib and libtiff) stay private to the module: Blender's own libtiff
-# cannot bind to them, nor they to it.
+# Libraries linked statically (the zip's OpenCV, dlib and libtiff) stay private to the module: Blender's own
+# OpenCV and libtiff cannot bind to them, nor they to it.
 target_link_libraries(_facesynth PRIVATE facesynth_core -Wl,--exclude-libs,ALL)
 set_target_properties(_facesynth PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${FACESYNTH_PYTHON_DIR})
 foreach(file __init__.py __init__.pyi py.typed)

@@ -24,8 +24,6 @@ class ChildProcess {
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;
 
-  // This end of the pipe: write to the child's stdin or read its stdout.
-  int pipe() const { return pipe_; }
   // Reads up to `size` bytes, retrying on EINTR and short reads; returns how many (less at the end).
   std::size_t read(void* bytes, std::size_t size);
   // Writes all of `bytes`; false when the child has gone (SIGPIPE is blocked meanwhile, so a dead child gives

@@ -36,6 +36,13 @@ double number_of(const nlohmann::json& value) {
   }
 }
 
+// Why `program` did not start (posix_spawnp's error); `missing` when it is not on PATH.
+std::string start_failure(const char* program, int error, bool& missing) {
+  missing = error == ENOENT;
+  return missing ? "no ffmpeg program on PATH (nor its ffprobe)"
+                 : std::string("cannot start ") + program + ": " + std::strerror(error);
+}
+
 class ProgramDecoder final : public video_plugin::Decoder {
  public:
   ~ProgramDecoder() override {
@@ -53,8 +60,7 @@ class ProgramDecoder final : public video_plugin::Decoder {
                                        "-of", "json", video.string()},
                                       PipeTo::child_stdout, log);
     if (spawned != 0) {
-      missing = spawned == ENOENT;
-      reason = missing ? "no ffmpeg program on PATH (nor its ffprobe)" : std::string("cannot start ffprobe: ") + std::strerror(spawned);
+      reason = start_failure("ffprobe", spawned, missing);
       return false;
     }
     std::string text;
@@ -102,12 +108,8 @@ class ProgramDecoder final : public video_plugin::Decoder {
                                        "scale=flags=bicubic+accurate_rnd:in_color_matrix=bt601", "-f", "rawvideo",
                                        "-pix_fmt", "rgb24", "pipe:1"},
                                       PipeTo::child_stdout, log_);
-    if (spawned != 0) {
-      missing = spawned == ENOENT;
-      reason = missing ? "no ffmpeg program on PATH (nor its ffprobe)" : std::string("cannot start ffmpeg: ") + std::strerror(spawned);
-      return false;
-    }
-    return true;
+    if (spawned != 0) reason = start_failure("ffmpeg", spawned, missing);
+    return spawned == 0;
   }
 
   int width() const override { return width_; }

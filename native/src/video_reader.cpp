@@ -67,7 +67,8 @@ std::vector<PluginFile> plugin_files() {
       if (!seen) found.push_back({std::stoi(digits), entry->path()});
     }
   }
-  std::stable_sort(found.begin(), found.end(), [](const PluginFile& a, const PluginFile& b) { return a.major > b.major; });
+  std::stable_sort(found.begin(), found.end(),
+                   [](const PluginFile& a, const PluginFile& b) { return a.major > b.major; });
   return found;
 }
 
