@@ -42,7 +42,16 @@ pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 add_subdirectory(video)
 
 # --- the core: C++ only, no Python, no Blender --------------------------------------------------------------
+# The ARKit basis table is compiled in (a raw string), so neither the CLI nor the module looks for a data file.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/arkit_basis.json FACESYNTH_ARKIT_BASIS_JSON)
+configure_file(src/arkit_basis_data.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/arkit_basis_data.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/arkit_basis.json)
 add_library(facesynth_core STATIC
+  src/arkit_basis.cpp
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/arkit_basis_data.cpp
+  src/arkit_performance.cpp
+  src/arkit_solver.cpp
+  src/arkit_take.cpp
   src/alignment.cpp
   src/colour.cpp
   src/evaluation.cpp

@@ -52,6 +52,7 @@ struct CommandLine {
   std::optional<int> actor_neutral_frame;
   std::string head_motion = "keep";
   double strength = 1.0;
+  std::optional<double> fps;  // arkit
   std::string second_input;  // animate: RIG_TRACK.json after MODEL
   int count = 12;            // prototypes
   std::optional<int> neutral_frame;

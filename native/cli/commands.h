@@ -16,5 +16,6 @@ Command track_command(CLI::App& app, CommandLine& args);  // performance_command
 Command retarget_command(CLI::App& app, CommandLine& args);
 Command animate_command(CLI::App& app, CommandLine& args);
 Command prototypes_command(CLI::App& app, CommandLine& args);
+Command arkit_command(CLI::App& app, CommandLine& args);
 
 }  // namespace facesynth::cli

@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
       landmarks_command(app, args),  align_command(app, args),     analyze_command(app, args),
       synthesize_command(app, args), evaluate_command(app, args),  info_command(app, args),
       pyramid_command(app, args),    track_command(app, args),     retarget_command(app, args),
-      animate_command(app, args),    prototypes_command(app, args)};
+      animate_command(app, args),    prototypes_command(app, args), arkit_command(app, args)};
   const CLI::App* version = add_command(app, "version", "print the version", "Also: facesynth --version.");
   if (const std::optional<int> exit_code = parse(app, commands, argc, argv)) return *exit_code;
   try {

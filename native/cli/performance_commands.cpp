@@ -1,5 +1,6 @@
 // The commands on recorded performances: track, prototypes, retarget, animate.
 #include <facesynth/animation.h>
+#include <facesynth/arkit_performance.h>
 #include <facesynth/errors.h>
 #include <facesynth/face_track.h>
 #include <facesynth/face_tracking.h>
@@ -10,6 +11,7 @@
 #include <facesynth/prototype_set.h>
 #include <facesynth/retargeting.h>
 
+#include <cctype>
 #include <filesystem>
 #include <iostream>
 
@@ -60,6 +62,12 @@ std::pair<Points, cv::Size> rig_neutral(const fs::path& rig) {
   return {model.neutral_points, model.image_size};
 }
 
+bool is_take_path(const fs::path& path) {
+  std::string extension = path.extension().string();
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return extension == ".csv";
+}
+
 int run_retarget(const CommandLine& args) {
   RetargetOptions options;
   options.actor_neutral_frame = args.actor_neutral_frame;
@@ -67,22 +75,54 @@ int run_retarget(const CommandLine& args) {
   options.strength = args.strength;
   const fs::path out = *args.out;
   check_destination(out);
-  const FaceTrack track = read_track(args.input);
+  const bool take = is_take_path(args.input);
+  const std::optional<FaceTrack> track =
+      take ? std::nullopt : std::optional<FaceTrack>(read_track(args.input));
+  const std::optional<ArkitTake> arkit = take ? std::optional<ArkitTake>(read_arkit_take(args.input)) : std::nullopt;
   const auto [neutral, size] = rig_neutral(*args.to);
   if (neutral.rows() != 68)
     throw FileError(*args.to,
                     "has " + std::to_string(neutral.rows()) + " feature points; a tracked performance has dlib's 68");
-  const int actor_neutral = options.actor_neutral_frame.value_or(median_shape_frame(track));
-  options.actor_neutral_frame = actor_neutral;
+  std::string actor_neutral;
   FaceTrack rig;
   try {
-    rig = retarget_track(track, neutral, size, options);
+    if (take) {
+      actor_neutral = options.actor_neutral_frame ? "row " + std::to_string(*options.actor_neutral_frame)
+                                                  : std::string("the ARKit basis's");
+      rig = retarget_arkit_take(*arkit, neutral, size, options, fs::path(args.input).filename().string());
+    } else {
+      options.actor_neutral_frame = options.actor_neutral_frame.value_or(median_shape_frame(*track));
+      actor_neutral = "frame " + std::to_string(*options.actor_neutral_frame);
+      rig = retarget_track(*track, neutral, size, options);
+    }
   } catch (const InvalidArgument& problem) {
     throw FileError(args.input, problem.what());
   }
   write_track(out, rig);
   std::cerr << args.input << ": " << rig.tracked_count() << " frames retargeted onto " << *args.to
-            << " (actor neutral: frame " << actor_neutral << ") -> " << out.string() << "\n";
+            << " (actor neutral: " << actor_neutral << ") -> " << out.string() << "\n";
+  return 0;
+}
+
+int run_arkit(const CommandLine& args) {
+  ArkitSolveOptions options;
+  options.actor_neutral_frame = args.actor_neutral_frame;
+  const fs::path out = *args.out;
+  check_destination(out);
+  const FaceTrack track = read_track(args.input);
+  ArkitTake take;
+  try {
+    const int neutral = options.actor_neutral_frame.value_or(median_shape_frame(track));
+    options.actor_neutral_frame = neutral;
+    take = arkit_take_of_track(track, options, progress_printer());
+    if (args.fps) take = resample_arkit_take(take, *args.fps);
+    write_arkit_take(out, take);
+    std::cerr << args.input << ": " << track.tracked_count() << " of " << track.frames.size()
+              << " frames solved (actor neutral: frame " << neutral << ") -> " << take.rows.size() << " rows at "
+              << (args.fps ? *args.fps : track.fps) << " fps, " << out.string() << "\n";
+  } catch (const InvalidArgument& problem) {
+    throw FileError(args.input, problem.what());
+  }
   return 0;
 }
 
@@ -179,18 +219,39 @@ Command retarget_command(CLI::App& app, CommandLine& args) {
       "Writes RIG_TRACK.json: the actor's expression (in the actor's neutral frame, head motion removed) carried "
       "onto the rig's neutral points by the local linear map between the two neutral shapes, head motion "
       "re-applied at the rig's scale or removed; in the rig's image, TRACK.json's format.");
-  add_input_and_output(*command, args, "TRACK", "A TRACK.json (facesynth track)", "The RIG_TRACK.json to write");
+  add_input_and_output(*command, args, "TRACK",
+                       "A TRACK.json (facesynth track) or an ARKit take (.csv, Live Link Face's layout)",
+                       "The RIG_TRACK.json to write");
   command->add_option("--to", args.to, "The rig: a model file or a prototype folder (its neutral's points)")
       ->required();
   command
       ->add_option("--actor-neutral-frame", args.actor_neutral_frame,
-                   "The actor's neutral frame (default: the frame nearest the clip's median shape)")
+                   "The actor's neutral frame (default: the frame nearest the clip's median shape); for a take, the row "
+                   "whose face is the actor's rest (default: all weights 0)")
       ->check(in_range(0, 1e9));
   command->add_option("--head-motion", args.head_motion, "keep (default: scaled to the rig) or remove")
       ->check(CLI::IsMember({"keep", "remove"}));
   command->add_option("--strength", args.strength, "Expression strength (default 1; 0 holds the neutral)")
       ->check(in_range(0, 10));
   return {command, run_retarget};
+}
+
+Command arkit_command(CLI::App& app, CommandLine& args) {
+  CLI::App* command = add_command(
+      app, "arkit", "a tracked performance as ARKit weights: a Live Link Face CSV take",
+      "Writes TAKE.csv in Live Link Face's layout (Timecode, BlendShapeCount, the 52 ARKit shapes, head yaw, pitch "
+      "and roll in radians, eye rotations 0): per frame, the head's 3-D pose and the 52 weights in [0, 1] fitted "
+      "jointly to the tracked points, from the actor's neutral frame. A frame the tracker lost repeats the last "
+      "tracked one, so every frame keeps its row.");
+  add_input_and_output(*command, args, "TRACK", "A TRACK.json (facesynth track)", "The TAKE.csv to write");
+  command
+      ->add_option("--actor-neutral-frame", args.actor_neutral_frame,
+                   "The actor's neutral frame: weights 0, head angles 0 (default: the frame nearest the clip's "
+                   "median shape)")
+      ->check(in_range(0, 1e9));
+  command->add_option("--fps", args.fps, "Rows a second, interpolated in time (default: the track's frame rate)")
+      ->check(in_range(1, 240));
+  return {command, run_arkit};
 }
 
 Command animate_command(CLI::App& app, CommandLine& args) {

@@ -79,6 +79,7 @@ void bind_synthesis_options(py::module_& m);    // synthesis_options_binding.cpp
 void bind_model(py::module_& m);                // model_binding.cpp: Model
 void bind_uv_maps(py::module_& m);              // uv_binding.cpp: write_uv_prototype_set, rasterize_uv, ...
 void bind_files_and_alignment(py::module_& m);  // files_binding.cpp: read/write images and .pts, landmarks, align
+void bind_arkit(py::module_& m);                // arkit_binding.cpp: arkit_take, read_arkit_take, ...
 void bind_performance(py::module_& m);          // performance_binding.cpp: track, read_track, write_track
 
 }  // namespace facesynth::python

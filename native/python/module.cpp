@@ -30,4 +30,5 @@ PYBIND11_MODULE(_facesynth, m) {
   bind_uv_maps(m);
   bind_files_and_alignment(m);
   bind_performance(m);
+  bind_arkit(m);
 }

@@ -86,13 +86,8 @@ int median_shape_frame(const FaceTrack& track) {
   return tracked[best]->frame;
 }
 
-FaceTrack retarget_track(const FaceTrack& track, const Points& rig_neutral, cv::Size rig_size,
-                         const RetargetOptions& options) {
-  if (!(options.strength >= 0.0 && options.strength <= 10.0))
-    throw InvalidArgument("strength must be in [0, 10], got " + std::to_string(options.strength));
-  check_face(rig_neutral, "the rig's neutral points");
-  if (rig_size.width <= 0 || rig_size.height <= 0) throw InvalidArgument("the rig's image size must be positive");
-  const int neutral_frame = options.actor_neutral_frame.value_or(median_shape_frame(track));
+const Points& actor_neutral_points(const FaceTrack& track, std::optional<int> frame) {
+  const int neutral_frame = frame ? *frame : median_shape_frame(track);
   const auto neutral = std::find_if(track.frames.begin(), track.frames.end(),
                                     [&](const TrackedFrame& f) { return f.frame == neutral_frame; });
   if (neutral == track.frames.end())
@@ -102,7 +97,17 @@ FaceTrack retarget_track(const FaceTrack& track, const Points& rig_neutral, cv::
   if (!neutral->points)
     throw InvalidArgument("actor neutral frame " + std::to_string(neutral_frame) +
                           " was lost by the tracker (no points): choose a tracked frame");
-  const Points& actor_neutral = *neutral->points;
+  return *neutral->points;
+}
+
+FaceTrack retarget_track(const FaceTrack& track, const Points& rig_neutral, cv::Size rig_size,
+                         const RetargetOptions& options) {
+  if (!(options.strength >= 0.0 && options.strength <= 10.0))
+    throw InvalidArgument("strength must be in [0, 10], got " + std::to_string(options.strength));
+  check_face(rig_neutral, "the rig's neutral points");
+  if (rig_size.width <= 0 || rig_size.height <= 0) throw InvalidArgument("the rig's image size must be positive");
+  const Points& actor_neutral =
+      options.actor_neutral ? *options.actor_neutral : actor_neutral_points(track, options.actor_neutral_frame);
   check_face(actor_neutral, "the actor's neutral points");
 
   const std::vector<Eigen::Matrix2d> jacobians = transfer_jacobians(actor_neutral, rig_neutral);

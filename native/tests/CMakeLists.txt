@@ -9,6 +9,8 @@ set(FACESYNTH_TEST_PHOTOS ${PROJECT_SOURCE_DIR}/.deps/skimage-data CACHE PATH
 
 add_executable(facesynth_tests
   alignment_test.cpp
+  arkit_solver_test.cpp
+  arkit_take_test.cpp
   colour_test.cpp
   evaluation_test.cpp
   face_layout_test.cpp

@@ -27,6 +27,7 @@ namespace facesynth {
 
 struct RetargetOptions {
   std::optional<int> actor_neutral_frame;  // default: median_shape_frame(track)
+  std::optional<Points> actor_neutral;     // the actor's neutral shape itself (68 by 2), instead of a frame's
   bool keep_head_motion = true;
   double strength = 1.0;  // scales the expression (not the head motion): 0 holds the neutral, > 1 exaggerates
 };
@@ -35,6 +36,10 @@ struct RetargetOptions {
 // tracked frame's by the head-motion similarity above, the coordinate-wise median of those, and the frame of
 // least RMS distance to it. InvalidArgument when no frame is tracked.
 int median_shape_frame(const FaceTrack& track);
+
+// The points of the actor's neutral frame: `frame`, or median_shape_frame(track) when none. InvalidArgument for
+// a frame not in the track or lost (the message names the frame and the track's range).
+const Points& actor_neutral_points(const FaceTrack& track, std::optional<int> frame);
 
 // The performance on the rig: a track of the rig's image (rig_size; the video's name, fps, frame numbers,
 // times and confidences kept; lost frames stay lost). rig_neutral: 68 by 2 in the rig's image.

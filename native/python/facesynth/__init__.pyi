@@ -196,6 +196,43 @@ def retarget(
     strength: float = 1.0,
 ) -> Track: ...
 
+class ArkitBasis(TypedDict):
+    names: List[str]  # 52, camelCase, Live Link Face's order
+    neutral: npt.NDArray[np.float64]  # (68, 3) cm
+    offsets: npt.NDArray[np.float64]  # (52, 68, 3) cm
+
+class ArkitTake(TypedDict):
+    timecode_rate: int
+    has_head: bool
+    shapes: List[str]
+    time: npt.NDArray[np.float64]  # (N,) seconds
+    weights: npt.NDArray[np.float64]  # (N, 52)
+    head: npt.NDArray[np.float64]  # (N, 3) yaw, pitch, roll, radians
+    eyes: npt.NDArray[np.float64]  # (N, 6)
+
+def arkit_basis() -> ArkitBasis: ...
+def arkit_take(
+    track: Track,
+    *,
+    actor_neutral_frame: Optional[int] = None,
+    regularization: float = 0.02,
+    fps: Optional[float] = None,
+    progress: Optional[Callable[[float, str], None]] = None,
+) -> ArkitTake: ...
+def read_arkit_take(path: _Path, *, timecode_rate: Optional[int] = None) -> ArkitTake: ...
+def write_arkit_take(path: _Path, take: ArkitTake) -> None: ...
+def resample_arkit_take(take: ArkitTake, fps: float) -> ArkitTake: ...
+def retarget_take(
+    take: ArkitTake,
+    neutral_points: npt.ArrayLike,
+    size: Tuple[int, int],
+    *,
+    actor_neutral_frame: Optional[int] = None,
+    head_motion: bool = True,
+    strength: float = 1.0,
+    name: str = "take.csv",
+) -> Track: ...
+
 class PickedPrototypes(TypedDict):
     frames: List[int]
     neutral: str

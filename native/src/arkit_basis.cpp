@@ -1,0 +1,68 @@
+#include <facesynth/arkit_basis.h>
+#include <facesynth/face_layout.h>
+
+#include <nlohmann/json.hpp>
+
+#include <cctype>
+#include <stdexcept>
+
+extern const char kArkitBasisJson[];  // arkit_basis_data.cpp, generated from native/data/arkit_basis.json
+
+namespace facesynth {
+namespace {
+
+FacePoints3d points_of(const nlohmann::ordered_json& rows) {
+  if (!rows.is_array() || rows.size() != kDlibPointCount) throw std::logic_error("arkit_basis.json: not 68 points");
+  FacePoints3d points;
+  for (int i = 0; i < kDlibPointCount; ++i)
+    for (int axis = 0; axis < 3; ++axis) points(i, axis) = rows.at(i).at(axis).get<double>();
+  return points;
+}
+
+ArkitBasis parse_basis() {
+  const nlohmann::ordered_json table = nlohmann::ordered_json::parse(kArkitBasisJson);  // keeps the shapes' order
+  ArkitBasis basis;
+  basis.neutral = points_of(table.at("neutral"));
+  for (const auto& [name, shape] : table.at("shapes").items()) {
+    basis.names.push_back(name);
+    basis.offsets.push_back(points_of(shape.at("offsets")));
+  }
+  if (basis.names.size() != kArkitShapeCount) throw std::logic_error("arkit_basis.json: not 52 shapes");
+  return basis;
+}
+
+// Lower case, `_l` / `_r` at the end read as `left` / `right`.
+std::string canonical_name(std::string name) {
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const auto ends_with = [&](const char* end) {
+    const std::string tail(end);
+    return name.size() > tail.size() && name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
+  };
+  if (ends_with("_l")) name = name.substr(0, name.size() - 2) + "left";
+  if (ends_with("_r")) name = name.substr(0, name.size() - 2) + "right";
+  return name;
+}
+
+}  // namespace
+
+FacePoints3d ArkitBasis::shape(const ArkitWeights& weights) const {
+  FacePoints3d points = neutral;
+  for (int k = 0; k < kArkitShapeCount; ++k)
+    if (weights[k] != 0.0) points += weights[k] * offsets[k];
+  return points;
+}
+
+const ArkitBasis& arkit_basis() {
+  static const ArkitBasis basis = parse_basis();
+  return basis;
+}
+
+int arkit_shape_index(const std::string& name) {
+  const std::string wanted = canonical_name(name);
+  const ArkitBasis& basis = arkit_basis();
+  for (int k = 0; k < kArkitShapeCount; ++k)
+    if (canonical_name(basis.names[k]) == wanted) return k;
+  return -1;
+}
+
+}  // namespace facesynth
