@@ -237,20 +237,22 @@ def _shape_predictor(context):
 
 
 class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
-    """Track a video of a face (or read a TRACK.json), carry the performance onto the rig's face and keyframe every feature point on every frame"""
+    """Track a video of a face (or read a TRACK.json or an ARKit take), carry the performance onto the rig's face and keyframe every feature point on every frame"""
     bl_idname = "facesynth.import_performance"
     bl_label = "Import Performance"
     bl_options = {"REGISTER", "UNDO"}
     _doing = "tracking"
 
     filepath: StringProperty(name="Performance", subtype="FILE_PATH",
-                             description="A video of a face (any format FFmpeg reads) or a TRACK.json (facesynth track)")
-    filter_glob: StringProperty(default="*.mp4;*.mov;*.mkv;*.avi;*.webm;*.m4v;*.json", options={"HIDDEN"})
+                             description="A video of a face (any format FFmpeg reads), a TRACK.json (facesynth track) or an "
+                                         "ARKit take (.csv in Live Link Face's layout)")
+    filter_glob: StringProperty(default="*.mp4;*.mov;*.mkv;*.avi;*.webm;*.m4v;*.json;*.csv", options={"HIDDEN"})
     frame_start: IntProperty(name="Start Frame", default=1, min=-1048574, max=1048574,
                              description="The scene frame the clip's first frame lands on")
     actor_neutral_frame: IntProperty(name="Actor Neutral Frame", default=-1, min=-1,
                                      description="The clip's frame (from 0) with the actor's neutral face "
-                                                 "(-1: the frame nearest the clip's median shape)")
+                                                 "(-1: the frame nearest the clip's median shape; for an ARKit "
+                                                 "take, the row of the actor's rest, -1: all weights 0)")
     head_motion: BoolProperty(name="Head Motion", default=True,
                               description="Carry the actor's head motion over, scaled to the rig (off: the head stays)")
     smoothing: BoolProperty(name="Smoothing", default=True,
@@ -287,20 +289,31 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
     def _prepare(self, context):
         path = pathlib.Path(bpy.path.abspath(self.filepath))
         if not self.filepath or not path.is_file():
-            raise RuntimeError(f"{path}: no such file (choose a video of a face or a TRACK.json)")
+            raise RuntimeError(f"{path}: no such file (choose a video of a face, a TRACK.json or an ARKit take)")
         self._source = path
+        self._scene_fps = performance.scene_fps(context.scene)
         model = runtime.load_model(context.scene.facesynth)
         self._neutral, self._size = model.neutral_points, (model.shape[1], model.shape[0])
         self._predictor = _shape_predictor(context)
         return path.name
 
     def _analyse(self, progress):
+        neutral = None if self.actor_neutral_frame < 0 else self.actor_neutral_frame
+        if self._source.suffix.lower() == ".csv":
+            # Sampled at the scene's rate from the take's timecodes: a 60 fps take into a 24 fps scene interpolated.
+            take = native.core.resample_arkit_take(native.core.read_arkit_take(self._source), self._scene_fps)
+            try:
+                rig_track = native.core.retarget_take(take, self._neutral, self._size, actor_neutral_frame=neutral,
+                                                      head_motion=self.head_motion, strength=self.strength,
+                                                      name=self._source.name)
+            except ValueError as error:
+                raise ValueError(f"{self._source}: {error}") from None
+            return rig_track, rig_track
         if self._source.suffix.lower() == ".json":
             track = native.core.read_track(self._source)
         else:
             track = native.core.track(self._source, smoothing=self.smoothing, shape_predictor=self._predictor,
                                       progress=progress)
-        neutral = None if self.actor_neutral_frame < 0 else self.actor_neutral_frame
         try:
             rig_track = native.core.retarget(track, self._neutral, self._size, actor_neutral_frame=neutral,
                                              head_motion=self.head_motion, strength=self.strength)

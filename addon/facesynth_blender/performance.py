@@ -1,7 +1,8 @@
 """A recorded performance on the photo rig (Import Performance): the retargeted points keyframed on the
 empties, the scene's frame range and frame rate set to the clip's, its sound in the sequencer, and the
 actor's video on a plane beside the rig for judging. Tracking and retargeting are the native module's
-(track, read_track, retarget); this is the Blender side only."""
+(track, read_track, retarget; read_arkit_take, resample_arkit_take, retarget_take for an ARKit take);
+this is the Blender side only."""
 import pathlib
 
 import bpy
@@ -118,10 +119,27 @@ def add_reference_plane(settings, video, width, height, frame_start, frame_count
     return plane
 
 
+# Where Live Link Face (and Faceit's importer after it) finds a take's sound: a file of the same stem beside it.
+TAKE_SOUND_SUFFIXES = (".mov", ".mp4", ".wav")
+
+
+def take_sound(take_path):
+    """The sound file beside an ARKit take (TAKE.csv -> TAKE.mov, TAKE.mp4 or TAKE.wav, any case), or None."""
+    take_path = pathlib.Path(take_path)
+    beside = {p.suffix.lower(): p for p in take_path.parent.glob(take_path.stem + ".*")
+              if p.stem == take_path.stem and p.is_file()}
+    return next((beside[suffix] for suffix in TAKE_SOUND_SUFFIXES if suffix in beside), None)
+
+
+def scene_fps(scene):
+    return scene.render.fps / scene.render.fps_base
+
+
 def import_track(context, rig_track, actor_size, source, frame_start, add_sound_strip, show_video):
     """Keyframes the rig from `rig_track` (in the rig's image: facesynth.retarget), sets the scene's timing,
     and, for a video `source` (of actor_size (width, height)), adds its sound and the reference plane when
-    asked. Returns a summary for the operator's report."""
+    asked; for an ARKit take (.csv), the sound of the file beside it (take_sound). Returns a summary for the
+    operator's report."""
     scene = context.scene
     settings = scene.facesynth
     points = held_points(rig_track)
@@ -132,7 +150,14 @@ def import_track(context, rig_track, actor_size, source, frame_start, add_sound_
     if lost:
         words.append(f"{lost} lost (held)")
     source = pathlib.Path(source)
-    if source.suffix.lower() != ".json":
+    if source.suffix.lower() == ".csv":
+        sound = take_sound(source)
+        if add_sound_strip and sound is None:
+            words.append("no sound beside the take")
+        elif add_sound_strip:
+            words.append(f"sound from {sound.name}" if add_sound(scene, sound, frame_start) else
+                         f"no sound in {sound.name}")
+    elif source.suffix.lower() != ".json":
         if add_sound_strip:
             words.append("sound added" if add_sound(scene, source, frame_start) else "no sound in the clip")
         if show_video:

@@ -19,12 +19,12 @@ constexpr int kPoseUnknowns = 6;  // δω (3), δs, δt (2)
 constexpr int kUnknowns = kPoseUnknowns + kArkitShapeCount;
 constexpr int kMaxGaussNewtonSteps = 30;
 constexpr double kStepTolerance = 1e-7;  // of the weights and the rotation (radians), relative for the scale
-constexpr double kJawLineWeight = 0.5;   // c_i on points 0-16
+constexpr double kJawSideWeight = 0.1;   // c_i on points 0-5 and 11-16 (arkit_solver.h)
 
 using Matrix58 = Eigen::Matrix<double, kUnknowns, kUnknowns>;
 using Vector58 = Eigen::Matrix<double, kUnknowns, 1>;
 
-double point_weight(int i) { return i <= 16 ? kJawLineWeight : 1.0; }
+double point_weight(int i) { return i <= 5 || (i >= 11 && i <= 16) ? kJawSideWeight : 1.0; }
 
 Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;

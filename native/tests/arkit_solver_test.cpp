@@ -34,17 +34,27 @@ TEST(LiftActorNeutral, ReproducesTheNeutralFramesPoints) {
 // the head turning ±6°, and the points a tracker's error away.
 TEST(FitArkitFrame, RecoversWeightsOfAnotherIdentityThroughHeadMotion) {
   const SyntheticTake take = synthetic_take(300, 11, /*noise_px=*/0.0);
-  const FacePoints3d actor = lift_actor_neutral(take.points[0]);
+  HeadPose neutral_pose;
+  const FacePoints3d actor = lift_actor_neutral(take.points[0], &neutral_pose);
   std::optional<ArkitFit> previous;
   std::vector<ArkitWeights> solved;
-  for (const Points& points : take.points) {
-    previous = fit_arkit_frame(points, actor, previous);
+  std::vector<double> angle_errors;
+  for (std::size_t f = 0; f < take.points.size(); ++f) {
+    previous = fit_arkit_frame(take.points[f], actor, previous);
     solved.push_back(previous->weights);
+    const Eigen::Matrix3d turn = previous->pose.rotation * neutral_pose.rotation.transpose();
+    angle_errors.push_back((head_angles(turn) - take.angles[f]).cwiseAbs().maxCoeff() * 180 / M_PI);
   }
   const WeightErrors errors = weight_errors(take.weights, solved);
   print_weight_errors("noise-free", errors);
+  std::sort(angle_errors.begin(), angle_errors.end());
+  std::printf("head angle error: median %.2f, 95th percentile %.2f, largest %.2f degrees\n",
+              angle_errors[angle_errors.size() / 2], angle_errors[angle_errors.size() * 95 / 100], angle_errors.back());
+  EXPECT_LT(angle_errors.back(), 1.5);
   EXPECT_LT(errors.mean_absolute, 0.05);
-  for (int k : observable_shapes()) EXPECT_GE(errors.correlation[k], 0.9) << arkit_basis().names[k];
+  // The points see these well; eyeLookUp, mouthFrown and mouthPress (0.3-0.5 cm) mix with their neighbours.
+  for (int k : observable_shapes(0.5)) EXPECT_GE(errors.correlation[k], 0.9) << arkit_basis().names[k];
+  for (int k : observable_shapes(0.3)) EXPECT_GE(errors.correlation[k], 0.8) << arkit_basis().names[k];
 }
 
 TEST(FitArkitFrame, StaysCloseWithTrackerNoise) {

@@ -21,13 +21,14 @@ struct SyntheticTake {
   std::vector<Eigen::Vector3d> angles; // yaw, pitch, roll
 };
 
-// Shapes whose offsets move the 68 points by 0.3 cm or more in the image plane (the others — eye looks,
-// squints, jawForward, cheekPuff, tongueOut — barely reach a pixel at a webcam's scale).
-inline std::vector<int> observable_shapes() {
+// Shapes whose offsets move one of the 68 points by `reach` cm or more in the image plane: at 0.3, 40 of the 52
+// (not the sideways eye looks, squints, eyeWide, jawForward, cheekSquint, tongueOut: about a pixel at a
+// webcam's scale); at 0.5, the 32 the points see best.
+inline std::vector<int> observable_shapes(double reach = 0.3) {
   std::vector<int> shapes;
   const ArkitBasis& basis = arkit_basis();
   for (int k = 0; k < kArkitShapeCount; ++k)
-    if (basis.offsets[k].leftCols<2>().rowwise().norm().maxCoeff() >= 0.3) shapes.push_back(k);
+    if (basis.offsets[k].leftCols<2>().rowwise().norm().maxCoeff() >= reach) shapes.push_back(k);
   return shapes;
 }
 

@@ -8,14 +8,16 @@
 //     Σ_i c_i |s Π R (A_i + Σ_k w_k D_k,i) + t - p_i|²  +  s² λ |w|²
 //   subject to 0 ≤ w_k ≤ 1
 //
-// Π = [1 0 0; 0 -1 0] (scaled orthographic: image x along the face's left, image y down); c_i = 1/2 on the jaw
-// line (0-16, points that slide along the silhouette as the head turns), 1 elsewhere; λ (cm²: the residual is
+// Π = [1 0 0; 0 -1 0] (scaled orthographic: image x along the face's left, image y down); c_i = 0.1 on the jaw
+// line's sides (0-5, 11-16: dlib puts them on the silhouette, which slides over the cheek as the head turns,
+// while the basis's are fixed skin points; at 0.5 a 17° turn in cap12_edit.mp4 read as jawLeft 1), 1 elsewhere
+// (the chin, 6-10, holds jawOpen and jawLeft/Right); λ (cm²: the residual is
 // measured in the basis's units) keeps the weights of shapes the 68 points barely see at 0. Solved by
 // Gauss-Newton on (R, s, t, w) jointly — R updated as R exp([δω]×) — each step's linear least squares solved
 // exactly under the box on w by a primal active-set method, starting from the previous frame's fit.
 //
-// A 2-D similarity removed first and a bounded least squares after it cannot tell a turning head from a
-// changing face (on ICT faces turning ±6°, mean weight error 0.27); the joint fit can (arkit_solver_test.cpp).
+// A 2-D similarity removed first, then a bounded least squares, cannot tell a turning head from a changing face;
+// the joint fit can (arkit_solver_test.cpp; scripts/evaluate_arkit_solver.py measures it on ICT's identities).
 #pragma once
 
 #include <facesynth/arkit_basis.h>

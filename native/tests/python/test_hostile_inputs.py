@@ -80,6 +80,14 @@ class Workspace:
         return Case(["retarget", track_file, "--to", self.good_set, "-o", output],
                     lambda: facesynth.read_track(track_file), OSError, "", track_file, output)
 
+    def retarget_take(self, text):
+        """A take's text as TAKE.csv, retargeted onto the good set (Python: read_arkit_take)."""
+        path = self.tmp / "TAKE.csv"
+        path.write_text(text)
+        output = self.tmp / "RIG_TRACK.json"
+        return Case(["retarget", path, "--to", self.good_set, "-o", output],
+                    lambda: facesynth.read_arkit_take(path), OSError, "", path, output)
+
     def track_file(self, frames=3, edit=lambda text: text):
         """A valid TRACK.json of `frames` frames (68 points each), its text passed through `edit`."""
         points = [[100.0 + i, 80.0 + (i % 17)] for i in range(68)]
@@ -422,6 +430,33 @@ def track_json_wrong_point_count(w):
 def track_json_negative_frame(w):
     path = w.track_file(edit=lambda text: text.replace('"frame": 0', '"frame": -4', 1))
     return expect(w.retarget(path), OSError, "frames must be numbered upwards from 0")
+
+
+# --- ARKit takes (Live Link Face CSV) -------------------------------------------------------------------------
+TAKE_HEADER = "Timecode,BlendShapeCount,EyeBlinkLeft,JawOpen,HeadYaw\n"
+
+
+@case
+def take_empty(w):
+    return expect(w.retarget_take(""), OSError, "is empty: not a Live Link Face take")
+
+
+@case
+def take_unknown_layout(w):
+    return expect(w.retarget_take("frame,x,y\n0,1,2\n"), OSError,
+                  "row 1, column 1 (\"frame\"): not a Live Link Face column")
+
+
+@case
+def take_non_numeric_cell(w):
+    text = TAKE_HEADER + "00:00:00:00.000,61,0.1,0.2,0\n00:00:00:01.000,61,0.1,high,0\n"
+    return expect(w.retarget_take(text), OSError, "row 3, column 4 (JawOpen): \"high\" is not a number")
+
+
+@case
+def take_timecode_backwards(w):
+    text = TAKE_HEADER + "00:00:01:10.000,61,0.1,0.2,0\n00:00:01:09.000,61,0.1,0.2,0\n"
+    return expect(w.retarget_take(text), OSError, "row 3, column 1 (Timecode): 00:00:01:09.000 is not after")
 
 
 # --- outputs -----------------------------------------------------------------------------------------------

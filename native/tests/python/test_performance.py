@@ -99,19 +99,6 @@ def test_cancelling_from_progress_stops_the_tracking(clip):
         facesynth.track(clip, progress=progress)
 
 
-@pytest.fixture(scope="session")
-def small_rig(sample_faces, tmp_path_factory):
-    """Four sample stills at half size (360 by 288) and their model: franck.mp4 is this man at this size."""
-    folder = tmp_path_factory.mktemp("rig")
-    for face in sample_faces[::3]:
-        image = facesynth.read_image(face)[::2, ::2]
-        facesynth.write_image(folder / (face.stem + ".png"), image)
-        facesynth.write_pts(folder / (face.stem + ".pts"), facesynth.detect_landmarks(image))
-    model_path = folder.parent / "rig.fsm"
-    facesynth.Model.analyze(folder, grid=32).save(model_path)
-    return folder, model_path
-
-
 def test_retarget_onto_the_own_neutral_is_the_identity_and_the_cli_agrees(tracked, small_rig, tmp_path):
     track, _ = tracked
     neutral = facesynth.median_shape_frame(track)
