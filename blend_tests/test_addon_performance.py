@@ -1,8 +1,9 @@
 """Import Performance on the sample rig, as an animator uses it: a real clip with sound (cap13_edit2.mp4 with a
 tone, made here: Python's wave module writes the tone, Blender's FFmpeg output muxes it in) is tracked,
 retargeted and keyframed; the scene takes the clip's frames, fps and sound and shows the actor beside the rig;
-frame N shows `Model.animate`'s frame N; a farm's `-f N` renders it; a 4800-frame TRACK.json imports in
-seconds; a bad file reports one error and leaves the scene as it was."""
+frame N shows `Model.animate`'s frame N; a farm's `-f N` renders it; an ARKit take at 60 fps imports into a
+24 fps scene with the sound beside it; a 4800-frame TRACK.json imports in seconds; a bad file reports one error
+and leaves the scene as it was."""
 import os
 import pathlib
 import sys
@@ -74,6 +75,12 @@ try:
     check(False, "a track of one point imported")
 except RuntimeError as error:
     check("bad.json: frame 0: has 1 points; the ibug68 layout has 68" in str(error), f"unclear error: {error}")
+(work / "bad.csv").write_text("frame,x,y\n0,1,2\n")
+try:
+    bpy.ops.facesynth.import_performance(filepath=str(work / "bad.csv"))
+    check(False, "a CSV of other columns imported")
+except RuntimeError as error:
+    check('bad.csv: row 1, column 1 ("frame"): not a Live Link Face column' in str(error), f"unclear error: {error}")
 after = (scene.frame_start, scene.frame_end, scene.render.fps, [e.animation_data for e in empties].count(None))
 check(before == after, f"a failed import changed the scene: {before} -> {after}")
 
@@ -129,6 +136,38 @@ face = model.regions() >= 0
 mean = np.abs(rendered - animated)[face].mean() * 255
 print(f"-f 40 render vs animate's frame 39 over the face: mean absolute {mean:.2f}/255")
 check(mean <= 4, "the farm's frame 40 is not animate's frame")
+
+# An ARKit take (Live Link Face's CSV) of the clip at 60 rows a second into a 24 fps scene, its sound beside it
+# (take.wav, as Live Link Face leaves take.mov): sampled at 24 fps from the timecodes, the mouth moving as the
+# video's own retargeting moves it.
+take = core.arkit_take(track, fps=60)
+core.write_arkit_take(work / "take.csv", take)
+(work / "take.wav").write_bytes((work / "tone.wav").read_bytes())
+scene.render.fps, scene.render.fps_base = 24, 1.0
+started = time.perf_counter()
+check(bpy.ops.facesynth.import_performance(filepath=str(work / "take.csv"), frame_start=1) == {"FINISHED"},
+      "the take did not import")
+print(f"import of take.csv ({len(take['time'])} rows at 60 fps): {time.perf_counter() - started:.2f} s")
+rows = int(np.floor((take["time"][-1] - take["time"][0]) * 24 + 1e-9)) + 1
+check((scene.render.fps, scene.frame_end) == (24, rows), f"take timing {scene.render.fps} fps, end {scene.frame_end}")
+strips = [s for s in scene.sequence_editor.sequences if s.type == "SOUND"]
+check(len(strips) == 1 and pathlib.Path(bpy.path.abspath(strips[0].sound.filepath)).name == "take.wav",
+      "the take's sound is not in the sequencer")
+
+
+def keyed_gap(frames):
+    """The inner lips' gap (points 62 and 66) on the keyed empties, in the plane's units."""
+    upper, lower = empties[62].animation_data.action.fcurves, empties[66].animation_data.action.fcurves
+    at = lambda curves, axis, f: next(c for c in curves if c.array_index == axis).evaluate(f)  # noqa: E731
+    return np.array([np.hypot(at(upper, 0, f) - at(lower, 0, f), at(upper, 1, f) - at(lower, 1, f)) for f in frames])
+
+
+scene_frames = np.arange(1, rows + 1)
+video_gap = np.array([np.linalg.norm(f["points"][62] - f["points"][66]) for f in rig_track["frames"]])
+video_gap = np.interp((scene_frames - 1) / 24, [f["time"] for f in rig_track["frames"]], video_gap)
+r = np.corrcoef(keyed_gap(scene_frames), video_gap)[0, 1]
+print(f"the take's mouth opening on the rig vs the video's retargeting: r = {r:.3f} over {rows} frames at 24 fps")
+check(r > 0.95, "the take does not move the rig's mouth as the video does")
 
 # 4800 frames from a TRACK.json: the clip's track repeated, written by the module.
 long = dict(track, frames=[dict(f, frame=i, time=i / 25) for i, f in

@@ -111,7 +111,7 @@ def main(checkout):
                 print(f"| {'perspective 60 cm' if perspective else 'orthographic'} | ±{6 if turn == 'small' else 20}° "
                       f"| {noise} px | {np.mean(errors):.3f} | {min(lowest):.2f} "
                       f"({', '.join(f'{n} {v:.2f}' for n, v in weakest)}) | {np.median(medians):.3f} "
-                      f"| {1000 * seconds / frames:.2f} |")
+                      f"| {np.median(np.concatenate(angle_errors)):.2f}° | {1000 * seconds / frames:.2f} |")
 
 
 if __name__ == "__main__":
