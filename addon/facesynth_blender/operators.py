@@ -6,7 +6,7 @@ import threading
 import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
-from . import bake, cache, mesh_prototypes, mesh_rig, native, performance, rig, runtime, viewport
+from . import arkit_keys, bake, cache, mesh_prototypes, mesh_rig, native, performance, rig, runtime, viewport
 
 
 
@@ -330,6 +330,88 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
         self.report({"INFO"}, f"FaceSynth: {summary}")
 
 
+
+class FACESYNTH_OT_import_arkit_performance(_AnalysingOperator, bpy.types.Operator):
+    """Key the active mesh's ARKit-named shape keys from a video of a face, a TRACK.json or an ARKit take (.csv): one key per frame per shape key, at the scene's frame rate"""
+    bl_idname = "facesynth.import_arkit_performance"
+    bl_label = "Import Performance onto Shape Keys"
+    bl_options = {"REGISTER", "UNDO"}
+    _doing = "solving"
+
+    filepath: StringProperty(name="Performance", subtype="FILE_PATH",
+                             description="A video of a face, a TRACK.json (facesynth track) or an ARKit take (.csv)")
+    filter_glob: StringProperty(default="*.mp4;*.mov;*.mkv;*.avi;*.webm;*.m4v;*.json;*.csv", options={"HIDDEN"})
+    frame_start: IntProperty(name="Start Frame", default=1, min=-1048574, max=1048574,
+                             description="The scene frame the performance's first frame lands on")
+    actor_neutral_frame: IntProperty(name="Actor Neutral Frame", default=-1, min=-1,
+                                     description="A video's or track's frame (from 0) with the actor's neutral face "
+                                                 "(-1: the frame nearest the clip's median shape); takes: unused")
+    smoothing: BoolProperty(name="Smoothing", default=True,
+                            description="Remove tracking jitter (the One Euro filter); videos only")
+    add_sound: BoolProperty(name="Add Sound", default=True,
+                            description="The video's sound, or the take's (the .mov, .mp4 or .wav beside it)")
+
+    @classmethod
+    def poll(cls, context):
+        if not _native_ready(cls, context):
+            return False
+        if not arkit_keys.matched_keys(context.active_object)[0]:
+            cls.poll_message_set("Select a mesh with ARKit-named shape keys (jawOpen, eyeBlinkLeft, ...)")
+            return False
+        return True
+
+    def invoke(self, context, event):
+        if not self.filepath:
+            self._browsed = True
+            context.window_manager.fileselect_add(self)
+            return {"RUNNING_MODAL"}
+        return super().invoke(context, event)
+
+    def execute(self, context):
+        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
+            return self._start(context)
+        return super().execute(context)
+
+    def _prepare(self, context):
+        path = pathlib.Path(bpy.path.abspath(self.filepath))
+        if not self.filepath or not path.is_file():
+            raise RuntimeError(f"{path}: no such file (choose a video of a face, a TRACK.json or an ARKit take)")
+        self._source, self._object = path, context.active_object
+        self._scene_fps = performance.scene_fps(context.scene)
+        self._predictor = _shape_predictor(context)
+        return path.name
+
+    def _analyse(self, progress):
+        core, suffix = native.core, self._source.suffix.lower()
+        if suffix == ".csv":
+            return core.resample_arkit_take(core.read_arkit_take(self._source), self._scene_fps)
+        if suffix == ".json":
+            track = core.read_track(self._source)
+        else:
+            track = core.track(self._source, smoothing=self.smoothing, shape_predictor=self._predictor,
+                               progress=progress)
+        neutral = None if self.actor_neutral_frame < 0 else self.actor_neutral_frame
+        try:
+            return core.arkit_take(track, actor_neutral_frame=neutral, fps=self._scene_fps, progress=progress)
+        except ValueError as error:
+            raise ValueError(f"{self._source}: {error}") from None
+
+    def _finish(self, context, take):
+        scene, obj = context.scene, self._object
+        matched = arkit_keys.keyframe_shape_keys(obj, take["weights"], self.frame_start)
+        _, unmatched = arkit_keys.matched_keys(obj)
+        frames = len(take["time"])
+        performance.set_timing(scene, self._scene_fps, self.frame_start, frames)
+        words = [f"{frames} frames onto {len(matched)} shape keys of {obj.name}"]
+        if unmatched:
+            words.append(f"not ARKit: {', '.join(unmatched)}")
+        sound = performance.take_sound(self._source) if self._source.suffix.lower() == ".csv" else (
+            None if self._source.suffix.lower() == ".json" else self._source)
+        if self.add_sound and sound is not None:
+            words.append(f"sound from {sound.name}" if performance.add_sound(scene, sound, self.frame_start) else
+                         f"no sound in {sound.name}")
+        self.report({"INFO"}, "FaceSynth: " + "; ".join(words) + f" at {self._scene_fps:g} fps")
+
 class FACESYNTH_OT_update(bpy.types.Operator):
     """Synthesize the texture for the empties' current positions now"""
     bl_idname = "facesynth.update"
@@ -612,6 +694,6 @@ class FACESYNTH_OT_bake_shape_key(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (FACESYNTH_OT_setup, FACESYNTH_OT_import_performance, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
+classes = (FACESYNTH_OT_setup, FACESYNTH_OT_import_performance, FACESYNTH_OT_import_arkit_performance, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
            FACESYNTH_OT_keyframe_points, FACESYNTH_OT_bake, FACESYNTH_OT_use_live, FACESYNTH_OT_setup_mesh,
            FACESYNTH_OT_bake_shape_key)

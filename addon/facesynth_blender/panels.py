@@ -2,7 +2,7 @@
 ERROR icon (status.py)."""
 import bpy
 
-from . import native, operators, rig, runtime, status, synthesis_options
+from . import arkit_keys, native, operators, rig, runtime, status, synthesis_options
 
 
 def _option_rows(column, settings, shown):
@@ -51,6 +51,10 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
         else:
             column.operator("facesynth.setup", icon="IMPORT")
             column.operator("facesynth.setup_mesh", icon="MESH_DATA")
+            matched, _ = arkit_keys.matched_keys(context.active_object)
+            if matched:
+                column.operator("facesynth.import_arkit_performance", icon="SHAPEKEY_DATA",
+                                text=f"Import Performance onto {len(matched)} Shape Keys")
         if not rig.has_rig(context.scene):
             return
         problem = rig.problem(context.scene) or runtime.message(context.scene)

@@ -78,6 +78,9 @@ void bind_arkit(py::module_& m) {
       },
       "ARKit's 52 shapes as motions of dlib's 68 points, from ICT-FaceKit: {names (camelCase, Live Link Face's\n"
       "order), neutral (68, 3), offsets (52, 68, 3)}, centimetres, x the face's own left, y up, z out of it.");
+  m.def("arkit_shape_index", &arkit_shape_index, py::arg("name"),
+        "The index (Live Link Face's order) of an ARKit shape name, matched without case and with _L / _R read as\n"
+        "Left / Right (EyeBlinkLeft, eyeBlinkLeft, eyeBlink_L); -1 when no shape has that name.");
   m.def(
       "arkit_take",
       [](const py::dict& track, std::optional<int> actor_neutral_frame, double regularization,

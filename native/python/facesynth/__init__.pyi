@@ -211,6 +211,7 @@ class ArkitTake(TypedDict):
     eyes: npt.NDArray[np.float64]  # (N, 6)
 
 def arkit_basis() -> ArkitBasis: ...
+def arkit_shape_index(name: str) -> int: ...
 def arkit_take(
     track: Track,
     *,
