@@ -52,9 +52,10 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
             column.operator("facesynth.setup", icon="IMPORT")
             column.operator("facesynth.setup_mesh", icon="MESH_DATA")
             matched, _ = arkit_keys.matched_keys(context.active_object)
-            if matched:
-                column.operator("facesynth.import_arkit_performance", icon="SHAPEKEY_DATA",
-                                text=f"Import Performance onto {len(matched)} Shape Keys")
+            if matched:  # a Faceit or FaceBuilder head: its ARKit shape keys, keyed from a performance
+                box = column.box()
+                box.label(text=f"{len(matched)} ARKit shape keys", icon="SHAPEKEY_DATA")
+                box.operator("facesynth.import_arkit_performance", text="Import Performance", icon="FILE_MOVIE")
         if not rig.has_rig(context.scene):
             return
         problem = rig.problem(context.scene) or runtime.message(context.scene)
