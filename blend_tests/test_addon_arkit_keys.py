@@ -74,6 +74,21 @@ scene.frame_set(200)
 check(abs(head.data.shape_keys.key_blocks[spellings[17]].value - expected[199, 17]) < 1e-6,
       "the key's value at frame 200 is not the take's")
 
+# The controls are kept in the scene: the jaw's gain at 0 and the take imported again keys jawOpen at 0, the
+# brows' at 2 doubles them (within [0, 1]).
+stored = scene.facesynth.performance
+check(pathlib.Path(stored.source).name == "take.csv" and stored.target == head and stored.gain_jaw == 1.0,
+      "the import's controls are not kept in the scene")
+stored.gain_jaw, stored.gain_brows = 0.0, 2.0
+check(bpy.ops.facesynth.import_arkit_performance(filepath=stored.source) == {"FINISHED"}, "import again")
+curves = {c.data_path: c for c in head.data.shape_keys.animation_data.action.fcurves}
+for k, name in enumerate(spellings):
+    values = np.empty(2 * len(expected), np.float32)
+    curves[f'key_blocks["{name}"].value'].keyframe_points.foreach_get("co", values)
+    gain = 0.0 if names[k].startswith("jaw") else 2.0 if names[k].startswith("brow") else 1.0
+    check(np.abs(values[1::2] - np.minimum(expected[:, k] * gain, 1.0)).max() < 1e-6, f"{name}: gain {gain} not applied")
+stored.gain_jaw, stored.gain_brows = 1.0, 1.0
+
 # Straight from the video: tracked and solved in the operator; jawOpen follows the lips' gap.
 check(bpy.ops.facesynth.import_arkit_performance(filepath=str(clip), frame_start=1) == {"FINISHED"},
       "the video did not import")

@@ -168,6 +168,15 @@ video_gap = np.interp((scene_frames - 1) / 24, [f["time"] for f in rig_track["fr
 r = np.corrcoef(keyed_gap(scene_frames), video_gap)[0, 1]
 print(f"the take's mouth opening on the rig vs the video's retargeting: r = {r:.3f} over {rows} frames at 24 fps")
 check(r > 0.95, "the take does not move the rig's mouth as the video does")
+# Kept in the scene: the mouth's gain at 0, the head still, and the take imported again holds the rig's mouth at
+# its neutral.
+stored = scene.facesynth.performance
+check(pathlib.Path(stored.source).name == "take.csv" and stored.target is None, "the import is not kept in the scene")
+stored.gain_mouth, stored.head_motion = 0.0, False
+check(bpy.ops.facesynth.import_performance(filepath=stored.source) == {"FINISHED"}, "import again")
+gaps = keyed_gap(scene_frames[::10])
+check(np.ptp(gaps) < 1e-5 * gaps.mean(), f"the mouth moved with its gain at 0: {gaps.min()}..{gaps.max()}")
+stored.gain_mouth, stored.head_motion = 1.0, True
 
 # 4800 frames from a TRACK.json: the clip's track repeated, written by the module.
 long = dict(track, frames=[dict(f, frame=i, time=i / 25) for i, f in

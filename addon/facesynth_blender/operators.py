@@ -7,6 +7,7 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 from . import arkit_keys, bake, cache, mesh_prototypes, mesh_rig, native, performance, rig, runtime, viewport
+from . import performance_controls as controls
 
 
 
@@ -236,6 +237,7 @@ def _shape_predictor(context):
     return bpy.path.abspath(chosen) if chosen else None
 
 
+@controls.add_controls
 class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
     """Track a video of a face (or read a TRACK.json or an ARKit take), carry the performance onto the rig's face and keyframe every feature point on every frame"""
     bl_idname = "facesynth.import_performance"
@@ -247,18 +249,6 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
                              description="A video of a face (any format FFmpeg reads), a TRACK.json (facesynth track) or an "
                                          "ARKit take (.csv in Live Link Face's layout)")
     filter_glob: StringProperty(default="*.mp4;*.mov;*.mkv;*.avi;*.webm;*.m4v;*.json;*.csv", options={"HIDDEN"})
-    frame_start: IntProperty(name="Start Frame", default=1, min=-1048574, max=1048574,
-                             description="The scene frame the clip's first frame lands on")
-    actor_neutral_frame: IntProperty(name="Actor Neutral Frame", default=-1, min=-1,
-                                     description="The clip's frame (from 0) with the actor's neutral face "
-                                                 "(-1: the frame nearest the clip's median shape; for an ARKit "
-                                                 "take, the row of the actor's rest, -1: all weights 0)")
-    head_motion: BoolProperty(name="Head Motion", default=True,
-                              description="Carry the actor's head motion over, scaled to the rig (off: the head stays)")
-    smoothing: BoolProperty(name="Smoothing", default=True,
-                            description="Remove tracking jitter (the One Euro filter); videos only")
-    strength: FloatProperty(name="Strength", default=1.0, min=0.0, max=10.0,
-                            description="Expression strength: 0 holds the neutral, above 1 exaggerates")
     add_sound: BoolProperty(name="Add Sound", default=True,
                             description="Put the clip's sound in the sequencer (playback syncs to it)")
     show_video: BoolProperty(name="Show Video", default=True,
@@ -275,6 +265,7 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
         return True
 
     def invoke(self, context, event):
+        controls.fill_from_scene(self, context.scene)  # the file browser shows the last import's controls
         if not self.filepath:
             self._browsed = True
             context.window_manager.fileselect_add(self)
@@ -291,6 +282,7 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
         if not self.filepath or not path.is_file():
             raise RuntimeError(f"{path}: no such file (choose a video of a face, a TRACK.json or an ARKit take)")
         self._source = path
+        self._controls = controls.resolved(self, context.scene)
         self._scene_fps = performance.scene_fps(context.scene)
         model = runtime.load_model(context.scene.facesynth)
         self._neutral, self._size = model.neutral_points, (model.shape[1], model.shape[0])
@@ -298,25 +290,26 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
         return path.name
 
     def _analyse(self, progress):
-        neutral = None if self.actor_neutral_frame < 0 else self.actor_neutral_frame
+        given = self._controls
+        neutral = None if given["actor_neutral_frame"] < 0 else given["actor_neutral_frame"]
+        retargeting = dict(actor_neutral_frame=neutral, head_motion=given["head_motion"],
+                           strength=given["strength"], gains=controls.gains(given))
         if self._source.suffix.lower() == ".csv":
             # Sampled at the scene's rate from the take's timecodes: a 60 fps take into a 24 fps scene interpolated.
             take = native.core.resample_arkit_take(native.core.read_arkit_take(self._source), self._scene_fps)
             try:
-                rig_track = native.core.retarget_take(take, self._neutral, self._size, actor_neutral_frame=neutral,
-                                                      head_motion=self.head_motion, strength=self.strength,
-                                                      name=self._source.name)
+                rig_track = native.core.retarget_take(take, self._neutral, self._size, name=self._source.name,
+                                                      **retargeting)
             except ValueError as error:
                 raise ValueError(f"{self._source}: {error}") from None
             return rig_track, rig_track
         if self._source.suffix.lower() == ".json":
             track = native.core.read_track(self._source)
         else:
-            track = native.core.track(self._source, smoothing=self.smoothing, shape_predictor=self._predictor,
+            track = native.core.track(self._source, smoothing=given["smoothing"], shape_predictor=self._predictor,
                                       progress=progress)
         try:
-            rig_track = native.core.retarget(track, self._neutral, self._size, actor_neutral_frame=neutral,
-                                             head_motion=self.head_motion, strength=self.strength)
+            rig_track = native.core.retarget(track, self._neutral, self._size, **retargeting)
         except ValueError as error:
             raise ValueError(f"{self._source}: {error}") from None
         return track, rig_track
@@ -324,13 +317,15 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
     def _finish(self, context, result):
         track, rig_track = result
         summary = performance.import_track(context, rig_track, (track["width"], track["height"]), self._source,
-                                           self.frame_start, self.add_sound, self.show_video)
+                                           self._controls["frame_start"], self.add_sound, self.show_video)
+        controls.remember(context.scene, self._controls, self._source)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
         self.report({"INFO"}, f"FaceSynth: {summary}")
 
 
 
+@controls.add_controls
 class FACESYNTH_OT_import_arkit_performance(_AnalysingOperator, bpy.types.Operator):
     """Key the active mesh's ARKit-named shape keys from a video of a face, a TRACK.json or an ARKit take (.csv): one key per frame per shape key, at the scene's frame rate"""
     bl_idname = "facesynth.import_arkit_performance"
@@ -341,13 +336,6 @@ class FACESYNTH_OT_import_arkit_performance(_AnalysingOperator, bpy.types.Operat
     filepath: StringProperty(name="Performance", subtype="FILE_PATH",
                              description="A video of a face, a TRACK.json (facesynth track) or an ARKit take (.csv)")
     filter_glob: StringProperty(default="*.mp4;*.mov;*.mkv;*.avi;*.webm;*.m4v;*.json;*.csv", options={"HIDDEN"})
-    frame_start: IntProperty(name="Start Frame", default=1, min=-1048574, max=1048574,
-                             description="The scene frame the performance's first frame lands on")
-    actor_neutral_frame: IntProperty(name="Actor Neutral Frame", default=-1, min=-1,
-                                     description="A video's or track's frame (from 0) with the actor's neutral face "
-                                                 "(-1: the frame nearest the clip's median shape); takes: unused")
-    smoothing: BoolProperty(name="Smoothing", default=True,
-                            description="Remove tracking jitter (the One Euro filter); videos only")
     add_sound: BoolProperty(name="Add Sound", default=True,
                             description="The video's sound, or the take's (the .mov, .mp4 or .wav beside it)")
 
@@ -361,6 +349,7 @@ class FACESYNTH_OT_import_arkit_performance(_AnalysingOperator, bpy.types.Operat
         return True
 
     def invoke(self, context, event):
+        controls.fill_from_scene(self, context.scene)  # the file browser shows the last import's controls
         if not self.filepath:
             self._browsed = True
             context.window_manager.fileselect_add(self)
@@ -377,39 +366,45 @@ class FACESYNTH_OT_import_arkit_performance(_AnalysingOperator, bpy.types.Operat
         if not self.filepath or not path.is_file():
             raise RuntimeError(f"{path}: no such file (choose a video of a face, a TRACK.json or an ARKit take)")
         self._source, self._object = path, context.active_object
+        self._controls = controls.resolved(self, context.scene)
         self._scene_fps = performance.scene_fps(context.scene)
         self._predictor = _shape_predictor(context)
         return path.name
 
     def _analyse(self, progress):
-        core, suffix = native.core, self._source.suffix.lower()
+        core, suffix, given = native.core, self._source.suffix.lower(), self._controls
         if suffix == ".csv":
-            return core.resample_arkit_take(core.read_arkit_take(self._source), self._scene_fps)
-        if suffix == ".json":
-            track = core.read_track(self._source)
+            take = core.resample_arkit_take(core.read_arkit_take(self._source), self._scene_fps)
         else:
-            track = core.track(self._source, smoothing=self.smoothing, shape_predictor=self._predictor,
-                               progress=progress)
-        neutral = None if self.actor_neutral_frame < 0 else self.actor_neutral_frame
-        try:
-            return core.arkit_take(track, actor_neutral_frame=neutral, fps=self._scene_fps, progress=progress)
-        except ValueError as error:
-            raise ValueError(f"{self._source}: {error}") from None
+            if suffix == ".json":
+                track = core.read_track(self._source)
+            else:
+                track = core.track(self._source, smoothing=given["smoothing"], shape_predictor=self._predictor,
+                                   progress=progress)
+            neutral = None if given["actor_neutral_frame"] < 0 else given["actor_neutral_frame"]
+            try:
+                take = core.arkit_take(track, actor_neutral_frame=neutral, fps=self._scene_fps, progress=progress)
+            except ValueError as error:
+                raise ValueError(f"{self._source}: {error}") from None
+        gains = {group: gain * given["strength"] for group, gain in controls.gains(given).items()}
+        return core.scale_arkit_take(take, gains)
 
     def _finish(self, context, take):
         scene, obj = context.scene, self._object
-        matched = arkit_keys.keyframe_shape_keys(obj, take["weights"], self.frame_start)
+        frame_start = self._controls["frame_start"]
+        matched = arkit_keys.keyframe_shape_keys(obj, take["weights"], frame_start)
         _, unmatched = arkit_keys.matched_keys(obj)
         frames = len(take["time"])
-        performance.set_timing(scene, self._scene_fps, self.frame_start, frames)
+        performance.set_timing(scene, self._scene_fps, frame_start, frames)
         words = [f"{frames} frames onto {len(matched)} shape keys of {obj.name}"]
         if unmatched:
             words.append(f"not ARKit: {', '.join(unmatched)}")
         sound = performance.take_sound(self._source) if self._source.suffix.lower() == ".csv" else (
             None if self._source.suffix.lower() == ".json" else self._source)
         if self.add_sound and sound is not None:
-            words.append(f"sound from {sound.name}" if performance.add_sound(scene, sound, self.frame_start) else
+            words.append(f"sound from {sound.name}" if performance.add_sound(scene, sound, frame_start) else
                          f"no sound in {sound.name}")
+        controls.remember(scene, self._controls, self._source, obj)
         self.report({"INFO"}, "FaceSynth: " + "; ".join(words) + f" at {self._scene_fps:g} fps")
 
 class FACESYNTH_OT_update(bpy.types.Operator):

@@ -1,8 +1,10 @@
 """The FaceSynth tab of the 3D viewport's sidebar. When the native module did not load, it says why with an
 ERROR icon (status.py)."""
+import pathlib
+
 import bpy
 
-from . import arkit_keys, native, operators, rig, runtime, status, synthesis_options
+from . import arkit_keys, native, operators, performance_controls, rig, runtime, status, synthesis_options
 
 
 def _option_rows(column, settings, shown):
@@ -97,6 +99,36 @@ class VIEW3D_PT_facesynth_poses(_FaceSynthSubpanel, bpy.types.Panel):
             keyed.prototype, keyed.keyframe = pose.name, True
 
 
+class VIEW3D_PT_facesynth_performance(_FaceSynthPanel, bpy.types.Panel):
+    """The last performance import's controls, kept in the scene: change them and import it again."""
+    bl_label = "Performance"
+    bl_parent_id = "VIEW3D_PT_facesynth"
+
+    @classmethod
+    def poll(cls, context):
+        return native.core is not None and bool(context.scene.facesynth.performance.source)
+
+    def draw(self, context):
+        stored = context.scene.facesynth.performance
+        column = self.layout.column()
+        target = stored.target
+        column.label(text=pathlib.Path(bpy.path.abspath(stored.source)).name, icon="FILE_MOVIE")
+        column.label(text=f"onto {target.name}'s shape keys" if target else "onto the rig")
+        column.prop(stored, "actor_neutral_frame", text="Neutral Frame")
+        column.prop(stored, "frame_start")
+        row = column.row(align=True)
+        if target is None:
+            row.prop(stored, "head_motion", toggle=True)
+        row.prop(stored, "smoothing", toggle=True)
+        column.prop(stored, "strength")
+        gains = column.column(align=True)
+        gains.label(text="Gains")
+        for group in performance_controls.GROUPS:
+            gains.prop(stored, f"gain_{group}")
+        operator = "facesynth.import_arkit_performance" if target else "facesynth.import_performance"
+        column.operator(operator, text="Import Again", icon="FILE_REFRESH").filepath = stored.source
+
+
 class VIEW3D_PT_facesynth_advanced(_FaceSynthSubpanel, bpy.types.Panel):
     bl_label = "Advanced"
     bl_options = {"DEFAULT_CLOSED"}
@@ -124,4 +156,5 @@ class VIEW3D_PT_facesynth_bake(_FaceSynthSubpanel, bpy.types.Panel):
             column.operator("facesynth.use_live", icon="FILE_REFRESH")
 
 
-classes = (VIEW3D_PT_facesynth, VIEW3D_PT_facesynth_poses, VIEW3D_PT_facesynth_advanced, VIEW3D_PT_facesynth_bake)
+classes = (VIEW3D_PT_facesynth, VIEW3D_PT_facesynth_poses, VIEW3D_PT_facesynth_performance, VIEW3D_PT_facesynth_advanced,
+           VIEW3D_PT_facesynth_bake)

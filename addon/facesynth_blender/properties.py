@@ -4,6 +4,7 @@ from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProp
                        PointerProperty, StringProperty)
 
 from . import synthesis_options
+from .performance_controls import FaceSynthPerformance
 
 
 def _refresh(self, context):
@@ -59,6 +60,7 @@ class FaceSynthSettings(bpy.types.PropertyGroup):
                                               "#### is the frame number")
     baked_sequence: PointerProperty(type=bpy.types.Image,
                                     description="The baked frames the plane shows instead of the live image")
+    performance: PointerProperty(type=FaceSynthPerformance, description="The last performance import's controls")
 
 
 def _option_property(row):
@@ -77,7 +79,7 @@ def _option_property(row):
 for _row in synthesis_options.ROWS:  # before registration: Blender reads the annotations then
     FaceSynthSettings.__annotations__[_row["name"]] = _option_property(_row)
 
-classes = (FaceSynthPose, FaceSynthSettings)
+classes = (FaceSynthPose, FaceSynthPerformance, FaceSynthSettings)
 
 
 def register():

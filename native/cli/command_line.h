@@ -53,6 +53,7 @@ struct CommandLine {
   std::string head_motion = "keep";
   double strength = 1.0;
   std::optional<double> fps;  // arkit
+  std::optional<std::string> gains;  // retarget
   std::string second_input;  // animate: RIG_TRACK.json after MODEL
   int count = 12;            // prototypes
   std::optional<int> neutral_frame;

@@ -73,6 +73,11 @@ int run_retarget(const CommandLine& args) {
   options.actor_neutral_frame = args.actor_neutral_frame;
   options.keep_head_motion = args.head_motion == "keep";
   options.strength = args.strength;
+  try {
+    if (args.gains) options.gains = parse_face_group_gains(*args.gains);
+  } catch (const InvalidArgument& problem) {
+    throw UsageError(std::string("--") + problem.what());
+  }
   const fs::path out = *args.out;
   check_destination(out);
   const bool take = is_take_path(args.input);
@@ -233,6 +238,9 @@ Command retarget_command(CLI::App& app, CommandLine& args) {
       ->check(CLI::IsMember({"keep", "remove"}));
   command->add_option("--strength", args.strength, "Expression strength (default 1; 0 holds the neutral)")
       ->check(in_range(0, 10));
+  command->add_option("--gains", args.gains,
+                      "Strength per part of the face, each in [0, 10], on top of --strength: jaw=G,brows=G,eyes=G,mouth=G "
+                      "(any of them; default 1)");
   return {command, run_retarget};
 }
 

@@ -129,6 +129,13 @@ void bind_arkit(py::module_& m) {
       },
       py::arg("path"), py::arg("take"), "Writes a take in Live Link Face's CSV layout, atomically.");
   m.def(
+      "scale_arkit_take",
+      [](const py::dict& take, const py::object& gains) {
+        return take_to_dict(scale_arkit_take(take_from_dict(take), gains_from(gains)));
+      },
+      py::arg("take"), py::arg("gains"),
+      "The take's weights times their face group's gain ({'jaw', 'brows', 'eyes', 'mouth'}), clamped to [0, 1].");
+  m.def(
       "resample_arkit_take",
       [](const py::dict& take, double fps) { return take_to_dict(resample_arkit_take(take_from_dict(take), fps)); },
       py::arg("take"), py::arg("fps"),
@@ -136,12 +143,14 @@ void bind_arkit(py::module_& m) {
   m.def(
       "retarget_take",
       [](const py::dict& take, const DoubleArray& neutral_points, std::pair<int, int> size,
-         std::optional<int> actor_neutral_frame, bool head_motion, double strength, const std::string& name) {
+         std::optional<int> actor_neutral_frame, bool head_motion, double strength, const py::object& gains,
+         const std::string& name) {
         const ArkitTake converted = take_from_dict(take);
         RetargetOptions options;
         options.actor_neutral_frame = actor_neutral_frame;
         options.keep_head_motion = head_motion;
         options.strength = strength;
+        options.gains = gains_from(gains);
         const Points neutral = points_from(neutral_points, "neutral_points");
         FaceTrack rig;
         {
@@ -152,7 +161,7 @@ void bind_arkit(py::module_& m) {
       },
       py::arg("take"), py::arg("neutral_points"), py::arg("size"), py::kw_only(),
       py::arg("actor_neutral_frame") = py::none(), py::arg("head_motion") = true, py::arg("strength") = 1.0,
-      py::arg("name") = "take.csv",
+      py::arg("gains") = py::none(), py::arg("name") = "take.csv",
       "A take carried onto a rig as retarget() carries a track (facesynth retarget TAKE.csv): the basis's points\n"
       "of each row, turned by its head angles unless head_motion=False, onto the rig's neutral_points (68, 2)\n"
       "in an image of `size`. actor_neutral_frame: the row whose face is the actor's rest (default: weights 0).\n"

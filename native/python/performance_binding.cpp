@@ -55,6 +55,20 @@ FaceTrack track_from_dict(const py::dict& track) {
   return result;
 }
 
+FaceGroupGains gains_from(const py::object& gains) {
+  FaceGroupGains result;
+  if (gains.is_none()) return result;
+  for (const auto& [key, value] : gains.cast<py::dict>()) {
+    const std::string name = key.cast<std::string>();
+    double* slot = name == "jaw" ? &result.jaw : name == "brows" ? &result.brows : name == "eyes" ? &result.eyes
+                 : name == "mouth" ? &result.mouth : nullptr;
+    if (!slot) throw InvalidArgument("gains: no face group '" + name + "' (jaw, brows, eyes, mouth)");
+    *slot = value.cast<double>();
+  }
+  check_face_group_gains(result);
+  return result;
+}
+
 void bind_performance(py::module_& m) {
   const TrackingOptions defaults;
   m.def(
@@ -174,12 +188,13 @@ void bind_performance(py::module_& m) {
   m.def(
       "retarget",
       [](const py::dict& track, const DoubleArray& neutral_points, std::pair<int, int> size,
-         std::optional<int> actor_neutral_frame, bool head_motion, double strength) {
+         std::optional<int> actor_neutral_frame, bool head_motion, double strength, const py::object& gains) {
         const FaceTrack actor = track_from_dict(track);
         RetargetOptions options;
         options.actor_neutral_frame = actor_neutral_frame;
         options.keep_head_motion = head_motion;
         options.strength = strength;
+        options.gains = gains_from(gains);
         const Points neutral = points_from(neutral_points, "neutral_points");
         FaceTrack rig;
         {
@@ -190,10 +205,12 @@ void bind_performance(py::module_& m) {
       },
       py::arg("track"), py::arg("neutral_points"), py::arg("size"), py::kw_only(),
       py::arg("actor_neutral_frame") = py::none(), py::arg("head_motion") = true, py::arg("strength") = 1.0,
+      py::arg("gains") = py::none(),
       "The performance `track` carried onto a rig whose neutral has `neutral_points` ((68, 2), e.g.\n"
       "model.neutral_points) in an image of `size` (width, height) (facesynth retarget): the actor's\n"
       "expression, head motion removed, through the local linear map between the two neutral shapes; head\n"
-      "motion re-applied at the rig's scale unless head_motion=False; strength scales the expression.\n"
+      "motion re-applied at the rig's scale unless head_motion=False; strength scales the expression, gains\n"
+      "({'jaw', 'brows', 'eyes', 'mouth'}: a factor each, default 1) each part of the face's.\n"
       "actor_neutral_frame: default median_shape_frame(track). Returns a track in the rig's image.");
 }
 

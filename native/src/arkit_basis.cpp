@@ -57,6 +57,15 @@ const ArkitBasis& arkit_basis() {
   return basis;
 }
 
+FaceGroup arkit_shape_group(int shape) {
+  const std::string& name = arkit_basis().names.at(static_cast<std::size_t>(shape));
+  const auto starts = [&](const char* prefix) { return name.rfind(prefix, 0) == 0; };
+  if (starts("jaw")) return FaceGroup::jaw;
+  if (starts("brow")) return FaceGroup::brows;
+  if (starts("eye")) return FaceGroup::eyes;
+  return FaceGroup::mouth;  // mouth*, cheek*, nose*, tongueOut
+}
+
 int arkit_shape_index(const std::string& name) {
   const std::string wanted = canonical_name(name);
   const ArkitBasis& basis = arkit_basis();

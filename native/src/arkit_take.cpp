@@ -270,6 +270,15 @@ void write_arkit_take(const fs::path& path, const ArkitTake& take) {
   write_file_atomically(path, text);
 }
 
+ArkitTake scale_arkit_take(const ArkitTake& take, const FaceGroupGains& gains) {
+  check_face_group_gains(gains);
+  ArkitWeights scale;
+  for (int k = 0; k < kArkitShapeCount; ++k) scale[k] = gains[arkit_shape_group(k)];
+  ArkitTake result = take;
+  for (ArkitTakeRow& row : result.rows) row.weights = row.weights.cwiseProduct(scale).cwiseMax(0.0).cwiseMin(1.0);
+  return result;
+}
+
 ArkitTake resample_arkit_take(const ArkitTake& take, double fps) {
   if (!(fps >= 1.0 && fps <= kMaxTimecodeRate))
     throw InvalidArgument("fps must be in [1, " + std::to_string(kMaxTimecodeRate) + "], got " + std::to_string(fps));

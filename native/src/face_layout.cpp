@@ -1,9 +1,12 @@
+#include <facesynth/errors.h>
 #include <facesynth/face_layout.h>
 
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
+
+#include "number_text.h"
 
 namespace facesynth {
 namespace {
@@ -145,6 +148,68 @@ double head_turn_degrees(const Points& points) {
   constexpr double kNoseDepthToHalfWidth = 0.8;
   const double r = (points.row(30) - right).dot(axis) / span;
   return std::atan((r - 0.5) * 2 / kNoseDepthToHalfWidth) * 180 / CV_PI;
+}
+
+double FaceGroupGains::operator[](FaceGroup group) const {
+  switch (group) {
+    case FaceGroup::jaw: return jaw;
+    case FaceGroup::brows: return brows;
+    case FaceGroup::eyes: return eyes;
+    case FaceGroup::mouth: return mouth;
+    default: return 1.0;
+  }
+}
+
+bool FaceGroupGains::all_one() const { return jaw == 1.0 && brows == 1.0 && eyes == 1.0 && mouth == 1.0; }
+
+FaceGroup dlib68_group(int point) {
+  if (point <= 16) return FaceGroup::jaw;
+  if (point <= 26) return FaceGroup::brows;
+  if (point <= 35) return FaceGroup::none;
+  if (point <= 47) return FaceGroup::eyes;
+  return FaceGroup::mouth;
+}
+
+const char* face_group_name(FaceGroup group) {
+  switch (group) {
+    case FaceGroup::jaw: return "jaw";
+    case FaceGroup::brows: return "brows";
+    case FaceGroup::eyes: return "eyes";
+    case FaceGroup::mouth: return "mouth";
+    default: return "none";
+  }
+}
+
+void check_face_group_gains(const FaceGroupGains& gains) {
+  for (FaceGroup group : {FaceGroup::jaw, FaceGroup::brows, FaceGroup::eyes, FaceGroup::mouth})
+    if (!(gains[group] >= 0.0 && gains[group] <= kMaxFaceGroupGain))
+      throw InvalidArgument(std::string("the ") + face_group_name(group) + " gain must be in [0, 10], got " +
+                            std::to_string(gains[group]));
+}
+
+FaceGroupGains parse_face_group_gains(const std::string& text) {
+  FaceGroupGains gains;
+  std::size_t start = 0;
+  while (start < text.size()) {
+    std::size_t comma = text.find(',', start);
+    if (comma == std::string::npos) comma = text.size();
+    const std::string pair = text.substr(start, comma - start);
+    const std::size_t equals = pair.find('=');
+    double value = 0.0;
+    const char* end = equals == std::string::npos ? nullptr
+                                                   : detail::parse_double(pair.data() + equals + 1,
+                                                                          pair.data() + pair.size(), value);
+    if (!end || end != pair.data() + pair.size())
+      throw InvalidArgument("gains: expected GROUP=GAIN pairs such as brows=1.5,mouth=0.8, got '" + pair + "'");
+    const std::string name = pair.substr(0, equals);
+    double* slot = name == "jaw" ? &gains.jaw : name == "brows" ? &gains.brows : name == "eyes" ? &gains.eyes
+                 : name == "mouth" ? &gains.mouth : nullptr;
+    if (!slot) throw InvalidArgument("gains: no face group '" + name + "' (jaw, brows, eyes, mouth)");
+    *slot = value;
+    start = comma + 1;
+  }
+  check_face_group_gains(gains);
+  return gains;
 }
 
 }  // namespace facesynth

@@ -104,6 +104,7 @@ FaceTrack retarget_track(const FaceTrack& track, const Points& rig_neutral, cv::
                          const RetargetOptions& options) {
   if (!(options.strength >= 0.0 && options.strength <= 10.0))
     throw InvalidArgument("strength must be in [0, 10], got " + std::to_string(options.strength));
+  check_face_group_gains(options.gains);
   check_face(rig_neutral, "the rig's neutral points");
   if (rig_size.width <= 0 || rig_size.height <= 0) throw InvalidArgument("the rig's image size must be positive");
   const Points& actor_neutral =
@@ -125,7 +126,8 @@ FaceTrack retarget_track(const FaceTrack& track, const Points& rig_neutral, cv::
     const Points expression = apply_similarity(invert_similarity(motion), *frame.points) - actor_neutral;
     Points rig = rig_neutral;
     for (int i = 0; i < kDlibPointCount; ++i)
-      rig.row(i) += options.strength * (jacobians[i] * expression.row(i).transpose()).transpose();
+      rig.row(i) += options.strength * options.gains[dlib68_group(i)] *
+                    (jacobians[i] * expression.row(i).transpose()).transpose();
     if (options.keep_head_motion) {
       const Eigen::Matrix2d turn = motion.leftCols<2>();  // σR
       const Eigen::RowVector2d moved = (turn * actor_centre.transpose() + motion.col(2)).transpose() - actor_centre;

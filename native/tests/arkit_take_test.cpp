@@ -86,6 +86,23 @@ TEST(ArkitTake, ResamplesSixtyFramesASecondToTwentyFourByInterpolation) {
   EXPECT_NEAR(resampled.rows[1].weights[0], 0.5, 1e-9);  // 1/24 s = 2.5 rows: halfway between 0 and 1... of rows 2, 3
 }
 
+TEST(ArkitTake, GainsScaleEachGroupsShapesWithinTheirRange) {
+  ArkitTake take = random_take(3, 30, 4);
+  FaceGroupGains gains;
+  gains.jaw = 0.0;
+  gains.eyes = 3.0;
+  const ArkitTake scaled = scale_arkit_take(take, gains);
+  for (std::size_t r = 0; r < take.rows.size(); ++r)
+    for (int k = 0; k < kArkitShapeCount; ++k) {
+      const double expected = std::min(1.0, take.rows[r].weights[k] * gains[arkit_shape_group(k)]);
+      EXPECT_EQ(scaled.rows[r].weights[k], expected) << arkit_basis().names[k];
+    }
+  EXPECT_EQ(arkit_shape_group(arkit_shape_index("jawOpen")), FaceGroup::jaw);
+  EXPECT_EQ(arkit_shape_group(arkit_shape_index("cheekPuff")), FaceGroup::mouth);
+  EXPECT_EQ(arkit_shape_group(arkit_shape_index("browInnerUp")), FaceGroup::brows);
+  EXPECT_EQ(arkit_shape_group(arkit_shape_index("eyeWideLeft")), FaceGroup::eyes);
+}
+
 void expect_error(const std::string& text, const std::string& expected) {
   try {
     parse_arkit_take(text, "bad.csv");

@@ -1,4 +1,5 @@
 #include <facesynth/alignment.h>
+#include <facesynth/errors.h>
 #include <facesynth/face_layout.h>
 
 #include <set>
@@ -119,6 +120,23 @@ TEST(HeadTurn, ReadsAFrontalFaceAsZeroAndATurnedOneWithItsSignAndSize) {
   mirrored.row(0).swap(mirrored.row(16));  // the jaw's ends swap sides in a mirror image
   EXPECT_NEAR(head_turn_degrees(mirrored), -30.0, 0.5);
   EXPECT_TRUE(std::isnan(head_turn_degrees(Points(frontal.topRows(40)))));  // not the 68 layout
+}
+
+TEST(FaceGroupGains, ParseNamedGroupsAndRefuseOthers) {
+  const FaceGroupGains gains = parse_face_group_gains("brows=1.5,mouth=0");
+  EXPECT_EQ(gains.brows, 1.5);
+  EXPECT_EQ(gains.mouth, 0.0);
+  EXPECT_EQ(gains.jaw, 1.0);
+  EXPECT_EQ(gains[dlib68_group(19)], 1.5);
+  EXPECT_EQ(gains[dlib68_group(30)], 1.0);  // the nose: no gain of its own
+  EXPECT_EQ(dlib68_group(8), FaceGroup::jaw);
+  EXPECT_EQ(dlib68_group(40), FaceGroup::eyes);
+  EXPECT_EQ(dlib68_group(60), FaceGroup::mouth);
+  EXPECT_TRUE(parse_face_group_gains("").all_one());
+  EXPECT_THROW(parse_face_group_gains("cheeks=2"), InvalidArgument);
+  EXPECT_THROW(parse_face_group_gains("eyes"), InvalidArgument);
+  EXPECT_THROW(parse_face_group_gains("eyes=2x"), InvalidArgument);
+  EXPECT_THROW(parse_face_group_gains("eyes=11"), InvalidArgument);
 }
 
 }  // namespace

@@ -69,6 +69,28 @@ TEST(Retargeting, StrengthZeroWithoutHeadMotionHoldsTheRigNeutral) {
   for (int f = 60; f < 65; ++f) EXPECT_FALSE(rig.frames[f].points) << "lost frame " << f << " was invented";
 }
 
+TEST(Retargeting, AGainScalesItsPartOfTheFaceAlone) {
+  const FaceTrack& actor = actor_track();
+  const Prototype& rig = rig_neutral();
+  RetargetOptions options;
+  options.keep_head_motion = false;
+  const FaceTrack plain = retarget_track(actor, rig.points, rig.image.size(), options);
+  options.gains.mouth = 0.0;
+  options.gains.brows = 2.0;
+  const FaceTrack scaled = retarget_track(actor, rig.points, rig.image.size(), options);
+  for (std::size_t f = 0; f < actor.frames.size(); ++f) {
+    if (!actor.frames[f].points) continue;
+    const Points& a = *plain.frames[f].points;
+    const Points& b = *scaled.frames[f].points;
+    EXPECT_LT((b.middleRows(48, 20) - rig.points.middleRows(48, 20)).cwiseAbs().maxCoeff(), 1e-9) << f;
+    EXPECT_LT((b.middleRows(17, 10) - rig.points.middleRows(17, 10) -
+               2 * (a.middleRows(17, 10) - rig.points.middleRows(17, 10))).cwiseAbs().maxCoeff(), 1e-9) << f;
+    EXPECT_EQ(b.middleRows(36, 12), a.middleRows(36, 12)) << f;  // the eyes: gain 1
+  }
+  options.gains.eyes = 10.5;
+  EXPECT_THROW(retarget_track(actor, rig.points, rig.image.size(), options), InvalidArgument);
+}
+
 TEST(Retargeting, TheExpressionScalesWithTheRigAndTheHeadMotionCanBeRemoved) {
   const FaceTrack& actor = actor_track();
   RetargetOptions options;

@@ -9,6 +9,8 @@
 // points do not see the tongue).
 #pragma once
 
+#include <facesynth/face_layout.h>
+
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -31,6 +33,9 @@ struct ArkitBasis {
 
 // The built-in table, parsed once (thread-safe).
 const ArkitBasis& arkit_basis();
+
+// The face group of shape k (face_layout.h): jaw*, brow*, eye*; mouth*, cheek*, nose* and tongueOut the mouth's.
+FaceGroup arkit_shape_group(int shape);
 
 // The index of an ARKit shape name, matched without case and with `_L` / `_R` read as `Left` / `Right`
 // (`EyeBlinkLeft`, `eyeBlinkLeft`, `eyeblink_l`); -1 when no shape has that name.

@@ -57,6 +57,10 @@ ArkitTake parse_arkit_take(const std::string& text, const std::filesystem::path&
 ArkitTake read_arkit_take(const std::filesystem::path& path, std::optional<int> timecode_rate = std::nullopt);
 void write_arkit_take(const std::filesystem::path& path, const ArkitTake& take);
 
+// The take with each shape's weights multiplied by its face group's gain (arkit_shape_group), clamped to [0, 1]
+// (what a rig of ARKit shape keys is keyed with). InvalidArgument for a gain outside [0, 10].
+ArkitTake scale_arkit_take(const ArkitTake& take, const FaceGroupGains& gains);
+
 // The take sampled at `fps` from its first row to its last: weights and rotations interpolated linearly in
 // time (a 60 fps take into a 24 fps scene keeps what happens between its frames' neighbours, where dropping
 // rows would not); timecode rate round(fps). InvalidArgument for fps outside [1, 240] or an empty take.

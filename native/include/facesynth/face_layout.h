@@ -16,6 +16,33 @@ namespace facesynth {
 
 constexpr int kDlibPointCount = 68;
 
+// The parts of the face a performance's gain is set for: a gain of 0 holds the part at its neutral, 2 doubles its
+// motion. Points: jaw 0-16, brows 17-26, eyes 36-47, mouth 48-67 (the nose, 27-35, moves with the strength
+// alone); ARKit shapes (arkit_basis.h) by name: jaw*, brow*, eye*, and mouth*, cheek*, nose*, tongueOut.
+enum class FaceGroup { jaw, brows, eyes, mouth, none };
+
+struct FaceGroupGains {
+  double jaw = 1.0, brows = 1.0, eyes = 1.0, mouth = 1.0;
+
+  double operator[](FaceGroup group) const;
+  bool all_one() const;
+};
+
+constexpr double kMaxFaceGroupGain = 10.0;
+
+// The group of a 68-layout point (FaceGroup::none for the nose).
+FaceGroup dlib68_group(int point);
+
+// "jaw", "brows", "eyes", "mouth".
+const char* face_group_name(FaceGroup group);
+
+// Parses "brows=1.5,mouth=0.8" (groups not named keep 1); InvalidArgument naming the unknown group, the
+// malformed pair or a gain outside [0, 10].
+FaceGroupGains parse_face_group_gains(const std::string& text);
+
+// InvalidArgument naming the first gain outside [0, 10].
+void check_face_group_gains(const FaceGroupGains& gains);
+
 // Point index pairs (i, j) that swap when the face is mirrored left-right (self-symmetric points omitted).
 std::vector<std::pair<int, int>> dlib68_symmetric_pairs();
 

@@ -194,6 +194,7 @@ def retarget(
     actor_neutral_frame: Optional[int] = None,
     head_motion: bool = True,
     strength: float = 1.0,
+    gains: Optional[Dict[str, float]] = None,
 ) -> Track: ...
 
 class ArkitBasis(TypedDict):
@@ -223,6 +224,7 @@ def arkit_take(
 def read_arkit_take(path: _Path, *, timecode_rate: Optional[int] = None) -> ArkitTake: ...
 def write_arkit_take(path: _Path, take: ArkitTake) -> None: ...
 def resample_arkit_take(take: ArkitTake, fps: float) -> ArkitTake: ...
+def scale_arkit_take(take: ArkitTake, gains: Dict[str, float]) -> ArkitTake: ...
 def retarget_take(
     take: ArkitTake,
     neutral_points: npt.ArrayLike,
@@ -231,6 +233,7 @@ def retarget_take(
     actor_neutral_frame: Optional[int] = None,
     head_motion: bool = True,
     strength: float = 1.0,
+    gains: Optional[Dict[str, float]] = None,
     name: str = "take.csv",
 ) -> Track: ...
 
