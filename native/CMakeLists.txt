@@ -65,6 +65,7 @@ add_library(facesynth_core STATIC
   src/landmark_detector.cpp
   src/model.cpp
   src/model_file.cpp
+  src/neutral_choice.cpp
   src/number_text.cpp
   src/points.cpp
   src/post_warp_gain.cpp

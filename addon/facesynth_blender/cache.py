@@ -10,6 +10,7 @@ import bpy
 from .rig_maths import folder_key
 
 CACHE_FOLDER = "facesynth_cache"
+PROTOTYPES_FOLDER = "facesynth_prototypes"  # stills picked from a clip by Set up from Video
 
 
 def model_path(directory, options, version):
@@ -20,6 +21,42 @@ def model_path(directory, options, version):
         return pathlib.Path(bpy.path.abspath(relative)), relative
     absolute = pathlib.Path(tempfile.gettempdir()) / CACHE_FOLDER / name
     return absolute, str(absolute)
+
+
+def video_prototypes_path(video, count, neutral_frame):
+    """(absolute folder, the path to store) for the stills Set up from Video picks out of `video`: beside the
+    .blend (`//facesynth_prototypes/<clip>-<key>`), or in the temporary folder while the file is unsaved. The key
+    covers the clip's size and time and the options, so a changed clip or count picks again."""
+    import hashlib
+    video = pathlib.Path(video)
+    status = video.stat()
+    key = hashlib.sha256(f"{video.resolve()} {status.st_size} {status.st_mtime_ns} {count} {neutral_frame}"
+                         .encode()).hexdigest()[:16]
+    name = f"{video.stem}-{key}"
+    if bpy.data.filepath:
+        relative = f"//{PROTOTYPES_FOLDER}/{name}"
+        return pathlib.Path(bpy.path.abspath(relative)), relative
+    absolute = pathlib.Path(tempfile.gettempdir()) / PROTOTYPES_FOLDER / name
+    return absolute, str(absolute)
+
+
+def adopt_prototypes_into_project(settings):
+    """After the first save of a file set up from a video while unsaved: the picked stills' folder copied beside
+    the .blend (a complete copy renamed into place) and stored as a relative path, as the model is."""
+    import shutil
+    if not settings.directory or settings.directory.startswith("//"):
+        return
+    source = pathlib.Path(bpy.path.abspath(settings.directory))
+    if source.parent != pathlib.Path(tempfile.gettempdir()) / PROTOTYPES_FOLDER or not bpy.data.filepath:
+        return
+    target = pathlib.Path(bpy.path.abspath(f"//{PROTOTYPES_FOLDER}")) / source.name
+    if not target.is_dir() and source.is_dir():
+        partial = target.with_name(target.name + ".partial")
+        shutil.rmtree(partial, ignore_errors=True)
+        shutil.copytree(source, partial)
+        partial.rename(target)
+    if target.is_dir():
+        settings.directory = f"//{PROTOTYPES_FOLDER}/{target.name}"
 
 
 def beside_blend(path):

@@ -81,6 +81,7 @@ def _adopt_models():
         if rig.has_rig(scene):
             try:
                 cache.adopt_into_project(scene.facesynth)
+                cache.adopt_prototypes_into_project(scene.facesynth)
             except OSError as error:
                 runtime.report_problem(scene, f"could not copy the model beside the .blend: {error}")
 

@@ -230,6 +230,70 @@ class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
                               f"{model.shape[1]}x{model.shape[0]}, {len(model.region_points)} regions")
 
 
+class FACESYNTH_OT_setup_from_video(_AnalysingOperator, bpy.types.Operator):
+    """Pick prototype stills out of a video of the face (the neutral and the frames that cover its expressions best) and set up the rig from them; the clip's own performance can then be imported onto it"""
+    bl_idname = "facesynth.setup_from_video"
+    bl_label = "Set Up from Video"
+    bl_options = {"REGISTER", "UNDO"}
+    _doing = "picking prototypes from"
+
+    filepath: StringProperty(name="Video", subtype="FILE_PATH", description="A video of the face (any format FFmpeg reads)")
+    filter_glob: StringProperty(default="*.mp4;*.mov;*.mkv;*.avi;*.webm;*.m4v", options={"HIDDEN"})
+    count: IntProperty(name="Prototypes", default=12, min=2, max=200,
+                       description="How many stills, the neutral included (fewer when the clip has too little variety)")
+    neutral_frame: IntProperty(name="Neutral Frame", default=-1, min=-1,
+                               description="The clip's frame (from 0) to be the neutral (-1: near the clip's median "
+                                           "shape with the mouth closed and both eyes open)")
+    grid: IntProperty(name="Grid", default=64, min=4, max=256, description="Segmentation grid (cells per side)")
+    regions: IntProperty(name="Regions", default=0, min=0, description="Region count (0: automatic)")
+
+    @classmethod
+    def poll(cls, context):
+        return _native_ready(cls, context)
+
+    def invoke(self, context, event):
+        if not self.filepath:
+            self._browsed = True
+            context.window_manager.fileselect_add(self)
+            return {"RUNNING_MODAL"}
+        return super().invoke(context, event)
+
+    def execute(self, context):
+        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
+            return self._start(context)
+        return super().execute(context)
+
+    def _prepare(self, context):
+        video = pathlib.Path(bpy.path.abspath(self.filepath))
+        if not self.filepath or not video.is_file():
+            raise RuntimeError(f"{video}: no such file (choose a video of the face)")
+        self._video = video
+        self._folder, self._stored_folder = cache.video_prototypes_path(video, self.count, self.neutral_frame)
+        self._predictor = _shape_predictor(context)
+        return video.name
+
+    def _analyse(self, progress):
+        if not (self._folder / "prototypes.json").is_file():  # written last: a cancelled pick is picked again
+            native.core.pick_prototypes(self._video, self._folder, count=self.count,
+                                        neutral_frame=None if self.neutral_frame < 0 else self.neutral_frame,
+                                        shape_predictor=self._predictor, progress=progress)
+        self._path, self._stored = cache.model_path(self._folder, _analysis_options(self), native.core.__version__)
+        return _load_or_analyse(self._path, self._folder, progress, **_analysis_options(self))
+
+    def _finish(self, context, model):
+        settings = context.scene.facesynth
+        rig.build_photo(context, model, self._stored, self._folder)
+        settings.use_sample, settings.directory = False, self._stored_folder
+        settings.performance.source, settings.performance.target = str(self._video), None  # one click to import it
+        runtime.forget(context.scene)
+        runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
+        if not bpy.app.background:
+            viewport.frame_in_viewports(context, settings.plane)
+        self.report({"INFO"}, f"FaceSynth: {len(model.prototype_names)} prototypes from {self._video.name} "
+                              f"(neutral {model.neutral}), {model.shape[1]}x{model.shape[0]}, "
+                              f"{len(model.region_points)} regions")
+
+
 def _shape_predictor(context):
     """dlib's model as the add-on's preferences give it (None: the module's default, Debian's libdlib-data)."""
     addon = context.preferences.addons.get(__package__)
@@ -237,8 +301,37 @@ def _shape_predictor(context):
     return bpy.path.abspath(chosen) if chosen else None
 
 
+class _ImportingOperator(_AnalysingOperator):
+    """An import of a performance file (a video, a TRACK.json or an ARKit take): the file browser when no file
+    is given, showing the scene's kept controls (performance_controls); `_prepare_source` reads what every
+    import needs."""
+
+    def invoke(self, context, event):
+        controls.fill_from_scene(self, context.scene)  # the file browser shows the last import's controls
+        if not self.filepath:
+            self._browsed = True
+            context.window_manager.fileselect_add(self)
+            return {"RUNNING_MODAL"}
+        return super().invoke(context, event)
+
+    def execute(self, context):
+        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
+            return self._start(context)
+        return super().execute(context)
+
+    def _prepare_source(self, context):
+        path = pathlib.Path(bpy.path.abspath(self.filepath))
+        if not self.filepath or not path.is_file():
+            raise RuntimeError(f"{path}: no such file (choose a video of a face, a TRACK.json or an ARKit take)")
+        self._source = path
+        self._controls = controls.resolved(self, context.scene)
+        self._scene_fps = performance.scene_fps(context.scene)
+        self._predictor = _shape_predictor(context)
+        return path.name
+
+
 @controls.add_controls
-class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
+class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
     """Track a video of a face (or read a TRACK.json or an ARKit take), carry the performance onto the rig's face and keyframe every feature point on every frame"""
     bl_idname = "facesynth.import_performance"
     bl_label = "Import Performance"
@@ -264,30 +357,11 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
             return False
         return True
 
-    def invoke(self, context, event):
-        controls.fill_from_scene(self, context.scene)  # the file browser shows the last import's controls
-        if not self.filepath:
-            self._browsed = True
-            context.window_manager.fileselect_add(self)
-            return {"RUNNING_MODAL"}
-        return super().invoke(context, event)
-
-    def execute(self, context):
-        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
-            return self._start(context)
-        return super().execute(context)
-
     def _prepare(self, context):
-        path = pathlib.Path(bpy.path.abspath(self.filepath))
-        if not self.filepath or not path.is_file():
-            raise RuntimeError(f"{path}: no such file (choose a video of a face, a TRACK.json or an ARKit take)")
-        self._source = path
-        self._controls = controls.resolved(self, context.scene)
-        self._scene_fps = performance.scene_fps(context.scene)
+        name = self._prepare_source(context)
         model = runtime.load_model(context.scene.facesynth)
         self._neutral, self._size = model.neutral_points, (model.shape[1], model.shape[0])
-        self._predictor = _shape_predictor(context)
-        return path.name
+        return name
 
     def _analyse(self, progress):
         given = self._controls
@@ -326,7 +400,7 @@ class FACESYNTH_OT_import_performance(_AnalysingOperator, bpy.types.Operator):
 
 
 @controls.add_controls
-class FACESYNTH_OT_import_arkit_performance(_AnalysingOperator, bpy.types.Operator):
+class FACESYNTH_OT_import_arkit_performance(_ImportingOperator, bpy.types.Operator):
     """Key the active mesh's ARKit-named shape keys from a video of a face, a TRACK.json or an ARKit take (.csv): one key per frame per shape key, at the scene's frame rate"""
     bl_idname = "facesynth.import_arkit_performance"
     bl_label = "Import Performance onto Shape Keys"
@@ -348,28 +422,9 @@ class FACESYNTH_OT_import_arkit_performance(_AnalysingOperator, bpy.types.Operat
             return False
         return True
 
-    def invoke(self, context, event):
-        controls.fill_from_scene(self, context.scene)  # the file browser shows the last import's controls
-        if not self.filepath:
-            self._browsed = True
-            context.window_manager.fileselect_add(self)
-            return {"RUNNING_MODAL"}
-        return super().invoke(context, event)
-
-    def execute(self, context):
-        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
-            return self._start(context)
-        return super().execute(context)
-
     def _prepare(self, context):
-        path = pathlib.Path(bpy.path.abspath(self.filepath))
-        if not self.filepath or not path.is_file():
-            raise RuntimeError(f"{path}: no such file (choose a video of a face, a TRACK.json or an ARKit take)")
-        self._source, self._object = path, context.active_object
-        self._controls = controls.resolved(self, context.scene)
-        self._scene_fps = performance.scene_fps(context.scene)
-        self._predictor = _shape_predictor(context)
-        return path.name
+        self._object = context.active_object
+        return self._prepare_source(context)
 
     def _analyse(self, progress):
         core, suffix, given = native.core, self._source.suffix.lower(), self._controls
@@ -689,6 +744,6 @@ class FACESYNTH_OT_bake_shape_key(bpy.types.Operator):
         return {"FINISHED"}
 
 
-classes = (FACESYNTH_OT_setup, FACESYNTH_OT_import_performance, FACESYNTH_OT_import_arkit_performance, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
+classes = (FACESYNTH_OT_setup, FACESYNTH_OT_setup_from_video, FACESYNTH_OT_import_performance, FACESYNTH_OT_import_arkit_performance, FACESYNTH_OT_update, FACESYNTH_OT_apply_pose, FACESYNTH_OT_reset,
            FACESYNTH_OT_keyframe_points, FACESYNTH_OT_bake, FACESYNTH_OT_use_live, FACESYNTH_OT_setup_mesh,
            FACESYNTH_OT_bake_shape_key)

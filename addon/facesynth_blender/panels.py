@@ -1,6 +1,7 @@
 """The FaceSynth tab of the 3D viewport's sidebar. When the native module did not load, it says why with an
 ERROR icon (status.py)."""
 import pathlib
+import textwrap
 
 import bpy
 
@@ -52,6 +53,7 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
             column.label(text="Esc cancels")
         else:
             column.operator("facesynth.setup", icon="IMPORT")
+            column.operator("facesynth.setup_from_video", icon="FILE_MOVIE")
             column.operator("facesynth.setup_mesh", icon="MESH_DATA")
             matched, _ = arkit_keys.matched_keys(context.active_object)
             if matched:  # a Faceit or FaceBuilder head: its ARKit shape keys, keyed from a performance
@@ -90,6 +92,12 @@ class VIEW3D_PT_facesynth_poses(_FaceSynthSubpanel, bpy.types.Panel):
 
     def draw(self, context):
         settings = context.scene.facesynth
+        if settings.neutral_reason:  # which photo is the neutral and why, wrapped: a label does not wrap
+            reason = self.layout.column(align=True)
+            pixels_per_character = 7 * context.preferences.system.ui_scale  # Blender's UI font, roughly
+            width = max(16, int((context.region.width - 50) / pixels_per_character))
+            for number, line in enumerate(textwrap.wrap("Neutral " + settings.neutral_reason, width)):
+                reason.label(text=line, icon="INFO" if number == 0 else "BLANK1")
         column = self.layout.column(align=True)
         for pose in settings.poses:
             row = column.row(align=True)
@@ -126,7 +134,10 @@ class VIEW3D_PT_facesynth_performance(_FaceSynthPanel, bpy.types.Panel):
         for group in performance_controls.GROUPS:
             gains.prop(stored, f"gain_{group}")
         operator = "facesynth.import_arkit_performance" if target else "facesynth.import_performance"
-        column.operator(operator, text="Import Again", icon="FILE_REFRESH").filepath = stored.source
+        imported = target is not None or any(e is not None and e.animation_data
+                                             for e in rig.point_empties(context.scene.facesynth))
+        column.operator(operator, text="Import Again" if imported else "Import Performance",
+                        icon="FILE_REFRESH").filepath = stored.source
 
 
 class VIEW3D_PT_facesynth_advanced(_FaceSynthSubpanel, bpy.types.Panel):

@@ -54,6 +54,7 @@ class FaceSynthSettings(bpy.types.PropertyGroup):
     grid_columns: IntProperty(min=0)
     grid_rows: IntProperty(min=0)
     neutral: StringProperty()
+    neutral_reason: StringProperty(description="Which prototype is the neutral and why (the module's Model.neutral_reason)")
     poses: CollectionProperty(type=FaceSynthPose)
     bake_filepath: StringProperty(name="Bake to", subtype="FILE_PATH", default="//bake/face_####.exr",
                                   description="Frames to write: .exr (float, scene-linear) or .png (sRGB); "

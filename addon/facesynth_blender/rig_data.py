@@ -88,6 +88,7 @@ def record(settings, model, kind, stored_model_path, point_count, **objects):
     for name in model.prototype_names:
         settings.poses.add().name = name
     settings.neutral = model.neutral
+    settings.neutral_reason = model.neutral_reason
     for name, value in model.recommended_options.items():
         setattr(settings, name, value)
     settings.point_count = point_count

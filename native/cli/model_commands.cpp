@@ -40,6 +40,7 @@ nlohmann::json model_summary(const Model& model) {
           {"points", model.point_count()},
           {"prototypes", prototypes},
           {"neutral", model.prototypes[size_t(model.neutral_index)].name},
+          {"neutral_reason", model.neutral_reason()},
           {"levels", model.layout.levels},
           {"orientations", model.layout.orientations},
           {"grid", model.grid},
@@ -59,8 +60,8 @@ void print_summary(const nlohmann::json& summary, bool json) {
   std::cout << summary["description"].get<std::string>() << " (" << summary["kind"].get<std::string>() << "), size "
             << summary["width"] << " x " << summary["height"] << ", " << summary["channels"] << " channel(s), "
             << summary["points"] << " points\n"
-            << "prototypes " << summary["prototypes"].size() << " (neutral " << summary["neutral"].get<std::string>()
-            << ")\n"
+            << "prototypes " << summary["prototypes"].size() << " (neutral "
+            << summary["neutral_reason"].get<std::string>() << ")\n"
             << "pyramid " << summary["levels"] << " levels x " << summary["orientations"] << " orientations, grid "
             << summary["grid"] << "\n"
             << "regions " << summary["regions"] << " (mean within-region correlation "

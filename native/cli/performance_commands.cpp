@@ -174,6 +174,10 @@ int run_animate(const CommandLine& args) {
   return 0;
 }
 
+void add_actor_neutral_frame(CLI::App& command, CommandLine& args, const std::string& help) {
+  command.add_option("--actor-neutral-frame", args.actor_neutral_frame, help)->check(in_range(0, 1e9));
+}
+
 }  // namespace
 
 Command track_command(CLI::App& app, CommandLine& args) {
@@ -229,11 +233,9 @@ Command retarget_command(CLI::App& app, CommandLine& args) {
                        "The RIG_TRACK.json to write");
   command->add_option("--to", args.to, "The rig: a model file or a prototype folder (its neutral's points)")
       ->required();
-  command
-      ->add_option("--actor-neutral-frame", args.actor_neutral_frame,
-                   "The actor's neutral frame (default: the frame nearest the clip's median shape); for a take, the row "
-                   "whose face is the actor's rest (default: all weights 0)")
-      ->check(in_range(0, 1e9));
+  add_actor_neutral_frame(*command, args,
+                          "The actor's neutral frame (default: the frame nearest the clip's median shape); for a take, "
+                          "the row whose face is the actor's rest (default: all weights 0)");
   command->add_option("--head-motion", args.head_motion, "keep (default: scaled to the rig) or remove")
       ->check(CLI::IsMember({"keep", "remove"}));
   command->add_option("--strength", args.strength, "Expression strength (default 1; 0 holds the neutral)")
@@ -252,11 +254,9 @@ Command arkit_command(CLI::App& app, CommandLine& args) {
       "jointly to the tracked points, from the actor's neutral frame. A frame the tracker lost repeats the last "
       "tracked one, so every frame keeps its row.");
   add_input_and_output(*command, args, "TRACK", "A TRACK.json (facesynth track)", "The TAKE.csv to write");
-  command
-      ->add_option("--actor-neutral-frame", args.actor_neutral_frame,
-                   "The actor's neutral frame: weights 0, head angles 0 (default: the frame nearest the clip's "
-                   "median shape)")
-      ->check(in_range(0, 1e9));
+  add_actor_neutral_frame(*command, args,
+                          "The actor's neutral frame: weights 0, head angles 0 (default: the frame nearest the clip's "
+                          "median shape)");
   command->add_option("--fps", args.fps, "Rows a second, interpolated in time (default: the track's frame rate)")
       ->check(in_range(1, 240));
   return {command, run_arkit};

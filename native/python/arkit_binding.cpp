@@ -146,11 +146,7 @@ void bind_arkit(py::module_& m) {
          std::optional<int> actor_neutral_frame, bool head_motion, double strength, const py::object& gains,
          const std::string& name) {
         const ArkitTake converted = take_from_dict(take);
-        RetargetOptions options;
-        options.actor_neutral_frame = actor_neutral_frame;
-        options.keep_head_motion = head_motion;
-        options.strength = strength;
-        options.gains = gains_from(gains);
+        const RetargetOptions options = retarget_options(actor_neutral_frame, head_motion, strength, gains);
         const Points neutral = points_from(neutral_points, "neutral_points");
         FaceTrack rig;
         {

@@ -204,6 +204,10 @@ void bind_model_properties(py::class_<PyModel>& model) {
       .def_property_readonly("neutral",
                              [](const PyModel& m) { return m.get().prototypes[size_t(m.get().neutral_index)].name; })
       .def_property_readonly(
+          "neutral_reason", [](const PyModel& m) { return m.get().neutral_reason(); },
+          "Which prototype is the neutral and why, one line: named (prototypes.json, neutral=), the first in sorted\n"
+          "order with the mouth closed and both eyes open, or else the one nearest the set's median shape that is.")
+      .def_property_readonly(
           "region_points", [](const PyModel& m) { return m.get().segmentation.region_points; },
           "Per region, the indices of its controlling feature points.")
       .def_property_readonly("resident_bytes", [](const PyModel& m) { return m.get().resident_bytes(); })

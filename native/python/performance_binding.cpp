@@ -69,6 +69,16 @@ FaceGroupGains gains_from(const py::object& gains) {
   return result;
 }
 
+RetargetOptions retarget_options(std::optional<int> actor_neutral_frame, bool head_motion, double strength,
+                                 const py::object& gains) {
+  RetargetOptions options;
+  options.actor_neutral_frame = actor_neutral_frame;
+  options.keep_head_motion = head_motion;
+  options.strength = strength;
+  options.gains = gains_from(gains);
+  return options;
+}
+
 void bind_performance(py::module_& m) {
   const TrackingOptions defaults;
   m.def(
@@ -190,11 +200,7 @@ void bind_performance(py::module_& m) {
       [](const py::dict& track, const DoubleArray& neutral_points, std::pair<int, int> size,
          std::optional<int> actor_neutral_frame, bool head_motion, double strength, const py::object& gains) {
         const FaceTrack actor = track_from_dict(track);
-        RetargetOptions options;
-        options.actor_neutral_frame = actor_neutral_frame;
-        options.keep_head_motion = head_motion;
-        options.strength = strength;
-        options.gains = gains_from(gains);
+        const RetargetOptions options = retarget_options(actor_neutral_frame, head_motion, strength, gains);
         const Points neutral = points_from(neutral_points, "neutral_points");
         FaceTrack rig;
         {

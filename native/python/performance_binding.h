@@ -3,6 +3,9 @@
 
 #include <facesynth/face_layout.h>
 #include <facesynth/face_track.h>
+#include <facesynth/retargeting.h>
+
+#include <optional>
 
 #include "bindings.h"
 
@@ -15,5 +18,9 @@ FaceTrack track_from_dict(const py::dict& track);
 // {"jaw": g, "brows": g, "eyes": g, "mouth": g} (any subset; None: all 1) as FaceGroupGains; ValueError naming an
 // unknown group or a gain outside [0, 10].
 FaceGroupGains gains_from(const py::object& gains);
+
+// retarget()'s and retarget_take()'s keywords as RetargetOptions.
+RetargetOptions retarget_options(std::optional<int> actor_neutral_frame, bool head_motion, double strength,
+                                 const py::object& gains);
 
 }  // namespace facesynth::python

@@ -1,6 +1,7 @@
 #include <facesynth/errors.h>
 #include <facesynth/face_layout.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -148,6 +149,19 @@ double head_turn_degrees(const Points& points) {
   constexpr double kNoseDepthToHalfWidth = 0.8;
   const double r = (points.row(30) - right).dot(axis) / span;
   return std::atan((r - 0.5) * 2 / kNoseDepthToHalfWidth) * 180 / CV_PI;
+}
+
+double eye_opening(const Points& p) {
+  const auto gap = [&](int a, int b) { return (p.row(a) - p.row(b)).norm(); };
+  const auto ratio = [&](int first) {
+    return (gap(first + 1, first + 5) + gap(first + 2, first + 4)) / (2 * gap(first, first + 3));
+  };
+  return std::min(ratio(36), ratio(42));
+}
+
+double inner_lip_gap(const Points& p) {
+  const auto gap = [&](int a, int b) { return (p.row(a) - p.row(b)).norm(); };
+  return (gap(61, 67) + gap(62, 66) + gap(63, 65)) / (3 * eye_distance(p));
 }
 
 double FaceGroupGains::operator[](FaceGroup group) const {

@@ -2,6 +2,7 @@
 #include <facesynth/errors.h>
 #include <facesynth/face_layout.h>
 #include <facesynth/model.h>
+#include <facesynth/neutral_choice.h>
 
 #include <opencv2/imgproc.hpp>
 
@@ -111,8 +112,16 @@ void check_the_set_moves(const PrototypeSet& set) {
 
 }  // namespace
 
+std::string Model::neutral_reason() const {
+  std::vector<Points> faces;
+  std::vector<std::string> names;
+  for (const ModelPrototype& prototype : prototypes) faces.push_back(prototype.points), names.push_back(prototype.name);
+  return facesynth::neutral_reason(faces, names, static_cast<std::size_t>(neutral_index));
+}
+
 Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const ProgressCallback& progress) {
   check_the_set_moves(set);
+  report(progress, 0.0, "neutral " + set.neutral_reason);
   const Prototype& neutral = set.neutral();
   Model model;
   model.image_size = neutral.image.size();

@@ -24,21 +24,6 @@ namespace fs = std::filesystem;
 constexpr double kMinConfidence = 0.5, kMinSharpness = 0.7, kMinEyeOpening = 0.75;
 constexpr double kClosedMouth = 0.05, kNearDuplicate = 0.015;
 
-double distance(const Points& p, int a, int b) { return (p.row(a) - p.row(b)).norm(); }
-
-// The smaller of the two eyes' aspect ratios.
-double eye_opening(const Points& p) {
-  auto ratio = [&](int first) {
-    return (distance(p, first + 1, first + 5) + distance(p, first + 2, first + 4)) /
-           (2 * distance(p, first, first + 3));
-  };
-  return std::min(ratio(36), ratio(42));
-}
-
-double mouth_gap(const Points& p) {
-  return (distance(p, 61, 67) + distance(p, 62, 66) + distance(p, 63, 65)) / (3 * eye_distance(p));
-}
-
 double median(std::vector<double> values) {
   if (values.empty()) return 0.0;
   std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
@@ -100,7 +85,7 @@ std::vector<int> pick_prototype_frames(const FaceTrack& track, const FrameMeasur
     FaceTrack closed = track;  // the closed-mouth candidates alone, the rest as if lost
     for (TrackedFrame& frame : closed.frames) frame.points.reset();
     for (std::size_t i : candidates)
-      if (mouth_gap(*track.frames[i].points) < kClosedMouth) closed.frames[i].points = track.frames[i].points;
+      if (inner_lip_gap(*track.frames[i].points) < kClosedMouth) closed.frames[i].points = track.frames[i].points;
     if (closed.tracked_count() == 0)
       for (std::size_t i : candidates) closed.frames[i].points = track.frames[i].points;  // nobody closes the mouth
     if (closed.tracked_count() == 0)

@@ -3,6 +3,7 @@
 #include <facesynth/file_io.h>
 #include <facesynth/image_io.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/neutral_choice.h>
 #include <facesynth/prototype_set.h>
 
 #include <Eigen/Dense>
@@ -186,6 +187,14 @@ PrototypeSet load_prototype_set(const fs::path& folder, const PrototypeSetOption
     if (found == set.prototypes.end())
       throw InvalidArgument(folder.string() + ": neutral '" + *neutral + "' is not one of the prototype images");
     set.neutral_index = static_cast<size_t>(found - set.prototypes.begin());
+    set.neutral_reason = *neutral + (options.neutral ? ": given (--neutral)" : ": named in prototypes.json");
+  } else {
+    std::vector<Points> faces;
+    std::vector<std::string> names;
+    for (const Prototype& prototype : set.prototypes) faces.push_back(prototype.points), names.push_back(prototype.name);
+    const NeutralChoice choice = choose_neutral(faces, names);
+    set.neutral_index = choice.index;
+    set.neutral_reason = choice.reason;
   }
   set.metadata.neutral = set.neutral().name;
   return set;

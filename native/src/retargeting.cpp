@@ -54,6 +54,10 @@ std::vector<Eigen::Matrix2d> transfer_jacobians(const Points& actor_neutral, con
 
 }  // namespace
 
+Points without_head_motion(const Points& points, const Points& reference) {
+  return apply_similarity(head_motion(points, reference), points);
+}
+
 int median_shape_frame(const FaceTrack& track) {
   const TrackedFrame* reference = nullptr;
   for (const TrackedFrame& frame : track.frames)
@@ -67,7 +71,7 @@ int median_shape_frame(const FaceTrack& track) {
   for (const TrackedFrame& frame : track.frames) {
     if (!frame.points) continue;
     tracked.push_back(&frame);
-    normalised.push_back(apply_similarity(head_motion(*frame.points, *reference->points), *frame.points));
+    normalised.push_back(without_head_motion(*frame.points, *reference->points));
   }
   Points median(kDlibPointCount, 2);
   std::vector<double> values(normalised.size());

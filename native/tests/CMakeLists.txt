@@ -19,6 +19,7 @@ add_executable(facesynth_tests
   landmark_detector_test.cpp
   model_file_test.cpp
   model_test.cpp
+  neutral_choice_test.cpp
   number_text_test.cpp
   points_test.cpp
   post_warp_gain_test.cpp

@@ -67,6 +67,14 @@ Points forehead_points(const Points& face68);
 // scale tracking, retargeting and prototype picking measure shapes in.
 double eye_distance(const Points& face68);
 
+// How open the eyes are: the smaller of the two eyes' aspect ratios (Soukupová and Čech, 2016: the eyelids'
+// two gaps over the eye's width; about 0.3 open, under 0.2 shut). 68 layout only.
+double eye_opening(const Points& face68);
+
+// How open the mouth is: the inner lips' mean gap (61-67, 62-66, 63-65) in eye distances (closed: under 0.05;
+// talking: 0.1-0.3). 68 layout only.
+double inner_lip_gap(const Points& face68);
+
 // Face mask (H by W, CV_8U, 255 inside): the convex hull of the landmarks plus, for the 68 layout, the
 // virtual forehead points; for other layouts the hull is extended upward by 40% of its height (a forehead
 // margin). Empty hull (fewer than 3 points) gives an empty mask.

@@ -87,6 +87,8 @@ struct Model {
   // Planes per pyramid layer: 3 for a vector map, else 1 (colour's chroma is kept beside).
   int layer_planes() const { return kind == ModelKind::uv_map ? channels : 1; }
   // What the pixels are, in words: "colour photo", "grey photo", "single-channel map", "vector map".
+  // Which prototype is the neutral and why, one line (neutral_choice.h neutral_reason).
+  std::string neutral_reason() const;
   std::string description() const;
   // A name for every point, for tools that show them: point_names when the set gave them, else the 68
   // layout's (face_layout.h), else point_<i>.

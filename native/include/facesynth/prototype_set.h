@@ -44,6 +44,7 @@ struct PrototypeSet {
   std::filesystem::path folder;       // where it was loaded from (named in later errors); may be empty
   std::vector<Prototype> prototypes;  // sorted by name
   size_t neutral_index = 0;
+  std::string neutral_reason;         // which face is the neutral and why (neutral_choice.h), one line
   PrototypeSetMetadata metadata;      // with the 68-point defaults filled in
 
   const Prototype& neutral() const { return prototypes.at(neutral_index); }
@@ -51,7 +52,7 @@ struct PrototypeSet {
 };
 
 struct PrototypeSetOptions {
-  std::optional<std::string> neutral;          // overrides prototypes.json
+  std::optional<std::string> neutral;          // overrides prototypes.json; neither: choose_neutral
   bool detect_missing_landmarks = true;
   std::filesystem::path shape_predictor;       // empty: default_shape_predictor_path()
 };

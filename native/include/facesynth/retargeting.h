@@ -39,6 +39,10 @@ struct RetargetOptions {
 // least RMS distance to it. InvalidArgument when no frame is tracked.
 int median_shape_frame(const FaceTrack& track);
 
+// `points` (68 by 2) taken onto `reference`'s head pose by the head-motion similarity above (H's points), so
+// two faces compare by expression alone.
+Points without_head_motion(const Points& points, const Points& reference);
+
 // The points of the actor's neutral frame: `frame`, or median_shape_frame(track) when none. InvalidArgument for
 // a frame not in the track or lost (the message names the frame and the track's range).
 const Points& actor_neutral_points(const FaceTrack& track, std::optional<int> frame);

@@ -37,6 +37,24 @@ def test_analyze_describes_the_set(model, sample_faces):
     assert model.resident_bytes <= 8 * 4 * 288 * 360 * 3
 
 
+def test_the_neutral_is_reported_and_a_first_file_with_eyes_half_shut_is_passed_over(model, sample_faces, tmp_path):
+    assert model.neutral_reason == "franck_01829: the first in sorted order, its mouth closed and both eyes open"
+    # franck_03979 (eyes half shut, mouth open) renamed to sort first, as a stock set's scrunched face does.
+    for face in sample_faces[::3] + [sample_faces[7]]:
+        image = facesynth.read_image(face).reshape(288, 2, 360, 2, 3).mean(axis=(1, 3))
+        name = "a_first" if face.stem == "franck_03979" else face.stem
+        facesynth.write_image(tmp_path / (name + ".png"), image)
+    stages = []
+    chosen = facesynth.Model.analyze(tmp_path, grid=16, progress=lambda fraction, stage: stages.append(stage))
+    assert chosen.prototype_names[0] == "a_first" and chosen.neutral != "a_first"
+    assert chosen.neutral_reason.startswith(chosen.neutral + ": nearest the set's median shape among the faces with "
+                                            "the mouth closed and both eyes open (the first in sorted order, a_first, "
+                                            "has its eyes half shut and its mouth open)"), chosen.neutral_reason
+    assert "neutral " + chosen.neutral_reason in stages
+    named = facesynth.Model.analyze(tmp_path, grid=16, neutral="a_first")
+    assert named.neutral_reason == "a_first: named in prototypes.json or by --neutral"
+
+
 def test_save_load_round_trip(model, tmp_path):
     model.save(tmp_path / "face.fsm")
     loaded = facesynth.Model.load(tmp_path / "face.fsm")
