@@ -13,14 +13,20 @@ CACHE_FOLDER = "facesynth_cache"
 PROTOTYPES_FOLDER = "facesynth_prototypes"  # stills picked from a clip by Set up from Video
 
 
+def _project_path(folder, name):
+    """(absolute path, the path to store in the scene) of `name` in `folder`: `//folder/name` beside the
+    .blend, or in the system's temporary folder while the file is unsaved."""
+    if bpy.data.filepath:
+        relative = f"//{folder}/{name}"
+        return pathlib.Path(bpy.path.abspath(relative)), relative
+    absolute = pathlib.Path(tempfile.gettempdir()) / folder / name
+    return absolute, str(absolute)
+
+
 def model_path(directory, options, version):
     """(absolute path of the cached model, the path to store in the scene: `//…` when the .blend is saved)."""
     name = f"{pathlib.Path(directory).resolve().name or 'faces'}-{folder_key(directory, options, version)}.fsm"
-    if bpy.data.filepath:
-        relative = f"//{CACHE_FOLDER}/{name}"
-        return pathlib.Path(bpy.path.abspath(relative)), relative
-    absolute = pathlib.Path(tempfile.gettempdir()) / CACHE_FOLDER / name
-    return absolute, str(absolute)
+    return _project_path(CACHE_FOLDER, name)
 
 
 def video_prototypes_path(video, count, neutral_frame):
@@ -32,12 +38,7 @@ def video_prototypes_path(video, count, neutral_frame):
     status = video.stat()
     key = hashlib.sha256(f"{video.resolve()} {status.st_size} {status.st_mtime_ns} {count} {neutral_frame}"
                          .encode()).hexdigest()[:16]
-    name = f"{video.stem}-{key}"
-    if bpy.data.filepath:
-        relative = f"//{PROTOTYPES_FOLDER}/{name}"
-        return pathlib.Path(bpy.path.abspath(relative)), relative
-    absolute = pathlib.Path(tempfile.gettempdir()) / PROTOTYPES_FOLDER / name
-    return absolute, str(absolute)
+    return _project_path(PROTOTYPES_FOLDER, f"{video.stem}-{key}")
 
 
 def adopt_prototypes_into_project(settings):

@@ -230,7 +230,28 @@ class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
                               f"{model.shape[1]}x{model.shape[0]}, {len(model.region_points)} regions")
 
 
-class FACESYNTH_OT_setup_from_video(_AnalysingOperator, bpy.types.Operator):
+class _FileOperator(_AnalysingOperator):
+    """A long operator on one file (`filepath`): the file browser first when none is given, then the analysis
+    as _AnalysingOperator runs it. `_before_browsing` may fill the browser's options."""
+
+    def _before_browsing(self, context):
+        pass
+
+    def invoke(self, context, event):
+        self._before_browsing(context)
+        if not self.filepath:
+            self._browsed = True
+            context.window_manager.fileselect_add(self)
+            return {"RUNNING_MODAL"}
+        return super().invoke(context, event)
+
+    def execute(self, context):
+        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
+            return self._start(context)
+        return super().execute(context)
+
+
+class FACESYNTH_OT_setup_from_video(_FileOperator, bpy.types.Operator):
     """Pick prototype stills out of a video of the face (the neutral and the frames that cover its expressions best) and set up the rig from them; the clip's own performance can then be imported onto it"""
     bl_idname = "facesynth.setup_from_video"
     bl_label = "Set Up from Video"
@@ -250,18 +271,6 @@ class FACESYNTH_OT_setup_from_video(_AnalysingOperator, bpy.types.Operator):
     @classmethod
     def poll(cls, context):
         return _native_ready(cls, context)
-
-    def invoke(self, context, event):
-        if not self.filepath:
-            self._browsed = True
-            context.window_manager.fileselect_add(self)
-            return {"RUNNING_MODAL"}
-        return super().invoke(context, event)
-
-    def execute(self, context):
-        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
-            return self._start(context)
-        return super().execute(context)
 
     def _prepare(self, context):
         video = pathlib.Path(bpy.path.abspath(self.filepath))
@@ -301,23 +310,12 @@ def _shape_predictor(context):
     return bpy.path.abspath(chosen) if chosen else None
 
 
-class _ImportingOperator(_AnalysingOperator):
-    """An import of a performance file (a video, a TRACK.json or an ARKit take): the file browser when no file
-    is given, showing the scene's kept controls (performance_controls); `_prepare_source` reads what every
-    import needs."""
+class _ImportingOperator(_FileOperator):
+    """An import of a performance file (a video, a TRACK.json or an ARKit take), its file browser showing the
+    scene's kept controls (performance_controls); `_prepare_source` reads what every import needs."""
 
-    def invoke(self, context, event):
+    def _before_browsing(self, context):
         controls.fill_from_scene(self, context.scene)  # the file browser shows the last import's controls
-        if not self.filepath:
-            self._browsed = True
-            context.window_manager.fileselect_add(self)
-            return {"RUNNING_MODAL"}
-        return super().invoke(context, event)
-
-    def execute(self, context):
-        if getattr(self, "_browsed", False) and not bpy.app.background:  # back from the file browser
-            return self._start(context)
-        return super().execute(context)
 
     def _prepare_source(self, context):
         path = pathlib.Path(bpy.path.abspath(self.filepath))
@@ -396,7 +394,6 @@ class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
         self.report({"INFO"}, f"FaceSynth: {summary}")
-
 
 
 @controls.add_controls
