@@ -64,7 +64,7 @@ def bake_frame(scene, filepath, frame, png_bits, writer):
     options = dict(synthesis_options.keywords(settings), post_warp=True)
     path = frame_path(filepath, frame)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if settings.rig_kind == "MESH":  # the map's raw offsets (the mesh's local frame), top row first
+    if rig.of(scene).synthesizes_offsets:  # the map's raw offsets (the mesh's local frame), top row first
         writer.write(path, model.synthesize(points, **options), 32)
     elif check_filepath(filepath) == ".exr":
         rgba = model.synthesize(points, layout="blender", **options)
@@ -82,7 +82,7 @@ def use_baked_sequence(scene, first_file, frame_start, frame_count):
     sequence = bpy.data.images.load(str(first_file), check_existing=False)
     sequence.name = "FaceSynth Baked"
     sequence.source = "SEQUENCE"
-    if settings.rig_kind == "MESH":
+    if rig.of(scene).synthesizes_offsets:
         sequence.colorspace_settings.name = "Non-Color"  # offsets, not colours
     if bpy.data.filepath:
         sequence.filepath = bpy.path.relpath(str(first_file))  # the project folder moves as one

@@ -16,6 +16,7 @@ MODIFIER_SUBDIVISION = "FaceSynth Subdivision"
 class MeshRig(rig_data.Rig):
     """The scene's mesh rig, read from and written to its settings (scene.facesynth)."""
     kind = "MESH"
+    synthesizes_offsets = True
 
     def own_problem(self, scene):
         """Why the rig's own objects cannot show a frame, or None."""
@@ -112,7 +113,7 @@ def build(context, obj, model, stored_model_path, chosen, levels=0):
         empty.matrix_parent_inverse = Matrix.Identity(4)
         empty.location = neutral[index]
 
-    rig_data.record(settings, model, "MESH", stored_model_path, len(chosen), collection=collection, points=points_collection,
+    rig_data.record(settings, model, MeshRig.kind, stored_model_path, len(chosen), collection=collection, points=points_collection,
                plane=None, mesh=obj, image=image, regions_image=None, camera=None)
 
 

@@ -349,9 +349,9 @@ class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
     def poll(cls, context):
         if not _rig_ready(cls, context):
             return False
-        settings = context.scene.facesynth
-        if settings.rig_kind != "PHOTO" or settings.point_count != 68:
-            cls.poll_message_set("A performance drives a photo rig of dlib's 68 points")
+        problem = rig.of(context.scene).performance_problem()
+        if problem:
+            cls.poll_message_set(problem)
             return False
         return True
 
@@ -564,7 +564,7 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
         self._last = scene.frame_end if self.frame_end < 0 else self.frame_end
         if self._last < self._first:
             raise RuntimeError(f"frame_end {self._last} is before frame_start {self._first}")
-        if scene.facesynth.rig_kind == "MESH":
+        if rig.of(scene).synthesizes_offsets:
             if bake.check_filepath(self._path) != ".exr":
                 raise RuntimeError(f"{self._path}: a mesh rig bakes its displacement maps to .exr (float offsets)")
         if scene.facesynth.baked_sequence is not None:
@@ -728,7 +728,7 @@ class FACESYNTH_OT_bake_shape_key(bpy.types.Operator):
     def poll(cls, context):
         if not _rig_ready(cls, context):
             return False
-        if context.scene.facesynth.rig_kind != "MESH":
+        if not rig.of(context.scene).synthesizes_offsets:
             cls.poll_message_set("The scene's rig is a photo rig: bake it to images")
             return False
         return True

@@ -69,21 +69,22 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
             box.label(text=problem, icon="ERROR")
         column = layout.column()
         _option_rows(column, settings, lambda name: name in synthesis_options.MAIN_PANEL)
-        if settings.rig_kind == "MESH":
+        the_rig = rig.of(context.scene)
+        if the_rig.synthesizes_offsets:
             column.label(text=f"Mesh: {settings.mesh.name if settings.mesh else '?'}", icon="MESH_DATA")
         else:
             column.row().prop(settings, "warp", expand=True)
         row = column.row(align=True)
         row.prop(settings, "live_update")
         row.operator("facesynth.update", icon="FILE_REFRESH")
-        if settings.rig_kind == "PHOTO":
+        if the_rig.shows_regions:
             column.prop(settings, "show_regions")
         else:
             column.operator("facesynth.bake_shape_key", icon="SHAPEKEY_DATA")
         row = column.row(align=True)
         row.operator("facesynth.reset", icon="LOOP_BACK")
         row.operator("facesynth.keyframe_points", text="", icon="KEY_HLT")
-        if settings.rig_kind == "PHOTO" and state is None:
+        if the_rig.performance_problem() is None and state is None:
             column.operator("facesynth.import_performance", icon="FILE_MOVIE")
 
 

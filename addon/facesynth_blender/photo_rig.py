@@ -21,6 +21,10 @@ EMPTY_SIZE = 0.012     # of the plane's height: a dot over an eye corner, easy t
 class PhotoRig(rig_data.Rig):
     """The scene's photo rig, read from and written to its settings (scene.facesynth)."""
     kind = "PHOTO"
+    shows_regions = True
+
+    def performance_problem(self):
+        return None if self.settings.point_count == 68 else super().performance_problem()
 
     def own_problem(self, scene):
         """Why the rig's own objects cannot show a frame, or None."""
@@ -222,7 +226,7 @@ def build(context, model, stored_model_path, directory):
     scene.view_settings.exposure = 0.0
     scene.view_settings.gamma = 1.0
 
-    rig_data.record(settings, model, "PHOTO", stored_model_path, len(names), collection=collection, points=points_collection,
+    rig_data.record(settings, model, PhotoRig.kind, stored_model_path, len(names), collection=collection, points=points_collection,
            plane=plane, mesh=None, image=image, regions_image=regions_image, camera=camera)
     sample = pathlib.Path(directory).resolve() == SAMPLE_FACES.resolve()
     settings.use_sample = sample

@@ -96,8 +96,15 @@ def record(settings, model, kind, stored_model_path, point_count, **objects):
 
 class Rig:
     """What both kinds' rigs (photo_rig.PhotoRig, mesh_rig.MeshRig) share: their settings, the checks of the
-    image and the empties, and removal. A kind adds its own objects' check (own_problem) and the rest."""
+    image and the empties, and removal. A kind adds its own objects' check (own_problem) and the rest, and says
+    what it is for the code that differs by kind (the panel, the bake, the imports): ask the rig, not its kind."""
     kind = None
+    synthesizes_offsets = False  # a vector map of mesh offsets (baked as float .exr, non-colour) or a photo
+    shows_regions = False        # the regions overlay over the plane
+
+    def performance_problem(self):
+        """Why Import Performance cannot drive this rig (a poll message), or None."""
+        return "A performance drives a photo rig of dlib's 68 points"
 
     def __init__(self, settings):
         self.settings = settings
