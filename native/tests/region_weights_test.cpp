@@ -2,6 +2,9 @@
 #include <facesynth/region_weights.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <functional>
 #include <random>
 
 #include "test_support.h"
@@ -13,34 +16,45 @@ double objective(const Eigen::MatrixXd& Q, const Eigen::VectorXd& c, const Eigen
   return 0.5 * w.dot(Q * w) - c.dot(w);
 }
 
-// The exact optimum by enumeration: every support, its equality-constrained optimum, keep the best feasible.
-Eigen::VectorXd brute_force(const Eigen::MatrixXd& Q, const Eigen::VectorXd& c) {
-  const int m = int(c.size());
-  Eigen::VectorXd best;
-  double best_value = std::numeric_limits<double>::infinity();
-  for (int mask = 1; mask < (1 << m); ++mask) {
-    std::vector<int> support;
-    for (int i = 0; i < m; ++i)
-      if (mask & (1 << i)) support.push_back(i);
-    const int s = int(support.size());
-    Eigen::MatrixXd kkt = Eigen::MatrixXd::Zero(s + 1, s + 1);
-    Eigen::VectorXd rhs(s + 1);
-    for (int a = 0; a < s; ++a) {
-      for (int b = 0; b < s; ++b) kkt(a, b) = Q(support[a], support[b]);
-      kkt(a, s) = kkt(s, a) = 1;
-      rhs(a) = c(support[a]);
-    }
-    rhs(s) = 1;
-    const Eigen::VectorXd solution = kkt.fullPivLu().solve(rhs);
-    Eigen::VectorXd w = Eigen::VectorXd::Zero(m);
-    for (int a = 0; a < s; ++a) w(support[a]) = solution(a);
-    if (w.minCoeff() < -1e-12) continue;
-    if (objective(Q, c, w) < best_value) best_value = objective(Q, c, w), best = w;
+// The Euclidean projection onto the simplex {w : Σ w = 1, w ≥ 0} (Duchi et al., ICML 2008): sort, find the
+// threshold θ, clip.
+Eigen::VectorXd onto_simplex(const Eigen::VectorXd& v) {
+  std::vector<double> sorted(v.data(), v.data() + v.size());
+  std::sort(sorted.begin(), sorted.end(), std::greater<double>());
+  double sum = 0.0, theta = 0.0;
+  for (std::size_t k = 0; k < sorted.size(); ++k) {
+    sum += sorted[k];
+    const double candidate = (sum - 1.0) / double(k + 1);
+    if (sorted[k] - candidate > 0) theta = candidate;
   }
-  return best;
+  return (v.array() - theta).cwiseMax(0.0).matrix();
 }
 
-TEST(SimplexQp, MatchesBruteForceAndMeetsKktTolerance) {
+// An independent solver (no KKT system, no active set): accelerated projected gradient (FISTA with adaptive
+// restart, O'Donoghue and Candès 2015) at step 1/L, run until the iterate stops moving.
+Eigen::VectorXd projected_gradient(const Eigen::MatrixXd& Q, const Eigen::VectorXd& c) {
+  const double L = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(Q).eigenvalues().maxCoeff();
+  const int m = int(c.size());
+  Eigen::VectorXd w = Eigen::VectorXd::Constant(m, 1.0 / m), y = w;
+  double t = 1.0;
+  for (int iteration = 0; iteration < 2000000; ++iteration) {
+    const Eigen::VectorXd next = onto_simplex(y - (Q * y - c) / L);
+    if ((next - w).dot(y - next) > 0) {  // the momentum points uphill: restart it
+      t = 1.0;
+      y = w;
+      continue;
+    }
+    const double t_next = (1 + std::sqrt(1 + 4 * t * t)) / 2;
+    y = next + ((t - 1) / t_next) * (next - w);
+    const double moved = (next - w).cwiseAbs().maxCoeff();
+    w = next;
+    t = t_next;
+    if (moved < 1e-16) break;
+  }
+  return w;
+}
+
+TEST(SimplexQp, MatchesAnIndependentSolverAndMeetsKktTolerance) {
   std::mt19937 random(11);
   std::normal_distribution<double> normal;
   for (int trial = 0; trial < 300; ++trial) {
@@ -56,7 +70,8 @@ TEST(SimplexQp, MatchesBruteForceAndMeetsKktTolerance) {
     EXPECT_NEAR(w.sum(), 1.0, 1e-12);
     EXPECT_GE(w.minCoeff(), 0.0);
     EXPECT_LT(simplex_qp_kkt_violation(Q, c, w), 1e-8) << "trial " << trial;
-    EXPECT_LT((w - brute_force(Q, c)).cwiseAbs().maxCoeff(), 1e-8) << "trial " << trial;
+    EXPECT_LT((w - projected_gradient(Q, c)).cwiseAbs().maxCoeff(), 1e-8) << "trial " << trial;
+    EXPECT_LE(objective(Q, c, w), objective(Q, c, projected_gradient(Q, c)) + 1e-12) << "trial " << trial;
   }
 }
 
