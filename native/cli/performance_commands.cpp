@@ -11,7 +11,6 @@
 #include <facesynth/prototype_set.h>
 #include <facesynth/retargeting.h>
 
-#include <cctype>
 #include <filesystem>
 #include <iostream>
 
@@ -62,12 +61,6 @@ std::pair<Points, cv::Size> rig_neutral(const fs::path& rig) {
   return {model.neutral_points, model.image_size};
 }
 
-bool is_take_path(const fs::path& path) {
-  std::string extension = path.extension().string();
-  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return extension == ".csv";
-}
-
 int run_retarget(const CommandLine& args) {
   RetargetOptions options;
   options.actor_neutral_frame = args.actor_neutral_frame;
@@ -80,7 +73,7 @@ int run_retarget(const CommandLine& args) {
   }
   const fs::path out = *args.out;
   check_destination(out);
-  const bool take = is_take_path(args.input);
+  const bool take = is_arkit_take_path(args.input);
   const std::optional<FaceTrack> track =
       take ? std::nullopt : std::optional<FaceTrack>(read_track(args.input));
   const std::optional<ArkitTake> arkit = take ? std::optional<ArkitTake>(read_arkit_take(args.input)) : std::nullopt;

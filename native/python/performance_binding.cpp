@@ -59,11 +59,7 @@ FaceGroupGains gains_from(const py::object& gains) {
   FaceGroupGains result;
   if (gains.is_none()) return result;
   for (const auto& [key, value] : gains.cast<py::dict>()) {
-    const std::string name = key.cast<std::string>();
-    double* slot = name == "jaw" ? &result.jaw : name == "brows" ? &result.brows : name == "eyes" ? &result.eyes
-                 : name == "mouth" ? &result.mouth : nullptr;
-    if (!slot) throw InvalidArgument("gains: no face group '" + name + "' (jaw, brows, eyes, mouth)");
-    *slot = value.cast<double>();
+    face_group_gain(result, key.cast<std::string>()) = value.cast<double>();
   }
   check_face_group_gains(result);
   return result;

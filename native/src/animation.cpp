@@ -14,6 +14,8 @@
 #include <mutex>
 #include <thread>
 
+#include "lower_case.h"
+
 namespace facesynth {
 
 namespace {
@@ -136,8 +138,7 @@ void animate(const Synthesizer& synthesizer, const FaceTrack& track, const Synth
 }
 
 bool is_video_path(const std::filesystem::path& path) {
-  std::string extension = path.extension().string();
-  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  const std::string extension = detail::lower_case(path.extension().string());
   return extension == ".mp4" || extension == ".mov" || extension == ".mkv";
 }
 

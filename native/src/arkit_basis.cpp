@@ -3,8 +3,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include <cctype>
+#include <algorithm>
 #include <stdexcept>
+
+#include "lower_case.h"
 
 extern const char kArkitBasisJson[];  // arkit_basis_data.cpp, generated from native/data/arkit_basis.json
 
@@ -32,8 +34,8 @@ ArkitBasis parse_basis() {
 }
 
 // Lower case, `_l` / `_r` at the end read as `left` / `right`.
-std::string canonical_name(std::string name) {
-  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+std::string canonical_name(const std::string& written) {
+  std::string name = detail::lower_case(written);
   const auto ends_with = [&](const char* end) {
     const std::string tail(end);
     return name.size() > tail.size() && name.compare(name.size() - tail.size(), tail.size(), tail) == 0;
@@ -67,11 +69,13 @@ FaceGroup arkit_shape_group(int shape) {
 }
 
 int arkit_shape_index(const std::string& name) {
-  const std::string wanted = canonical_name(name);
-  const ArkitBasis& basis = arkit_basis();
-  for (int k = 0; k < kArkitShapeCount; ++k)
-    if (canonical_name(basis.names[k]) == wanted) return k;
-  return -1;
+  static const std::vector<std::string> canonical = [] {  // the panel asks for every shape key on each redraw
+    std::vector<std::string> names;
+    for (const std::string& basis_name : arkit_basis().names) names.push_back(canonical_name(basis_name));
+    return names;
+  }();
+  const auto found = std::find(canonical.begin(), canonical.end(), canonical_name(name));
+  return found == canonical.end() ? -1 : static_cast<int>(found - canonical.begin());
 }
 
 }  // namespace facesynth

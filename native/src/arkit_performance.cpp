@@ -26,9 +26,8 @@ Points virtual_view(const FacePoints3d& face, const Eigen::Matrix3d& rotation) {
 
 ArkitTake arkit_take_of_track(const FaceTrack& track, const ArkitSolveOptions& options,
                               const ProgressCallback& progress) {
-  const std::vector<std::optional<ArkitFit>> fits = solve_arkit_track(track, options, progress);
-  HeadPose neutral_pose;
-  lift_actor_neutral(actor_neutral_points(track, options.actor_neutral_frame), &neutral_pose);
+  const ArkitTrackFit solved = solve_arkit_track(track, options, progress);
+  const std::vector<std::optional<ArkitFit>>& fits = solved.frames;
   ArkitTake take;
   take.timecode_rate = std::clamp(static_cast<int>(std::lround(track.fps)), 1, 240);
   const auto first = std::find_if(fits.begin(), fits.end(), [](const auto& fit) { return fit.has_value(); });
@@ -39,7 +38,7 @@ ArkitTake arkit_take_of_track(const FaceTrack& track, const ArkitSolveOptions& o
     ArkitTakeRow row;
     row.time = track.frames[f].time - start;
     row.weights = held->weights;
-    row.head = head_angles(held->pose.rotation * neutral_pose.rotation.transpose());  // turned since, in the camera's axes
+    row.head = head_angles(held->pose.rotation * solved.neutral_pose.rotation.transpose());  // turned since, in the camera's axes
     take.rows.push_back(row);
   }
   return take;

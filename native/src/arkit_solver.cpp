@@ -32,13 +32,6 @@ Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& v) {
   return m;
 }
 
-void check_face2d(const Points& points, const std::string& what) {
-  if (points.rows() != kDlibPointCount || points.cols() != 2)
-    throw InvalidArgument(what + " must be 68 by 2 (the ibug68 layout), got " + std::to_string(points.rows()) + " by " +
-                          std::to_string(points.cols()));
-  check_finite(points, what);
-}
-
 // The scaled orthographic pose nearest the best affine map of `model` (68 by 3) onto `points`: a start for
 // Gauss-Newton when there is no previous frame.
 HeadPose affine_pose(const Points& points, const FacePoints3d& model) {
@@ -205,7 +198,7 @@ Eigen::Matrix3d head_rotation(const Eigen::Vector3d& angles) {
 }
 
 FacePoints3d lift_actor_neutral(const Points& neutral_points, HeadPose* pose_out) {
-  check_face2d(neutral_points, "the actor's neutral points");
+  check_dlib68_face(neutral_points, "the actor's neutral points");
   const FacePoints3d& model = arkit_basis().neutral;
   ArkitFit start;
   start.pose = affine_pose(neutral_points, model);
@@ -223,7 +216,7 @@ FacePoints3d lift_actor_neutral(const Points& neutral_points, HeadPose* pose_out
 
 ArkitFit fit_arkit_frame(const Points& points, const FacePoints3d& actor_neutral, const std::optional<ArkitFit>& start,
                          double regularization) {
-  check_face2d(points, "the frame's points");
+  check_dlib68_face(points, "the frame's points");
   if (!(regularization >= 0.0 && regularization <= 10.0))
     throw InvalidArgument("the ARKit fit's regularization must be in [0, 10] cm², got " + std::to_string(regularization));
   ArkitFit fit;
@@ -235,10 +228,13 @@ ArkitFit fit_arkit_frame(const Points& points, const FacePoints3d& actor_neutral
   return gauss_newton(points, actor_neutral, fit, regularization, true);
 }
 
-std::vector<std::optional<ArkitFit>> solve_arkit_track(const FaceTrack& track, const ArkitSolveOptions& options,
-                                                       const ProgressCallback& progress) {
-  const FacePoints3d actor = lift_actor_neutral(actor_neutral_points(track, options.actor_neutral_frame));
-  std::vector<std::optional<ArkitFit>> fits(track.frames.size());
+ArkitTrackFit solve_arkit_track(const FaceTrack& track, const ArkitSolveOptions& options,
+                                const ProgressCallback& progress) {
+  ArkitTrackFit result;
+  const FacePoints3d actor =
+      lift_actor_neutral(actor_neutral_points(track, options.actor_neutral_frame), &result.neutral_pose);
+  std::vector<std::optional<ArkitFit>>& fits = result.frames;
+  fits.resize(track.frames.size());
   std::optional<ArkitFit> previous;
   for (std::size_t f = 0; f < track.frames.size(); ++f) {
     const TrackedFrame& frame = track.frames[f];
@@ -253,7 +249,7 @@ std::vector<std::optional<ArkitFit>> solve_arkit_track(const FaceTrack& track, c
     if (progress && (f % 64 == 0 || f + 1 == track.frames.size()))
       progress(double(f + 1) / track.frames.size(), "solving ARKit weights");
   }
-  return fits;
+  return result;
 }
 
 }  // namespace facesynth

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "lower_case.h"
 #include "number_text.h"
 
 namespace facesynth {
@@ -18,11 +19,6 @@ namespace fs = std::filesystem;
 constexpr int kRotationColumns = 9;  // head yaw, pitch, roll; each eye's yaw, pitch, roll
 constexpr std::array<int, 8> kTimecodeRates = {24, 25, 30, 48, 50, 60, 100, 120};
 constexpr int kMaxTimecodeRate = 240;
-
-std::string lower(std::string text) {
-  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return text;
-}
 
 std::string trimmed(const std::string& text) {
   const auto first = text.find_first_not_of(" \t");
@@ -57,7 +53,7 @@ Layout layout_of(const std::vector<std::string>& header, const fs::path& source)
   int shapes = 0;
   for (std::size_t c = 0; c < header.size(); ++c) {
     const std::string where = "row 1, column " + std::to_string(c + 1) + " (\"" + header[c] + "\"): ";
-    const std::string name = lower(header[c]);
+    const std::string name = detail::lower_case(header[c]);
     int slot = -1;
     if (name == "timecode") {
       slot = static_cast<int>(names.size());
@@ -68,7 +64,7 @@ Layout layout_of(const std::vector<std::string>& header, const fs::path& source)
     } else {
       slot = arkit_shape_index(header[c]);
       for (int r = 0; slot < 0 && r < kRotationColumns; ++r)
-        if (name == lower(names[kArkitShapeCount + r])) slot = kArkitShapeCount + r;
+        if (name == detail::lower_case(names[kArkitShapeCount + r])) slot = kArkitShapeCount + r;
       if (slot < 0)
         throw FileError(source, where + "not a Live Link Face column (an ARKit shape, Timecode, BlendShapeCount, or "
                                         "a head or eye rotation)");
@@ -255,6 +251,8 @@ ArkitTake parse_arkit_take(const std::string& text, const fs::path& source, std:
   }
   return take;
 }
+
+bool is_arkit_take_path(const fs::path& path) { return detail::lower_case(path.extension().string()) == ".csv"; }
 
 ArkitTake read_arkit_take(const fs::path& path, std::optional<int> timecode_rate) {
   return parse_arkit_take(read_file(path, kMaxTakeFileBytes), path, timecode_rate);

@@ -151,6 +151,12 @@ double head_turn_degrees(const Points& points) {
   return std::atan((r - 0.5) * 2 / kNoseDepthToHalfWidth) * 180 / CV_PI;
 }
 
+void check_dlib68_face(const Points& points, const std::string& what) {
+  if (points.rows() != kDlibPointCount)
+    throw InvalidArgument(what + " must have 68 points (the ibug68 layout), got " + std::to_string(points.rows()));
+  check_finite(points, what);
+}
+
 double eye_opening(const Points& p) {
   const auto gap = [&](int a, int b) { return (p.row(a) - p.row(b)).norm(); };
   const auto ratio = [&](int first) {
@@ -194,6 +200,14 @@ const char* face_group_name(FaceGroup group) {
   }
 }
 
+double& face_group_gain(FaceGroupGains& gains, const std::string& name) {
+  if (name == "jaw") return gains.jaw;
+  if (name == "brows") return gains.brows;
+  if (name == "eyes") return gains.eyes;
+  if (name == "mouth") return gains.mouth;
+  throw InvalidArgument("gains: no face group '" + name + "' (jaw, brows, eyes, mouth)");
+}
+
 void check_face_group_gains(const FaceGroupGains& gains) {
   for (FaceGroup group : {FaceGroup::jaw, FaceGroup::brows, FaceGroup::eyes, FaceGroup::mouth})
     if (!(gains[group] >= 0.0 && gains[group] <= kMaxFaceGroupGain))
@@ -215,11 +229,7 @@ FaceGroupGains parse_face_group_gains(const std::string& text) {
                                                                           pair.data() + pair.size(), value);
     if (!end || end != pair.data() + pair.size())
       throw InvalidArgument("gains: expected GROUP=GAIN pairs such as brows=1.5,mouth=0.8, got '" + pair + "'");
-    const std::string name = pair.substr(0, equals);
-    double* slot = name == "jaw" ? &gains.jaw : name == "brows" ? &gains.brows : name == "eyes" ? &gains.eyes
-                 : name == "mouth" ? &gains.mouth : nullptr;
-    if (!slot) throw InvalidArgument("gains: no face group '" + name + "' (jaw, brows, eyes, mouth)");
-    *slot = value;
+    face_group_gain(gains, pair.substr(0, equals)) = value;
     start = comma + 1;
   }
   check_face_group_gains(gains);

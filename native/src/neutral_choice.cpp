@@ -11,8 +11,6 @@
 namespace facesynth {
 namespace {
 
-constexpr double kClosedMouth = 0.05, kMinEyeOpening = 0.75;
-
 double median(std::vector<double> values) {
   std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
   return values[values.size() / 2];
@@ -48,11 +46,11 @@ NeutralChoice choose_neutral(const std::vector<Points>& faces, const std::vector
                    " points, not dlib's 68: nothing to choose by)"};
   std::vector<double> openings, turns;
   for (const Points& face : faces) openings.push_back(eye_opening(face)), turns.push_back(head_turn_degrees(face));
-  const double open = kMinEyeOpening * median(openings), typical_turn = median(turns);
+  const double open = kOpenEyesFraction * median(openings), typical_turn = median(turns);
   std::vector<Measures> measures;
   for (std::size_t i = 0; i < faces.size(); ++i) {
     const double turn = turns[i] - typical_turn;
-    measures.push_back({inner_lip_gap(faces[i]) < kClosedMouth, openings[i] >= open,
+    measures.push_back({inner_lip_gap(faces[i]) < kClosedMouthGap, openings[i] >= open,
                         std::abs(turn) <= kLargeHeadTurnDegrees, turn});
   }
   const std::string first_problem = problem_of(measures.front());
@@ -69,24 +67,14 @@ NeutralChoice choose_neutral(const std::vector<Points>& faces, const std::vector
                                             "the camera as the others do)"},
                         {true, false, false, "among the faces with both eyes open (none closes the mouth)"},
                         {false, false, false, "(no face closes the mouth with both eyes open)"}};
-  // The set's median shape, every face taken onto the first's head pose.
-  std::vector<Points> normalised;
-  for (const Points& face : faces) normalised.push_back(without_head_motion(face, faces.front()));
-  Points typical(kDlibPointCount, 2);
-  std::vector<double> values(faces.size());
-  for (int i = 0; i < kDlibPointCount; ++i)
-    for (int axis = 0; axis < 2; ++axis) {
-      for (std::size_t f = 0; f < faces.size(); ++f) values[f] = normalised[f](i, axis);
-      typical(i, axis) = median(values);
-    }
+  const std::vector<double> distances = distances_from_median_shape(faces);
   for (const Rule& rule : rules) {
     std::size_t best = faces.size();
     double best_distance = INFINITY;
     for (std::size_t i = 0; i < faces.size(); ++i) {
       const Measures& m = measures[i];
       if ((rule.eyes && !m.eyes_open) || (rule.mouth && !m.mouth_closed) || (rule.facing && !m.facing)) continue;
-      const double distance = (normalised[i] - typical).squaredNorm();
-      if (distance < best_distance) best_distance = distance, best = i;
+      if (distances[i] < best_distance) best_distance = distances[i], best = i;
     }
     if (best == faces.size()) continue;
     return {best, names[best] + ": nearest the set's median shape " + rule.says + " (the first in sorted order, " +

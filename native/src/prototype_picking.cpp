@@ -21,8 +21,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-constexpr double kMinConfidence = 0.5, kMinSharpness = 0.7, kMinEyeOpening = 0.75;
-constexpr double kClosedMouth = 0.05, kNearDuplicate = 0.015;
+constexpr double kMinConfidence = 0.5, kMinSharpness = 0.7, kNearDuplicate = 0.015;
 
 double median(std::vector<double> values) {
   if (values.empty()) return 0.0;
@@ -62,7 +61,7 @@ std::vector<int> pick_prototype_frames(const FaceTrack& track, const FrameMeasur
       sharpness.push_back(measures.sharpness[i]);
       opening.push_back(eye_opening(*track.frames[i].points));
     }
-  const double sharp = kMinSharpness * median(sharpness), open = kMinEyeOpening * median(opening);
+  const double sharp = kMinSharpness * median(sharpness), open = kOpenEyesFraction * median(opening);
 
   // The rules, in order; each frame is counted by the first it fails.
   int unsure = 0, blurred = 0, blinking = 0, turned = 0;
@@ -85,7 +84,7 @@ std::vector<int> pick_prototype_frames(const FaceTrack& track, const FrameMeasur
     FaceTrack closed = track;  // the closed-mouth candidates alone, the rest as if lost
     for (TrackedFrame& frame : closed.frames) frame.points.reset();
     for (std::size_t i : candidates)
-      if (inner_lip_gap(*track.frames[i].points) < kClosedMouth) closed.frames[i].points = track.frames[i].points;
+      if (inner_lip_gap(*track.frames[i].points) < kClosedMouthGap) closed.frames[i].points = track.frames[i].points;
     if (closed.tracked_count() == 0)
       for (std::size_t i : candidates) closed.frames[i].points = track.frames[i].points;  // nobody closes the mouth
     if (closed.tracked_count() == 0)

@@ -31,12 +31,6 @@ Similarity head_motion(const Points& neutral, const Points& frame) {
   return fit_similarity(rows_of(neutral, head_points()), rows_of(frame, head_points()));
 }
 
-void check_face(const Points& points, const std::string& what) {
-  if (points.rows() != kDlibPointCount)
-    throw InvalidArgument(what + " must have 68 points (the ibug68 layout), got " + std::to_string(points.rows()));
-  check_finite(points, what);
-}
-
 // J_i for every point: the spline's Jacobian at each actor neutral point, by central differences.
 std::vector<Eigen::Matrix2d> transfer_jacobians(const Points& actor_neutral, const Points& rig_neutral) {
   const ThinPlateSpline spline(actor_neutral, rig_neutral, kTransferRegularization);
@@ -58,21 +52,9 @@ Points without_head_motion(const Points& points, const Points& reference) {
   return apply_similarity(head_motion(points, reference), points);
 }
 
-int median_shape_frame(const FaceTrack& track) {
-  const TrackedFrame* reference = nullptr;
-  for (const TrackedFrame& frame : track.frames)
-    if (frame.points) {
-      reference = &frame;
-      break;
-    }
-  if (!reference) throw InvalidArgument("the track has no tracked frame to take a neutral from");
-  std::vector<const TrackedFrame*> tracked;
+std::vector<double> distances_from_median_shape(const std::vector<Points>& faces) {
   std::vector<Points> normalised;
-  for (const TrackedFrame& frame : track.frames) {
-    if (!frame.points) continue;
-    tracked.push_back(&frame);
-    normalised.push_back(without_head_motion(*frame.points, *reference->points));
-  }
+  for (const Points& face : faces) normalised.push_back(without_head_motion(face, faces.front()));
   Points median(kDlibPointCount, 2);
   std::vector<double> values(normalised.size());
   for (int i = 0; i < kDlibPointCount; ++i)
@@ -81,13 +63,19 @@ int median_shape_frame(const FaceTrack& track) {
       std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
       median(i, axis) = values[values.size() / 2];
     }
-  std::size_t best = 0;
-  double best_distance = INFINITY;
-  for (std::size_t f = 0; f < normalised.size(); ++f) {
-    const double distance = (normalised[f] - median).squaredNorm();
-    if (distance < best_distance) best_distance = distance, best = f;
-  }
-  return tracked[best]->frame;
+  std::vector<double> distances;
+  for (const Points& face : normalised) distances.push_back((face - median).squaredNorm());
+  return distances;
+}
+
+int median_shape_frame(const FaceTrack& track) {
+  std::vector<const TrackedFrame*> tracked;
+  std::vector<Points> faces;
+  for (const TrackedFrame& frame : track.frames)
+    if (frame.points) tracked.push_back(&frame), faces.push_back(*frame.points);
+  if (tracked.empty()) throw InvalidArgument("the track has no tracked frame to take a neutral from");
+  const std::vector<double> distances = distances_from_median_shape(faces);
+  return tracked[std::min_element(distances.begin(), distances.end()) - distances.begin()]->frame;
 }
 
 const Points& actor_neutral_points(const FaceTrack& track, std::optional<int> frame) {
@@ -109,11 +97,11 @@ FaceTrack retarget_track(const FaceTrack& track, const Points& rig_neutral, cv::
   if (!(options.strength >= 0.0 && options.strength <= 10.0))
     throw InvalidArgument("strength must be in [0, 10], got " + std::to_string(options.strength));
   check_face_group_gains(options.gains);
-  check_face(rig_neutral, "the rig's neutral points");
+  check_dlib68_face(rig_neutral, "the rig's neutral points");
   if (rig_size.width <= 0 || rig_size.height <= 0) throw InvalidArgument("the rig's image size must be positive");
   const Points& actor_neutral =
       options.actor_neutral ? *options.actor_neutral : actor_neutral_points(track, options.actor_neutral_frame);
-  check_face(actor_neutral, "the actor's neutral points");
+  check_dlib68_face(actor_neutral, "the actor's neutral points");
 
   const std::vector<Eigen::Matrix2d> jacobians = transfer_jacobians(actor_neutral, rig_neutral);
   const Eigen::RowVector2d actor_centre = rows_of(actor_neutral, head_points()).colwise().mean();
@@ -125,7 +113,7 @@ FaceTrack retarget_track(const FaceTrack& track, const Points& rig_neutral, cv::
   result.height = rig_size.height;
   for (TrackedFrame& frame : result.frames) {
     if (!frame.points) continue;
-    check_face(*frame.points, "frame " + std::to_string(frame.frame) + "'s points");
+    check_dlib68_face(*frame.points, "frame " + std::to_string(frame.frame) + "'s points");
     const Similarity motion = head_motion(actor_neutral, *frame.points);
     const Points expression = apply_similarity(invert_similarity(motion), *frame.points) - actor_neutral;
     Points rig = rig_neutral;

@@ -70,10 +70,15 @@ struct ArkitSolveOptions {
   double regularization = kDefaultArkitRegularization;
 };
 
-// fit_arkit_frame on every tracked frame in order, each from the one before. One entry per track frame;
-// none for a lost frame. InvalidArgument for a neutral frame out of range or lost (as retarget_track says) or a
-// track without tracked frames. progress: the fraction of frames solved (its exception cancels).
-std::vector<std::optional<ArkitFit>> solve_arkit_track(const FaceTrack& track, const ArkitSolveOptions& options = {},
-                                                       const ProgressCallback& progress = {});
+struct ArkitTrackFit {
+  std::vector<std::optional<ArkitFit>> frames;  // one per track frame; none for a lost frame
+  HeadPose neutral_pose;                        // the actor's neutral frame's (lift_actor_neutral)
+};
+
+// fit_arkit_frame on every tracked frame in order, each from the one before. InvalidArgument for a neutral
+// frame out of range or lost (as retarget_track says) or a track without tracked frames. progress: the
+// fraction of frames solved (its exception cancels).
+ArkitTrackFit solve_arkit_track(const FaceTrack& track, const ArkitSolveOptions& options = {},
+                                const ProgressCallback& progress = {});
 
 }  // namespace facesynth

@@ -54,6 +54,9 @@ std::string format_arkit_take(const ArkitTake& take);
 ArkitTake parse_arkit_take(const std::string& text, const std::filesystem::path& source,
                            std::optional<int> timecode_rate = std::nullopt);
 
+// Whether `path` names a take: its extension is .csv, in any case.
+bool is_arkit_take_path(const std::filesystem::path& path);
+
 ArkitTake read_arkit_take(const std::filesystem::path& path, std::optional<int> timecode_rate = std::nullopt);
 void write_arkit_take(const std::filesystem::path& path, const ArkitTake& take);
 

@@ -36,6 +36,10 @@ FaceGroup dlib68_group(int point);
 // "jaw", "brows", "eyes", "mouth".
 const char* face_group_name(FaceGroup group);
 
+// The gain of the group named `name` ("jaw", "brows", "eyes", "mouth") in `gains`; InvalidArgument naming an
+// unknown group.
+double& face_group_gain(FaceGroupGains& gains, const std::string& name);
+
 // Parses "brows=1.5,mouth=0.8" (groups not named keep 1); InvalidArgument naming the unknown group, the
 // malformed pair or a gain outside [0, 10].
 FaceGroupGains parse_face_group_gains(const std::string& text);
@@ -67,13 +71,22 @@ Points forehead_points(const Points& face68);
 // scale tracking, retargeting and prototype picking measure shapes in.
 double eye_distance(const Points& face68);
 
+// InvalidArgument unless `points` are 68 finite points (the ibug68 layout); `what` names them in the message.
+void check_dlib68_face(const Points& points, const std::string& what);
+
 // How open the eyes are: the smaller of the two eyes' aspect ratios (Soukupová and Čech, 2016: the eyelids'
 // two gaps over the eye's width; about 0.3 open, under 0.2 shut). 68 layout only.
 double eye_opening(const Points& face68);
 
+// Eyes open, not mid-blink: eye_opening at least this fraction of the median over a set or a clip.
+constexpr double kOpenEyesFraction = 0.75;
+
 // How open the mouth is: the inner lips' mean gap (61-67, 62-66, 63-65) in eye distances (closed: under 0.05;
 // talking: 0.1-0.3). 68 layout only.
 double inner_lip_gap(const Points& face68);
+
+// A closed mouth: inner_lip_gap under this.
+constexpr double kClosedMouthGap = 0.05;
 
 // Face mask (H by W, CV_8U, 255 inside): the convex hull of the landmarks plus, for the 68 layout, the
 // virtual forehead points; for other layouts the hull is extended upward by 40% of its height (a forehead

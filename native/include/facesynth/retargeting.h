@@ -43,6 +43,11 @@ int median_shape_frame(const FaceTrack& track);
 // two faces compare by expression alone.
 Points without_head_motion(const Points& points, const Points& reference);
 
+// How far each of `faces` (68 by 2 each, at least one) is from their coordinate-wise median shape, every face
+// taken onto the first's head pose first (without_head_motion): the sum of squared point distances, one per face.
+// median_shape_frame and choose_neutral (neutral_choice.h) pick the nearest.
+std::vector<double> distances_from_median_shape(const std::vector<Points>& faces);
+
 // The points of the actor's neutral frame: `frame`, or median_shape_frame(track) when none. InvalidArgument for
 // a frame not in the track or lost (the message names the frame and the track's range).
 const Points& actor_neutral_points(const FaceTrack& track, std::optional<int> frame);
