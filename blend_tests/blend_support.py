@@ -40,6 +40,17 @@ def check(condition, message):
         raise AssertionError(message)
 
 
+def check_error(call, expected, accepted):
+    """Runs `call` (an operator given a bad input) and fails with `accepted` unless it raises the RuntimeError an
+    operator's ERROR report becomes, its message holding `expected`."""
+    try:
+        call()
+    except RuntimeError as error:
+        check(expected in str(error), f"unclear error: {error}")
+        return
+    check(False, accepted)
+
+
 def install_addon(enable=True):
     """Installs the zip that scripts/package-addon built into this test's profile (blend_tests/run gives each
     test a fresh one), as a user does: Install in the add-ons preferences (3.4), Install from Disk as an

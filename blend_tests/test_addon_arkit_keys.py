@@ -13,7 +13,7 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blend_support import SAMPLE_FACES, check, install_addon  # noqa: E402
+from blend_support import SAMPLE_FACES, check, check_error, install_addon  # noqa: E402
 
 work = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"])
 predictor = os.environ.get("FACESYNTH_TEST_SHAPE_PREDICTOR")
@@ -39,11 +39,8 @@ check(bpy.ops.facesynth.import_arkit_performance.poll(), "the operator is not of
 
 # A bad take: one error, nothing keyed.
 (work / "bad.csv").write_text("Timecode,JawOpen\n00:00:00:02.000,0.5\n00:00:00:01.000,0.5\n")
-try:
-    bpy.ops.facesynth.import_arkit_performance(filepath=str(work / "bad.csv"))
-    check(False, "a take going backwards imported")
-except RuntimeError as error:
-    check("bad.csv: row 3, column 1 (Timecode): 00:00:00:01.000 is not after" in str(error), f"unclear error: {error}")
+check_error(lambda: bpy.ops.facesynth.import_arkit_performance(filepath=str(work / "bad.csv")),
+            "bad.csv: row 3, column 1 (Timecode): 00:00:00:01.000 is not after", "a take going backwards imported")
 check(head.data.shape_keys.animation_data is None, "a failed import keyed the shape keys")
 
 # The clip's take at 60 rows a second, written by the module, a tone beside it.

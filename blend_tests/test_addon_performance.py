@@ -15,7 +15,8 @@ import bpy
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blend_support import SAMPLE_FACES, blender, check, install_addon, read_png, render_settings  # noqa: E402
+from blend_support import (SAMPLE_FACES, blender, check, check_error, install_addon, read_png,  # noqa: E402
+                           render_settings)
 
 work = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"])
 predictor = os.environ.get("FACESYNTH_TEST_SHAPE_PREDICTOR")  # a Blender-only system: the host's dlib model
@@ -76,11 +77,8 @@ try:
 except RuntimeError as error:
     check("bad.json: frame 0: has 1 points; the ibug68 layout has 68" in str(error), f"unclear error: {error}")
 (work / "bad.csv").write_text("frame,x,y\n0,1,2\n")
-try:
-    bpy.ops.facesynth.import_performance(filepath=str(work / "bad.csv"))
-    check(False, "a CSV of other columns imported")
-except RuntimeError as error:
-    check('bad.csv: row 1, column 1 ("frame"): not a Live Link Face column' in str(error), f"unclear error: {error}")
+check_error(lambda: bpy.ops.facesynth.import_performance(filepath=str(work / "bad.csv")),
+            'bad.csv: row 1, column 1 ("frame"): not a Live Link Face column', "a CSV of other columns imported")
 after = (scene.frame_start, scene.frame_end, scene.render.fps, [e.animation_data for e in empties].count(None))
 check(before == after, f"a failed import changed the scene: {before} -> {after}")
 

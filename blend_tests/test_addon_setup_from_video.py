@@ -11,7 +11,7 @@ import tempfile
 import bpy
 
 sys.path.insert(0, str(pathlib.Path(__file__).parent))
-from blend_support import SAMPLE_FACES, check, install_addon  # noqa: E402
+from blend_support import SAMPLE_FACES, check, check_error, install_addon  # noqa: E402
 
 work = pathlib.Path(os.environ["FACESYNTH_TEST_DIR"])
 predictor = os.environ.get("FACESYNTH_TEST_SHAPE_PREDICTOR")
@@ -23,11 +23,8 @@ scene = bpy.context.scene
 settings = scene.facesynth
 
 (work / "notes.mp4").write_text("not a video")
-try:
-    bpy.ops.facesynth.setup_from_video(filepath=str(work / "notes.mp4"), count=5)
-    check(False, "a text file set up")
-except RuntimeError as error:
-    check("notes.mp4: not a video FFmpeg can read" in str(error), f"unclear error: {error}")
+check_error(lambda: bpy.ops.facesynth.setup_from_video(filepath=str(work / "notes.mp4"), count=5),
+            "notes.mp4: not a video FFmpeg can read", "a text file set up")
 check(not addon.rig.has_rig(scene), "a failed Set up from Video left a rig")
 
 check(bpy.ops.facesynth.setup_from_video(filepath=str(clip), count=5, grid=32) == {"FINISHED"}, "Set up failed")

@@ -6,8 +6,8 @@ import bpy
 import numpy as np
 
 from . import native
+from .performance import fill_linear_keys
 
-LINEAR = 1  # the keyframe interpolation enum's value for LINEAR, as foreach_set takes it
 ACTION_GROUP = "FaceSynth ARKit"
 
 
@@ -28,8 +28,8 @@ def matched_keys(obj):
 
 def keyframe_shape_keys(obj, weights, frame_start):
     """Replaces the matched shape keys' value animation with one key per row of weights (F, 52) from
-    frame_start. Returns the matched (name, index) pairs."""
-    matched, _ = matched_keys(obj)
+    frame_start. Returns matched_keys(obj): the keyed (name, index) pairs and the other keys' names."""
+    matched, unmatched = matched_keys(obj)
     keys = obj.data.shape_keys
     animation = keys.animation_data or keys.animation_data_create()
     if animation.action is None:
@@ -40,11 +40,5 @@ def keyframe_shape_keys(obj, weights, frame_start):
         path = keys.key_blocks[name].path_from_id("value")
         for curve in [c for c in action.fcurves if c.data_path == path]:
             action.fcurves.remove(curve)
-        curve = action.fcurves.new(path, action_group=ACTION_GROUP)
-        curve.keyframe_points.add(len(frames))
-        co = np.empty(2 * len(frames), dtype=np.float32)
-        co[0::2], co[1::2] = frames, weights[:, index]
-        curve.keyframe_points.foreach_set("co", co)
-        curve.keyframe_points.foreach_set("interpolation", np.full(len(frames), LINEAR, dtype=np.int32))
-        curve.update()
-    return matched
+        fill_linear_keys(action.fcurves.new(path, action_group=ACTION_GROUP), frames, weights[:, index])
+    return matched, unmatched

@@ -41,10 +41,23 @@ def video_prototypes_path(video, count, neutral_frame):
     return _project_path(PROTOTYPES_FOLDER, f"{video.stem}-{key}")
 
 
+def _copy_into_place(source, target):
+    """Copies a file or a folder to `target` by way of a `.partial` beside it, renamed when complete: a farm
+    never sees half a model or half a prototype folder."""
+    import shutil
+    target.parent.mkdir(parents=True, exist_ok=True)
+    partial = target.with_name(target.name + ".partial")
+    if source.is_dir():
+        shutil.rmtree(partial, ignore_errors=True)
+        shutil.copytree(source, partial)
+    else:
+        shutil.copyfile(source, partial)
+    partial.replace(target)
+
+
 def adopt_prototypes_into_project(settings):
     """After the first save of a file set up from a video while unsaved: the picked stills' folder copied beside
-    the .blend (a complete copy renamed into place) and stored as a relative path, as the model is."""
-    import shutil
+    the .blend and stored as a relative path, as the model is."""
     if not settings.directory or settings.directory.startswith("//"):
         return
     source = pathlib.Path(bpy.path.abspath(settings.directory))
@@ -52,10 +65,7 @@ def adopt_prototypes_into_project(settings):
         return
     target = pathlib.Path(bpy.path.abspath(f"//{PROTOTYPES_FOLDER}")) / source.name
     if not target.is_dir() and source.is_dir():
-        partial = target.with_name(target.name + ".partial")
-        shutil.rmtree(partial, ignore_errors=True)
-        shutil.copytree(source, partial)
-        partial.rename(target)
+        _copy_into_place(source, target)
     if target.is_dir():
         settings.directory = f"//{PROTOTYPES_FOLDER}/{target.name}"
 
@@ -71,7 +81,6 @@ def beside_blend(path):
 def adopt_into_project(settings):
     """After the first save of a file set up unsaved: copies the model from the temporary folder beside the
     .blend and stores the relative path, so the project folder (and a farm's copy of it) holds its model."""
-    import shutil
     if not settings.model_path or settings.model_path.startswith("//"):
         return
     source = pathlib.Path(bpy.path.abspath(settings.model_path))
@@ -79,8 +88,5 @@ def adopt_into_project(settings):
     if target is None or not source.is_file():
         return
     if not target.is_file():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        partial = target.with_suffix(".partial")
-        shutil.copyfile(source, partial)
-        partial.replace(target)  # atomically: a farm never sees half a model
+        _copy_into_place(source, target)
     settings.model_path = f"//{CACHE_FOLDER}/{target.name}"

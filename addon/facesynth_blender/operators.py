@@ -4,7 +4,7 @@ import pathlib
 import threading
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from . import arkit_keys, bake, cache, mesh_prototypes, mesh_rig, native, performance, rig, runtime, viewport
 from . import performance_controls as controls
@@ -181,6 +181,15 @@ class _AnalysingOperator:
         return {"FINISHED"}
 
 
+def _build_photo_rig(context, model, stored_model_path, folder):
+    """The photo rig for `model` in place of the scene's, synthesized once and, in the UI, framed in the viewports."""
+    rig.build_photo(context, model, stored_model_path, folder)
+    runtime.forget(context.scene)
+    runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
+    if not bpy.app.background:
+        viewport.frame_in_viewports(context, context.scene.facesynth.plane)
+
+
 class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
     """Analyse a prototype folder (or reuse its cached model) and build the rig: image plane, feature point empties, camera"""
     bl_idname = "facesynth.setup"
@@ -221,11 +230,7 @@ class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
         return _load_or_analyse(self._path, self._folder_path, progress, **_analysis_options(self))
 
     def _finish(self, context, model):
-        rig.build_photo(context, model, self._stored, self._folder_path)
-        runtime.forget(context.scene)
-        runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
-        if not bpy.app.background:
-            viewport.frame_in_viewports(context, context.scene.facesynth.plane)
+        _build_photo_rig(context, model, self._stored, self._folder_path)
         self.report({"INFO"}, f"FaceSynth: {len(model.prototype_names)} prototypes, "
                               f"{model.shape[1]}x{model.shape[0]}, {len(model.region_points)} regions")
 
@@ -250,6 +255,13 @@ class _FileOperator(_AnalysingOperator):
             return self._start(context)
         return super().execute(context)
 
+    def _chosen_file(self, choose):
+        """`filepath` as an absolute path; RuntimeError saying what to choose when it names no file."""
+        path = pathlib.Path(bpy.path.abspath(self.filepath))
+        if not self.filepath or not path.is_file():
+            raise RuntimeError(f"{path}: no such file (choose {choose})")
+        return path
+
 
 class FACESYNTH_OT_setup_from_video(_FileOperator, bpy.types.Operator):
     """Pick prototype stills out of a video of the face (the neutral and the frames that cover its expressions best) and set up the rig from them; the clip's own performance can then be imported onto it"""
@@ -273,10 +285,7 @@ class FACESYNTH_OT_setup_from_video(_FileOperator, bpy.types.Operator):
         return _native_ready(cls, context)
 
     def _prepare(self, context):
-        video = pathlib.Path(bpy.path.abspath(self.filepath))
-        if not self.filepath or not video.is_file():
-            raise RuntimeError(f"{video}: no such file (choose a video of the face)")
-        self._video = video
+        video = self._video = self._chosen_file("a video of the face")
         self._folder, self._stored_folder = cache.video_prototypes_path(video, self.count, self.neutral_frame)
         self._predictor = _shape_predictor(context)
         return video.name
@@ -291,13 +300,9 @@ class FACESYNTH_OT_setup_from_video(_FileOperator, bpy.types.Operator):
 
     def _finish(self, context, model):
         settings = context.scene.facesynth
-        rig.build_photo(context, model, self._stored, self._folder)
+        _build_photo_rig(context, model, self._stored, self._folder)
         settings.use_sample, settings.directory = False, self._stored_folder
         settings.performance.source, settings.performance.target = str(self._video), None  # one click to import it
-        runtime.forget(context.scene)
-        runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
-        if not bpy.app.background:
-            viewport.frame_in_viewports(context, settings.plane)
         self.report({"INFO"}, f"FaceSynth: {len(model.prototype_names)} prototypes from {self._video.name} "
                               f"(neutral {model.neutral}), {model.shape[1]}x{model.shape[0]}, "
                               f"{len(model.region_points)} regions")
@@ -318,10 +323,7 @@ class _ImportingOperator(_FileOperator):
         controls.fill_from_scene(self, context.scene)  # the file browser shows the last import's controls
 
     def _prepare_source(self, context):
-        path = pathlib.Path(bpy.path.abspath(self.filepath))
-        if not self.filepath or not path.is_file():
-            raise RuntimeError(f"{path}: no such file (choose a video of a face, a TRACK.json or an ARKit take)")
-        self._source = path
+        path = self._source = self._chosen_file("a video of a face, a TRACK.json or an ARKit take")
         self._controls = controls.resolved(self, context.scene)
         self._scene_fps = performance.scene_fps(context.scene)
         self._predictor = _shape_predictor(context)
@@ -444,8 +446,7 @@ class FACESYNTH_OT_import_arkit_performance(_ImportingOperator, bpy.types.Operat
     def _finish(self, context, take):
         scene, obj = context.scene, self._object
         frame_start = self._controls["frame_start"]
-        matched = arkit_keys.keyframe_shape_keys(obj, take["weights"], frame_start)
-        _, unmatched = arkit_keys.matched_keys(obj)
+        matched, unmatched = arkit_keys.keyframe_shape_keys(obj, take["weights"], frame_start)
         frames = len(take["time"])
         performance.set_timing(scene, self._scene_fps, frame_start, frames)
         words = [f"{frames} frames onto {len(matched)} shape keys of {obj.name}"]
@@ -458,6 +459,7 @@ class FACESYNTH_OT_import_arkit_performance(_ImportingOperator, bpy.types.Operat
                          f"no sound in {sound.name}")
         controls.remember(scene, self._controls, self._source, obj)
         self.report({"INFO"}, "FaceSynth: " + "; ".join(words) + f" at {self._scene_fps:g} fps")
+
 
 class FACESYNTH_OT_update(bpy.types.Operator):
     """Synthesize the texture for the empties' current positions now"""

@@ -45,13 +45,19 @@ def keyframe_empties(settings, points, frame_start):
         for curve in [c for c in action.fcurves if c.data_path == "location"]:
             action.fcurves.remove(curve)
         for axis in (0, 1):  # the empties stay on the plane: z is not animated
-            curve = action.fcurves.new("location", index=axis, action_group="Performance")
-            curve.keyframe_points.add(len(frames))
-            co = np.empty(2 * len(frames), dtype=np.float32)
-            co[0::2], co[1::2] = frames, local[:, index, axis]
-            curve.keyframe_points.foreach_set("co", co)
-            curve.keyframe_points.foreach_set("interpolation", np.full(len(frames), LINEAR, dtype=np.int32))
-            curve.update()
+            fill_linear_keys(action.fcurves.new("location", index=axis, action_group="Performance"), frames,
+                             local[:, index, axis])
+
+
+def fill_linear_keys(curve, frames, values):
+    """One linear key per frame on an empty F-curve: frames (F,) float32, values (F,), with
+    keyframe_points.add + foreach_set (a million keys in well under a second)."""
+    curve.keyframe_points.add(len(frames))
+    co = np.empty(2 * len(frames), dtype=np.float32)
+    co[0::2], co[1::2] = frames, values
+    curve.keyframe_points.foreach_set("co", co)
+    curve.keyframe_points.foreach_set("interpolation", np.full(len(frames), LINEAR, dtype=np.int32))
+    curve.update()
 
 
 def set_timing(scene, fps, frame_start, frame_count):
