@@ -74,6 +74,11 @@ add_library(facesynth_core STATIC
   src/segmentation.cpp
   src/steerable_pyramid.cpp
   src/synthesis.cpp
+  src/energy_restoring.cpp
+  src/layer_accumulation.cpp
+  src/post_warp_compensation.cpp
+  src/sigma_matched_pick.cpp
+  src/weights_shaping.cpp
   src/synthesis_options.cpp
   src/tiff_codec.cpp
   src/uv_analysis.cpp
@@ -98,7 +103,7 @@ add_dependencies(facesynth_core facesynth_video)
 target_include_directories(facesynth_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # GCC 12 reports a false -Wstringop-overread inside Eigen's umeyama (Eigen bug 2597).
 # No floating-point contraction: FMA-capable and older CPUs (and the two builds of the SIMD loops in
-# synthesis.cpp) must compute bit-identical frames, as render farms mix machines.
+# layer_accumulation.cpp) must compute bit-identical frames, as render farms mix machines.
 # GCC before 12 splits every unaligned 256-bit load and store of the AVX2 loops in two (its generic tuning then):
 # the zip's build (gcc 10) ran the post-warp's remap 1.4x slower for it. Loads are loads: frames unchanged.
 target_compile_options(facesynth_core PRIVATE -Wall -Wextra -ffp-contract=off

@@ -69,36 +69,9 @@ class Synthesizer {
   void synthesize(const Eigen::MatrixXd& points, const SynthesisOptions& options, cv::Mat& out) const;
 
  private:
+  struct State;  // what the constructor precomputes, and the caches first uses fill (synthesis.cpp)
   std::shared_ptr<const Model> model_;
-  std::vector<float> sigma_;                      // [cell][high sub-band][prototype]: σ(P_i^f, k)
-  std::vector<cv::Size> sizes_;                   // the distinct layer sizes, smallest first
-  std::vector<int> size_index_;                   // [layer]: its index in sizes_
-  // The region maps f_R per cell (last: outside the face), G by G CV_32F, feathered: per rim width in cells.
-  struct Feathering {
-    std::vector<cv::Mat> maps;  // [region + 1]
-    int band_pixels = 0;        // neutral_band_pixels for this rim
-  };
-  const Feathering& feathering(const SynthesisOptions& options) const;
-  // Step 5: `full` (C planes in the neutral's geometry) and colour's half-size `chroma` warped through `map`.
-  void post_warp(const BandedWarpMap& map, double outside_share, const std::vector<cv::Mat>& full,
-                 const std::vector<cv::Mat>* chroma, cv::Mat& warped_luma, std::vector<cv::Mat>& warped_chroma,
-                 cv::Mat& out) const;
-  int rim_cells(const SynthesisOptions& options) const;
-  Feathering make_feathering(int rim_cells) const;
-  double feather_cells_ = kDefaultFeatherCells;
-  double face_px_ = 0, cell_px_ = 1;  // the face's size (√ of its mask's area) and a grid cell's, in pixels
-  struct FeatheringCache;
-  std::shared_ptr<FeatheringCache> feathering_;
-  std::vector<std::vector<float>> covariance_;    // [layer][cell][packed i <= j]: smoothed cell covariances
-                                                  // of the prototypes' luminance (levels only)
-  std::vector<PostWarpGain> post_warp_gains_;     // [prototype]: photos with one layer plane, else empty
-  std::shared_ptr<const GutterPadding> padding_;  // UV maps, else null
-  std::shared_ptr<const SeamStitcher> stitcher_;  // UV maps with seams, else null
-  // Photos: the neutral's planes' (and half chroma's) frame edges, which the post-warp extends where a dominant
-  // prototype's would be hair (step 3); made on first use, so the default outside costs nothing.
-  struct NeutralEdges;
-  std::shared_ptr<NeutralEdges> neutral_edges_;
-  const NeutralEdges& neutral_edges() const;
+  std::shared_ptr<State> state_;
 };
 
 // Where the post-warp to `points` (N by 2, as synthesize takes them) moves positions of the neutral's frame
