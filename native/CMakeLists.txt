@@ -67,6 +67,7 @@ add_library(facesynth_core STATIC
   src/model_file.cpp
   src/neutral_choice.cpp
   src/number_text.cpp
+  src/option_table.cpp
   src/points.cpp
   src/post_warp_gain.cpp
   src/prototype_set.cpp

@@ -2,7 +2,9 @@
 onto ARKit shape keys): defined once here, as properties of both import operators and of the scene
 (`scene.facesynth.performance`), which keeps the last import's and shows them in the panel to import again with."""
 import bpy
-from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import FloatProperty, IntProperty, PointerProperty, StringProperty
+
+from . import option_properties
 
 GROUPS = ("jaw", "brows", "eyes", "mouth")  # the module's face groups (face_layout.h)
 
@@ -13,6 +15,11 @@ def _gain(group):
                                      f"(0 holds them at the neutral, 2 doubles their motion)")
 
 
+def _from_table(table, name, note=""):
+    """A control made from a row of the module's tables (option_properties); None without the module."""
+    return lambda: option_properties.property_for(option_properties.row(table, name), note=note)
+
+
 CONTROLS = {
     "frame_start": lambda: IntProperty(name="Start Frame", default=1, min=-1048574, max=1048574,
                                        description="The scene frame the performance's first frame lands on"),
@@ -20,13 +27,9 @@ CONTROLS = {
         name="Actor Neutral Frame", default=-1, min=-1,
         description="The clip's frame (from 0) with the actor's neutral face (-1: the frame nearest the clip's median "
                     "shape); for an ARKit take onto the photo rig, the row of the actor's rest (-1: all weights 0)"),
-    "head_motion": lambda: BoolProperty(name="Head Motion", default=True,
-                                        description="Carry the actor's head motion over, scaled to the rig (off: the "
-                                                    "head stays); the photo rig only"),
-    "smoothing": lambda: BoolProperty(name="Smoothing", default=True,
-                                      description="Remove tracking jitter (the One Euro filter); videos only"),
-    "strength": lambda: FloatProperty(name="Strength", default=1.0, min=0.0, max=10.0,
-                                      description="Expression strength: 0 holds the neutral, above 1 exaggerates"),
+    "head_motion": _from_table("retarget", "head_motion", "; the photo rig only"),
+    "smoothing": _from_table("tracking", "smoothing", "; videos only"),
+    "strength": _from_table("retarget", "strength"),
     **{f"gain_{group}": (lambda group=group: _gain(group)) for group in GROUPS},
 }
 
@@ -34,7 +37,9 @@ CONTROLS = {
 def add_controls(cls):
     """Adds every control as a property of `cls` (an operator or a property group), before registration."""
     for name, make in CONTROLS.items():
-        cls.__annotations__[name] = make()
+        made = make()
+        if made is not None:  # the module's rows are missing when it did not load: nothing is usable then
+            cls.__annotations__[name] = made
     return cls
 
 

@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix, Vector
 
-from . import rig_data
+from . import native, rig_data
 from .rig_maths import grid_rest_positions, image_to_local, local_to_image, plane_size, region_pixels
 
 SAMPLE_FACES = pathlib.Path(__file__).parent / "sample_faces"  # bundled by scripts/package-addon
@@ -24,7 +24,8 @@ class PhotoRig(rig_data.Rig):
     shows_regions = True
 
     def performance_problem(self):
-        return None if self.settings.point_count == 68 else super().performance_problem()
+        # Only reached with the module loaded: the panel and the operators ask native's status first.
+        return None if self.settings.point_count == native.core.DLIB_POINT_COUNT else super().performance_problem()
 
     def own_problem(self, scene):
         """Why the rig's own objects cannot show a frame, or None."""

@@ -3,7 +3,7 @@ import bpy
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty,
                        PointerProperty, StringProperty)
 
-from . import synthesis_options
+from . import option_properties, synthesis_options
 from .performance_controls import FaceSynthPerformance
 
 
@@ -64,21 +64,8 @@ class FaceSynthSettings(bpy.types.PropertyGroup):
     performance: PointerProperty(type=FaceSynthPerformance, description="The last performance import's controls")
 
 
-def _option_property(row):
-    """A property for one row of the module's synthesis options (synthesis_options.ROWS)."""
-    common = dict(name=row["label"], description=row["help"], update=_refresh)
-    if row["type"] == "choice":
-        items = [(choice["name"].upper(), choice["label"], choice["help"]) for choice in row["choices"]]
-        return EnumProperty(items=items, default=row["default"].upper(), **common)
-    if row["type"] == "bool":
-        return BoolProperty(default=row["default"], **common)
-    limits = {key: row[key] for key in ("min", "max") if row[key] is not None}
-    kind = IntProperty if row["type"] == "int" else FloatProperty
-    return kind(default=row["default"], **limits, **common)
-
-
 for _row in synthesis_options.ROWS:  # before registration: Blender reads the annotations then
-    FaceSynthSettings.__annotations__[_row["name"]] = _option_property(_row)
+    FaceSynthSettings.__annotations__[_row["name"]] = option_properties.property_for(_row, update=_refresh)
 
 classes = (FaceSynthPose, FaceSynthPerformance, FaceSynthSettings)
 

@@ -1,10 +1,10 @@
 """The native module's synthesis options (facesynth.synthesis_options(): one table, defined in
 native/include/facesynth/synthesis_options.h). The rig's properties, the panel's rows and each frame's
 keywords are made from it; no name, default, range or description is restated in the add-on."""
-from . import native
+from . import option_properties
 
 # The add-on's own `warp` setting (the module's pixels, or the plane's mesh) stands in for post_warp.
-ROWS = [row for row in native.core.synthesis_options() if row["name"] != "post_warp"] if native.core else []
+ROWS = [row for row in option_properties.rows("synthesis") if row["name"] != "post_warp"]
 MAIN_PANEL = ("method", "threshold")  # the rest are under Advanced
 
 

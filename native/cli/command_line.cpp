@@ -28,52 +28,44 @@ CLI::Validator in_range(double low, double high) {
       limit);
 }
 
-void DetailOptions::add_to(CLI::App& command, const std::vector<std::string>& left_out) {
-  for (const SynthesisOptionField& field : synthesis_option_fields()) {
-    if (std::find(left_out.begin(), left_out.end(), field.name) != left_out.end()) continue;
-    std::string flag = field.name;
-    std::replace(flag.begin(), flag.end(), '_', '-');
-    const std::string group = "Synthesis options (synthesis_options.h)";
-    if (field.type == OptionType::boolean) {
-      command
-          .add_flag_callback(
-              "--no-" + flag, [this, &field] { given[field.name] = "false"; },
-              field.label + " off (on by default): " + field.help)
-          ->group(group);
-      continue;
-    }
-    std::string help = field.help, type_name;
-    if (field.type == OptionType::choice) {
-      for (const OptionChoice& choice : field.choices) {
-        help += "; " + choice.name + ": " + choice.help;
-        type_name += (type_name.empty() ? "{" : ",") + choice.name;
-      }
-      type_name += "}";
-    } else {
-      type_name =
-          std::string(field.type == OptionType::integer ? "INT" : "FLOAT") + " " + range_text(field.low, field.high);
-    }
-    help += " (default " + field.text(field.default_value()) + (field.varies.empty() ? "" : ", " + field.varies) + ")";
-    command.add_option("--" + flag, given[field.name], help)
-        ->type_name(type_name)
-        ->check(CLI::Validator(
-            [&field](std::string& text) -> std::string {
-              try {
-                field.parse(text);
-                return "";
-              } catch (const InvalidArgument& problem) {  // the flag already names the option
-                const std::string why = problem.what();
-                return why.rfind(field.name + " ", 0) == 0 ? why.substr(field.name.size() + 1) : why;
-              }
-            },
-            ""))
+void add_option_flag(CLI::App& command, const OptionDescription& field, const std::string& default_text,
+                     const std::string& group, std::map<std::string, std::string>& given) {
+  std::string flag = field.name;
+  std::replace(flag.begin(), flag.end(), '_', '-');
+  if (field.type == OptionType::boolean && field.choices.empty()) {
+    command
+        .add_flag_callback(
+            "--no-" + flag, [&given, name = field.name] { given[name] = "false"; },
+            field.label + " off (on by default): " + field.help)
         ->group(group);
+    return;
   }
-}
-
-void DetailOptions::apply(SynthesisOptions& options) const {
-  for (const auto& [name, text] : given)
-    if (!text.empty()) set_synthesis_option(options, name, synthesis_option_field(name).parse(text));
+  std::string help = field.help, type_name;
+  if (!field.choices.empty()) {
+    for (const OptionChoice& choice : field.choices) {
+      help += "; " + choice.name + ": " + choice.help;
+      type_name += (type_name.empty() ? "{" : ",") + choice.name;
+    }
+    type_name += "}";
+  } else {
+    type_name =
+        std::string(field.type == OptionType::integer ? "INT" : "FLOAT") + " " + range_text(field.low, field.high);
+  }
+  help += " (default " + default_text + (field.varies.empty() ? "" : ", " + field.varies) + ")";
+  command.add_option("--" + flag, given[field.name], help)
+      ->type_name(type_name)
+      ->check(CLI::Validator(
+          [&field](std::string& text) -> std::string {
+            try {
+              field.parse(text);
+              return "";
+            } catch (const InvalidArgument& problem) {  // the flag already names the option
+              const std::string why = problem.what();
+              return why.rfind(field.name + " ", 0) == 0 ? why.substr(field.name.size() + 1) : why;
+            }
+          },
+          ""))
+      ->group(group);
 }
 
 CLI::App* add_command(CLI::App& app, const char* name, const char* summary, const char* details) {

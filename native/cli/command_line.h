@@ -1,14 +1,18 @@
 // The command line's own parts, shared by every command: what was read (CommandLine), the flags several
-// commands take, the synthesis options as flags (from synthesis_options.h), suggestions for a mistyped
+// commands take, the options tables as flags (option_table.h), suggestions for a mistyped
 // name, and the progress bar.
 #pragma once
 
 #include <facesynth/landmark_detector.h>
 #include <facesynth/model.h>
+#include <facesynth/face_tracking.h>
+#include <facesynth/option_table.h>
+#include <facesynth/retargeting.h>
 #include <facesynth/synthesis_options.h>
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <limits>
 #include <map>
 #include <optional>
@@ -26,15 +30,32 @@ struct UsageError : std::runtime_error {
 // A value in [low, high] (high infinite: at least low), stated in the user's terms when it is not.
 CLI::Validator in_range(double low, double high = std::numeric_limits<double>::infinity());
 
-// The synthesis options as flags, one per row of synthesis_option_fields() (synthesis_options.h): --name VALUE,
-// or --no-name for a boolean that defaults to true. Unset: the model's default (recommended_synthesis_options).
-struct DetailOptions {
+// One table row (option_table.h) as a flag of `command` in `group`, its text stored in `given`: --name VALUE
+// (a choice's or a worded boolean's words), or --no-name for a plain boolean that defaults to true.
+// default_text: the row's default as the user writes it.
+void add_option_flag(CLI::App& command, const OptionDescription& field, const std::string& default_text,
+                     const std::string& group, std::map<std::string, std::string>& given);
+
+// An options table as flags, one per row. Unset: the caller's defaults (the synthesis options': the model's,
+// recommended_synthesis_options).
+template <typename Options>
+struct OptionFlags {
+  const std::vector<OptionField<Options>>& (*table)();
+  std::string what;   // "synthesis", "tracking", "retargeting": the table's word in messages
+  std::string group;  // the --help section
   std::map<std::string, std::string> given;  // option name -> its value as typed (map nodes: stable for CLI11)
 
   // Every row but those `left_out` as a flag of `command`.
-  void add_to(CLI::App& command, const std::vector<std::string>& left_out = {});
-  // The options given, over `options` (the model's defaults).
-  void apply(SynthesisOptions& options) const;
+  void add_to(CLI::App& command, const std::vector<std::string>& left_out = {}) {
+    for (const OptionField<Options>& field : table())
+      if (std::find(left_out.begin(), left_out.end(), field.name) == left_out.end())
+        add_option_flag(command, field, field.text(field.default_value()), group, given);
+  }
+  // The options given, over `options`.
+  void apply(Options& options) const {
+    for (const auto& [name, text] : given)
+      if (!text.empty()) set_option(table(), what, options, name, option_field(table(), what, name).parse(text));
+  }
 };
 
 // Every command's options, as read.
@@ -45,13 +66,11 @@ struct CommandLine {
   std::string regions = "auto";
   std::optional<int> grid, levels, orientations;
   bool in_place = false, no_equalize = false, json = false, in_sample = false;
-  DetailOptions detail;
-  std::string smoothing = "one-euro";  // track
-  std::optional<double> min_cutoff, beta;
+  OptionFlags<SynthesisOptions> detail{synthesis_option_fields, "synthesis", "Synthesis options (synthesis_options.h)"};
+  OptionFlags<TrackingOptions> tracking{tracking_option_fields, "tracking", "Tracking options (face_tracking.h)"};
+  OptionFlags<RetargetOptions> retargeting{retarget_option_fields, "retargeting", "Retargeting options (retargeting.h)"};
   std::optional<std::string> to;  // retarget
   std::optional<int> actor_neutral_frame;
-  std::string head_motion = "keep";
-  double strength = 1.0;
   std::optional<double> fps;  // arkit
   std::optional<std::string> gains;  // retarget
   std::string second_input;  // animate: RIG_TRACK.json after MODEL

@@ -23,9 +23,7 @@ namespace fs = std::filesystem;
 
 int run_track(const CommandLine& args) {
   TrackingOptions options;
-  options.smoothing = args.smoothing == "one-euro";
-  if (args.min_cutoff) options.one_euro.min_cutoff = *args.min_cutoff;
-  if (args.beta) options.one_euro.beta = *args.beta;
+  args.tracking.apply(options);
   check_tracking_options(options);
   const fs::path out = *args.out;
   check_destination(out);  // before minutes of tracking, not after
@@ -64,8 +62,7 @@ std::pair<Points, cv::Size> rig_neutral(const fs::path& rig) {
 int run_retarget(const CommandLine& args) {
   RetargetOptions options;
   options.actor_neutral_frame = args.actor_neutral_frame;
-  options.keep_head_motion = args.head_motion == "keep";
-  options.strength = args.strength;
+  args.retargeting.apply(options);
   try {
     if (args.gains) options.gains = parse_face_group_gains(*args.gains);
   } catch (const InvalidArgument& problem) {
@@ -78,7 +75,7 @@ int run_retarget(const CommandLine& args) {
       take ? std::nullopt : std::optional<FaceTrack>(read_track(args.input));
   const std::optional<ArkitTake> arkit = take ? std::optional<ArkitTake>(read_arkit_take(args.input)) : std::nullopt;
   const auto [neutral, size] = rig_neutral(*args.to);
-  if (neutral.rows() != 68)
+  if (neutral.rows() != kDlibPointCount)
     throw FileError(*args.to,
                     "has " + std::to_string(neutral.rows()) + " feature points; a tracked performance has dlib's 68");
   std::string actor_neutral;
@@ -174,7 +171,6 @@ void add_actor_neutral_frame(CLI::App& command, CommandLine& args, const std::st
 }  // namespace
 
 Command track_command(CLI::App& app, CommandLine& args) {
-  const TrackingOptions defaults;
   CLI::App* command = add_command(
       app, "track", "dlib's 68 feature points on every frame of a video",
       "Writes TRACK.json: {video, fps, width, height, layout: ibug68, frames: [{frame, time, points (68 [x, y] "
@@ -182,18 +178,7 @@ Command track_command(CLI::App& app, CommandLine& args) {
       "unless --smoothing none.");
   add_input_and_output(*command, args, "VIDEO", "A video of one face (any format FFmpeg reads)",
                        "The TRACK.json to write");
-  command->add_option("--smoothing", args.smoothing, "Jitter filter: one-euro (default) or none")
-      ->check(CLI::IsMember({"one-euro", "none"}));
-  command
-      ->add_option("--min-cutoff", args.min_cutoff,
-                   "One Euro filter: cutoff at rest in Hz (default " + std::to_string(defaults.one_euro.min_cutoff) +
-                       "; lower: less jitter, more lag)")
-      ->check(in_range(1e-6));
-  command
-      ->add_option("--beta", args.beta,
-                   "One Euro filter: cutoff rise with speed, per eye distance per second (default " +
-                       std::to_string(defaults.one_euro.beta) + "; higher: less lag in fast moves)")
-      ->check(in_range(0.0));
+  args.tracking.add_to(*command);
   add_shape_predictor(*command, args);
   return {command, run_track};
 }
@@ -229,10 +214,7 @@ Command retarget_command(CLI::App& app, CommandLine& args) {
   add_actor_neutral_frame(*command, args,
                           "The actor's neutral frame (default: the frame nearest the clip's median shape); for a take, "
                           "the row whose face is the actor's rest (default: all weights 0)");
-  command->add_option("--head-motion", args.head_motion, "keep (default: scaled to the rig) or remove")
-      ->check(CLI::IsMember({"keep", "remove"}));
-  command->add_option("--strength", args.strength, "Expression strength (default 1; 0 holds the neutral)")
-      ->check(in_range(0, 10));
+  args.retargeting.add_to(*command);
   command->add_option("--gains", args.gains,
                       "Strength per part of the face, each in [0, 10], on top of --strength: jaw=G,brows=G,eyes=G,mouth=G "
                       "(any of them; default 1)");

@@ -5,7 +5,7 @@ set(FACESYNTH_PYTHON_HEADERS "" CACHE STRING "Python.h's and pyconfig.h's folder
 set(FACESYNTH_PYTHON_SOABI "" CACHE STRING "that Python's SOABI, such as cpython-311-x86_64-linux-gnu")
 
 set(FACESYNTH_BINDINGS module.cpp files_binding.cpp model_binding.cpp pyramid_binding.cpp
-                       synthesis_options_binding.cpp uv_binding.cpp performance_binding.cpp
+                       option_tables_binding.cpp uv_binding.cpp performance_binding.cpp
                        arkit_binding.cpp)
 if(FACESYNTH_PYTHON_HEADERS)
   if(NOT FACESYNTH_PYTHON_SOABI MATCHES "^cpython-[0-9]+-")

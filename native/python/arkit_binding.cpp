@@ -65,10 +65,10 @@ void bind_arkit(py::module_& m) {
       "arkit_basis",
       [] {
         const ArkitBasis& basis = arkit_basis();
-        py::array_t<double> offsets({kArkitShapeCount, 68, 3});
+        py::array_t<double> offsets({kArkitShapeCount, kDlibPointCount, 3});
         auto view = offsets.mutable_unchecked<3>();
         for (int k = 0; k < kArkitShapeCount; ++k)
-          for (int i = 0; i < 68; ++i)
+          for (int i = 0; i < kDlibPointCount; ++i)
             for (int a = 0; a < 3; ++a) view(k, i, a) = basis.offsets[k](i, a);
         py::dict result;
         result["names"] = basis.names;
@@ -140,13 +140,18 @@ void bind_arkit(py::module_& m) {
       [](const py::dict& take, double fps) { return take_to_dict(resample_arkit_take(take_from_dict(take), fps)); },
       py::arg("take"), py::arg("fps"),
       "The take at `fps` rows a second from its first row to its last, interpolated linearly in time.");
+  static const std::string retarget_take_doc = retarget_docstring(
+      "A take carried onto a rig as retarget() carries a track (facesynth retarget TAKE.csv): the basis's points\n"
+      "of each row, turned by its head angles unless head_motion=False, onto the rig's neutral_points (68, 2)\n"
+      "in an image of `size`. actor_neutral_frame: the row whose face is the actor's rest (default: weights 0);\n"
+      "gains as retarget() takes them. Returns a track in the rig's image, a frame per row.\n");
   m.def(
       "retarget_take",
       [](const py::dict& take, const DoubleArray& neutral_points, std::pair<int, int> size,
-         std::optional<int> actor_neutral_frame, bool head_motion, double strength, const py::object& gains,
-         const std::string& name) {
+         std::optional<int> actor_neutral_frame, const py::object& gains, const std::string& name,
+         const py::kwargs& keywords) {
         const ArkitTake converted = take_from_dict(take);
-        const RetargetOptions options = retarget_options(actor_neutral_frame, head_motion, strength, gains);
+        const RetargetOptions options = retarget_options(actor_neutral_frame, gains, keywords);
         const Points neutral = points_from(neutral_points, "neutral_points");
         FaceTrack rig;
         {
@@ -156,12 +161,8 @@ void bind_arkit(py::module_& m) {
         return track_to_dict(rig);
       },
       py::arg("take"), py::arg("neutral_points"), py::arg("size"), py::kw_only(),
-      py::arg("actor_neutral_frame") = py::none(), py::arg("head_motion") = true, py::arg("strength") = 1.0,
-      py::arg("gains") = py::none(), py::arg("name") = "take.csv",
-      "A take carried onto a rig as retarget() carries a track (facesynth retarget TAKE.csv): the basis's points\n"
-      "of each row, turned by its head angles unless head_motion=False, onto the rig's neutral_points (68, 2)\n"
-      "in an image of `size`. actor_neutral_frame: the row whose face is the actor's rest (default: weights 0).\n"
-      "Returns a track in the rig's image, a frame per row.");
+      py::arg("actor_neutral_frame") = py::none(), py::arg("gains") = py::none(), py::arg("name") = "take.csv",
+      retarget_take_doc.c_str());
 }
 
 }  // namespace facesynth::python

@@ -75,7 +75,7 @@ inline std::function<void(double, const std::string&)> progress_from(const py::o
 }
 
 void bind_pyramid(py::module_& m);              // pyramid_binding.cpp: SteerablePyramid
-void bind_synthesis_options(py::module_& m);    // synthesis_options_binding.cpp: synthesis_options()
+void bind_option_tables(py::module_& m);       // option_tables_binding.cpp: synthesis_options(), tracking_options(), ...
 void bind_model(py::module_& m);                // model_binding.cpp: Model
 void bind_uv_maps(py::module_& m);              // uv_binding.cpp: write_uv_prototype_set, rasterize_uv, ...
 void bind_files_and_alignment(py::module_& m);  // files_binding.cpp: read/write images and .pts, landmarks, align

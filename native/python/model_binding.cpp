@@ -14,7 +14,7 @@
 
 #include "bindings.h"
 #include "performance_binding.h"
-#include "synthesis_options_binding.h"
+#include "option_tables_binding.h"
 
 namespace facesynth::python {
 namespace {
@@ -30,7 +30,7 @@ class PyModel {
     const Model& m = *model_;
     const Eigen::MatrixXd p = matrix_from(points, m.point_dimensions(), "points");
     SynthesisOptions options = recommended_synthesis_options(m);
-    apply_synthesis_keywords(keywords, options);
+    apply_keywords(synthesis_option_fields(), "synthesis", keywords, options);
     if (layout != "hwc" && layout != "blender")
       throw InvalidArgument("layout must be 'hwc' or 'blender', got '" + layout + "'");
     const bool blender = layout == "blender";
@@ -70,7 +70,7 @@ class PyModel {
               std::optional<std::filesystem::path> audio, const py::object& progress,
               const py::kwargs& keywords) const {
     SynthesisOptions options = recommended_synthesis_options(*model_);
-    apply_synthesis_keywords(keywords, options);
+    apply_keywords(synthesis_option_fields(), "synthesis", keywords, options);
     const FaceTrack performance = track_from_dict(track);
     const FrameRange range = frames ? FrameRange{frames->first, frames->second} : FrameRange{};
     const ProgressCallback callback = progress_from(progress);

@@ -1,5 +1,6 @@
 // The compiled module facesynth._facesynth: its exceptions and version, and the bindings of each file.
 #include <facesynth/errors.h>
+#include <facesynth/face_layout.h>
 
 #include "bindings.h"
 
@@ -9,6 +10,7 @@ using namespace facesynth::python;
 PYBIND11_MODULE(_facesynth, m) {
   m.doc() = "facesynth native core: detail-preserving facial expression synthesis (bindings only).";
   m.attr("__version__") = FACESYNTH_VERSION;
+  m.attr("DLIB_POINT_COUNT") = kDlibPointCount;  // the points a performance (track, retarget) has
 
   static py::exception<FileError> file_error(m, "FileError", PyExc_OSError);
   file_error.attr("__doc__") =
@@ -25,7 +27,7 @@ PYBIND11_MODULE(_facesynth, m) {
   });
 
   bind_pyramid(m);
-  bind_synthesis_options(m);
+  bind_option_tables(m);
   bind_model(m);
   bind_uv_maps(m);
   bind_files_and_alignment(m);

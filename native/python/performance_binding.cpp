@@ -9,7 +9,7 @@
 #include <optional>
 
 #include "performance_binding.h"
-#include "synthesis_options_binding.h"
+#include "option_tables_binding.h"
 
 namespace facesynth::python {
 
@@ -65,26 +65,35 @@ FaceGroupGains gains_from(const py::object& gains) {
   return result;
 }
 
-RetargetOptions retarget_options(std::optional<int> actor_neutral_frame, bool head_motion, double strength,
-                                 const py::object& gains) {
+RetargetOptions retarget_options(std::optional<int> actor_neutral_frame, const py::object& gains,
+                                 const py::kwargs& keywords) {
   RetargetOptions options;
   options.actor_neutral_frame = actor_neutral_frame;
-  options.keep_head_motion = head_motion;
-  options.strength = strength;
+  apply_keywords(retarget_option_fields(), "retargeting", keywords, options);
   options.gains = gains_from(gains);
   return options;
 }
 
+std::string retarget_docstring(const std::string& text) {
+  return text + "Keyword options (retarget_options(); native/include/facesynth/retargeting.h):\n" +
+         option_doc_lines(retarget_option_fields());
+}
+
 void bind_performance(py::module_& m) {
-  const TrackingOptions defaults;
+  static const std::string track_doc =
+      "dlib's 68 feature points on every frame of `video` (facesynth track): a dict with TRACK.json's fields\n"
+      "(video, fps, width, height, layout, frames: [{frame, time, points: (68, 2) float64 or None where the\n"
+      "face was lost, confidence}]). progress: optional callable(fraction, stage) from the tracking thread; an\n"
+      "exception from it cancels. OSError when the video cannot be read or shows no face dlib can follow;\n"
+      "ValueError for an option out of its range.\n"
+      "Keyword options (tracking_options(); native/include/facesynth/face_tracking.h):\n" +
+      option_doc_lines(tracking_option_fields());
   m.def(
       "track",
-      [](const std::filesystem::path& video, bool smoothing, double min_cutoff, double beta,
-         std::optional<std::filesystem::path> shape_predictor, py::object progress) {
+      [](const std::filesystem::path& video, std::optional<std::filesystem::path> shape_predictor, py::object progress,
+         const py::kwargs& keywords) {
         TrackingOptions options;
-        options.smoothing = smoothing;
-        options.one_euro.min_cutoff = min_cutoff;
-        options.one_euro.beta = beta;
+        apply_keywords(tracking_option_fields(), "tracking", keywords, options);
         check_tracking_options(options);  // before the GIL is released and the model is read
         const ProgressCallback callback = progress_from(progress);
         FaceTrack track;
@@ -96,14 +105,8 @@ void bind_performance(py::module_& m) {
         }
         return track_to_dict(track);
       },
-      py::arg("video"), py::kw_only(), py::arg("smoothing") = defaults.smoothing,
-      py::arg("min_cutoff") = defaults.one_euro.min_cutoff, py::arg("beta") = defaults.one_euro.beta,
-      py::arg("shape_predictor") = py::none(), py::arg("progress") = py::none(),
-      "dlib's 68 feature points on every frame of `video` (facesynth track): a dict with TRACK.json's fields\n"
-      "(video, fps, width, height, layout, frames: [{frame, time, points: (68, 2) float64 or None where the\n"
-      "face was lost, confidence}]). smoothing: the One Euro filter (min_cutoff in Hz, beta per eye distance\n"
-      "per second). progress: optional callable(fraction, stage) from the tracking thread; an exception from\n"
-      "it cancels. OSError when the video cannot be read or shows no face dlib can follow.");
+      py::arg("video"), py::kw_only(), py::arg("shape_predictor") = py::none(), py::arg("progress") = py::none(),
+      track_doc.c_str());
   m.def(
       "read_track",
       [](const std::filesystem::path& path) {
@@ -158,7 +161,7 @@ void bind_performance(py::module_& m) {
          const py::kwargs& keywords) {
         VideoEvaluationOptions options;
         options.every = every;
-        apply_synthesis_keywords(keywords, options.evaluation.synthesis);
+        apply_keywords(synthesis_option_fields(), "synthesis", keywords, options.evaluation.synthesis);
         const ProgressCallback callback = progress_from(progress);
         VideoEvaluation evaluation;
         {
@@ -191,12 +194,19 @@ void bind_performance(py::module_& m) {
       "median_shape_frame", [](const py::dict& track) { return median_shape_frame(track_from_dict(track)); },
       py::arg("track"),
       "The tracked frame nearest the clip's median shape (head motion removed): retarget's default actor neutral.");
+  static const std::string retarget_doc = retarget_docstring(
+      "The performance `track` carried onto a rig whose neutral has `neutral_points` ((68, 2), e.g.\n"
+      "model.neutral_points) in an image of `size` (width, height) (facesynth retarget): the actor's\n"
+      "expression, head motion removed, through the local linear map between the two neutral shapes; head\n"
+      "motion re-applied at the rig's scale unless head_motion=False; gains ({'jaw', 'brows', 'eyes', 'mouth'}:\n"
+      "a factor each in [0, 10], default 1) scale each part of the face's on top of strength.\n"
+      "actor_neutral_frame: default median_shape_frame(track). Returns a track in the rig's image.\n");
   m.def(
       "retarget",
       [](const py::dict& track, const DoubleArray& neutral_points, std::pair<int, int> size,
-         std::optional<int> actor_neutral_frame, bool head_motion, double strength, const py::object& gains) {
+         std::optional<int> actor_neutral_frame, const py::object& gains, const py::kwargs& keywords) {
         const FaceTrack actor = track_from_dict(track);
-        const RetargetOptions options = retarget_options(actor_neutral_frame, head_motion, strength, gains);
+        const RetargetOptions options = retarget_options(actor_neutral_frame, gains, keywords);
         const Points neutral = points_from(neutral_points, "neutral_points");
         FaceTrack rig;
         {
@@ -206,14 +216,7 @@ void bind_performance(py::module_& m) {
         return track_to_dict(rig);
       },
       py::arg("track"), py::arg("neutral_points"), py::arg("size"), py::kw_only(),
-      py::arg("actor_neutral_frame") = py::none(), py::arg("head_motion") = true, py::arg("strength") = 1.0,
-      py::arg("gains") = py::none(),
-      "The performance `track` carried onto a rig whose neutral has `neutral_points` ((68, 2), e.g.\n"
-      "model.neutral_points) in an image of `size` (width, height) (facesynth retarget): the actor's\n"
-      "expression, head motion removed, through the local linear map between the two neutral shapes; head\n"
-      "motion re-applied at the rig's scale unless head_motion=False; strength scales the expression, gains\n"
-      "({'jaw', 'brows', 'eyes', 'mouth'}: a factor each, default 1) each part of the face's.\n"
-      "actor_neutral_frame: default median_shape_frame(track). Returns a track in the rig's image.");
+      py::arg("actor_neutral_frame") = py::none(), py::arg("gains") = py::none(), retarget_doc.c_str());
 }
 
 }  // namespace facesynth::python

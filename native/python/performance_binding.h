@@ -6,6 +6,7 @@
 #include <facesynth/retargeting.h>
 
 #include <optional>
+#include <string>
 
 #include "bindings.h"
 
@@ -19,8 +20,11 @@ FaceTrack track_from_dict(const py::dict& track);
 // unknown group or a gain outside [0, 10].
 FaceGroupGains gains_from(const py::object& gains);
 
-// retarget()'s and retarget_take()'s keywords as RetargetOptions.
-RetargetOptions retarget_options(std::optional<int> actor_neutral_frame, bool head_motion, double strength,
-                                 const py::object& gains);
+// retarget()'s and retarget_take()'s keywords as RetargetOptions: the table's (retarget_option_fields) in
+// `keywords`, and the two that are not options of a rig but of a clip.
+RetargetOptions retarget_options(std::optional<int> actor_neutral_frame, const py::object& gains,
+                                 const py::kwargs& keywords);
+// `text` followed by the retargeting keywords, listed from the table.
+std::string retarget_docstring(const std::string& text);
 
 }  // namespace facesynth::python

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <string>
 
@@ -19,27 +20,52 @@ void centre_and_radius(const Points& points, Eigen::RowVector2d& centre, double&
   radius = std::sqrt((points.rowwise() - centre).rowwise().squaredNorm().mean());
 }
 
-void check_positive(double value, const char* name) {
-  if (!(std::isfinite(value) && value > 0.0))
-    throw InvalidArgument(std::string(name) + " must be a finite number > 0, got " + std::to_string(value));
+constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+
+std::vector<OptionField<TrackingOptions>> make_fields() {
+  using O = TrackingOptions;
+  return {
+      {"smoothing", "Smoothing", "Remove tracking jitter with the One Euro filter", OptionType::boolean, 0, 1,
+       {{"one-euro", "One Euro", "The One Euro filter"}, {"none", "None", "The raw fits"}}, "",
+       [](const O& o) { return o.smoothing ? 1.0 : 0.0; }, [](O& o, double v) { o.smoothing = v != 0; }},
+      {"min_cutoff", "Cutoff at Rest", "One Euro filter: the cutoff at rest, in Hz (lower: less jitter, more lag)",
+       OptionType::real, 0.01, kUnbounded, {}, "",
+       [](const O& o) { return o.one_euro.min_cutoff; }, [](O& o, double v) { o.one_euro.min_cutoff = v; }},
+      {"beta", "Speed Coefficient",
+       "One Euro filter: how fast the cutoff rises with speed, per eye distance per second (higher: less lag in "
+       "fast moves)",
+       OptionType::real, 0, kUnbounded, {}, "",
+       [](const O& o) { return o.one_euro.beta; }, [](O& o, double v) { o.one_euro.beta = v; }},
+      {"lost_below", "Lost Below",
+       "Confidence under which a frame is detected afresh, and lost if that fails too (0: never lost)",
+       OptionType::real, 0, 1, {}, "",
+       [](const O& o) { return o.lost_below; }, [](O& o, double v) { o.lost_below = v; }},
+      {"min_tracked_fraction", "Least Tracked Fraction",
+       "The clip fails when fewer of its frames than this fraction were tracked", OptionType::real, 0, 1, {}, "",
+       [](const O& o) { return o.min_tracked_fraction; }, [](O& o, double v) { o.min_tracked_fraction = v; }},
+  };
 }
 
 }  // namespace
 
+const std::vector<OptionField<TrackingOptions>>& tracking_option_fields() {
+  static const std::vector<OptionField<TrackingOptions>> fields = make_fields();
+  return fields;
+}
+
 void check_tracking_options(const TrackingOptions& options) {
-  check_positive(options.one_euro.min_cutoff, "min_cutoff");
-  check_positive(options.one_euro.derivative_cutoff, "derivative_cutoff");
-  if (!(std::isfinite(options.one_euro.beta) && options.one_euro.beta >= 0.0))
-    throw InvalidArgument("beta must be a finite number >= 0, got " + std::to_string(options.one_euro.beta));
-  if (!(options.lost_below >= 0.0 && options.lost_below <= 1.0))
-    throw InvalidArgument("lost_below must be in [0, 1], got " + std::to_string(options.lost_below));
-  if (!(options.min_tracked_fraction >= 0.0 && options.min_tracked_fraction <= 1.0))
-    throw InvalidArgument("min_tracked_fraction must be in [0, 1], got " +
-                          std::to_string(options.min_tracked_fraction));
+  check_options(tracking_option_fields(), "tracking", options);
+  if (!(std::isfinite(options.one_euro.derivative_cutoff) && options.one_euro.derivative_cutoff > 0))
+    throw InvalidArgument("tracking: derivative_cutoff must be a finite number > 0, got " +
+                          std::to_string(options.one_euro.derivative_cutoff));
 }
 
 FaceTracker::FaceTracker(const LandmarkDetector& detector, double lost_below)
-    : detector_(detector), lost_below_(lost_below) {}
+    : detector_(detector), lost_below_(lost_below) {
+  if (const std::string why = option_field(tracking_option_fields(), "tracking", "lost_below").problem(lost_below);
+      !why.empty())
+    throw InvalidArgument("tracking: " + why);
+}
 
 FaceBox FaceTracker::box_from(const Points& points) const {
   Eigen::RowVector2d centre;
@@ -66,6 +92,9 @@ std::optional<TrackedFrame> FaceTracker::fit_from(const cv::Mat& gray, const Fac
 }
 
 TrackedFrame FaceTracker::track(const cv::Mat& image, int frame, double time) {
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    throw InvalidArgument("tracking: a frame must be 8-bit gray or RGB, got " + std::to_string(image.channels()) +
+                          " channels of depth " + std::to_string(image.depth()));
   cv::Mat gray;
   if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_RGB2GRAY);
   else gray = image;

@@ -1,4 +1,5 @@
 #include <facesynth/errors.h>
+#include <facesynth/face_layout.h>
 #include <facesynth/landmark_detector.h>
 
 #include <dlib/image_processing.h>
@@ -98,7 +99,7 @@ LandmarkDetector::LandmarkDetector(const std::filesystem::path& shape_predictor)
   } catch (const std::exception& failure) {
     throw FileError(shape_predictor, std::string("not a dlib shape predictor: ") + failure.what());
   }
-  if (impl_->predictor.num_parts() != 68)
+  if (impl_->predictor.num_parts() != kDlibPointCount)
     throw FileError(shape_predictor, "expected a 68-point shape predictor, this one has " +
                                          std::to_string(impl_->predictor.num_parts()) + " points");
 }

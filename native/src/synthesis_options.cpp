@@ -12,12 +12,6 @@ namespace {
 
 constexpr double kUnbounded = std::numeric_limits<double>::infinity();
 
-std::string number_text(double value) {
-  std::ostringstream text;
-  text << value;
-  return text.str();
-}
-
 std::vector<SynthesisOptionField> make_fields() {
   using O = SynthesisOptions;
   return {
@@ -72,18 +66,7 @@ std::vector<SynthesisOptionField> make_fields() {
   };
 }
 
-std::string choice_list(const SynthesisOptionField& field) {
-  std::string list;
-  for (size_t i = 0; i < field.choices.size(); ++i)
-    list += (i == 0 ? "'" : i + 1 == field.choices.size() ? " or '" : ", '") + field.choices[i].name + "'";
-  return list;
-}
-
 }  // namespace
-
-std::string range_text(double low, double high) {
-  return std::isinf(high) ? ">= " + number_text(low) : "in [" + number_text(low) + ", " + number_text(high) + "]";
-}
 
 SynthesisOptions recommended_synthesis_options(const Model& model) {
   SynthesisOptions options;
@@ -92,69 +75,21 @@ SynthesisOptions recommended_synthesis_options(const Model& model) {
   return options;
 }
 
-std::string SynthesisOptionField::text(double value) const {
-  switch (type) {
-    case OptionType::boolean: return value != 0 ? "true" : "false";
-    case OptionType::choice: return choices.at(size_t(value)).name;
-    default: return number_text(value);
-  }
-}
-
-std::string SynthesisOptionField::problem(double value) const {
-  if (type == OptionType::choice) {
-    if (value == std::floor(value) && value >= 0 && value < double(choices.size())) return "";
-    return name + " must be " + choice_list(*this) + ", got " + number_text(value);
-  }
-  if (type == OptionType::boolean) return value == 0 || value == 1 ? "" : name + " must be true or false";
-  const std::string kind = type == OptionType::integer ? "an integer " : "";
-  const bool whole = type != OptionType::integer || value == std::floor(value);
-  if (!(std::isfinite(value) && value >= low && value <= high && whole))
-    return name + " must be " + kind + range_text(low, high) + ", got " + number_text(value);
-  return "";
-}
-
-double SynthesisOptionField::parse(const std::string& text) const {
-  if (type == OptionType::choice) {
-    for (size_t i = 0; i < choices.size(); ++i)
-      if (choices[i].name == text) return double(i);
-    throw InvalidArgument(name + " must be " + choice_list(*this) + ", got '" + text + "'");
-  }
-  if (type == OptionType::boolean) {
-    if (text == "true" || text == "1") return 1;
-    if (text == "false" || text == "0") return 0;
-    throw InvalidArgument(name + " must be true or false, got '" + text + "'");
-  }
-  char* end = nullptr;
-  const double value = std::strtod(text.c_str(), &end);
-  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(value))
-    throw InvalidArgument(name + " takes a number, got '" + text + "'");
-  if (const std::string why = problem(value); !why.empty()) throw InvalidArgument(why);
-  return value;
-}
-
 const std::vector<SynthesisOptionField>& synthesis_option_fields() {
   static const std::vector<SynthesisOptionField> fields = make_fields();
   return fields;
 }
 
 const SynthesisOptionField& synthesis_option_field(const std::string& name) {
-  for (const SynthesisOptionField& field : synthesis_option_fields())
-    if (field.name == name) return field;
-  std::string names;
-  for (const SynthesisOptionField& field : synthesis_option_fields()) names += (names.empty() ? "" : ", ") + field.name;
-  throw InvalidArgument("no synthesis option '" + name + "' (the options: " + names + ")");
+  return option_field(synthesis_option_fields(), "synthesis", name);
 }
 
 void set_synthesis_option(SynthesisOptions& options, const std::string& name, double value) {
-  const SynthesisOptionField& field = synthesis_option_field(name);
-  if (const std::string why = field.problem(value); !why.empty()) throw InvalidArgument(why);
-  field.set(options, value);
+  set_option(synthesis_option_fields(), "synthesis", options, name, value);
 }
 
 void check_synthesis_options(const SynthesisOptions& options) {
-  for (const SynthesisOptionField& field : synthesis_option_fields())
-    if (const std::string why = field.problem(field.get(options)); !why.empty())
-      throw InvalidArgument("synthesis: " + why);
+  check_options(synthesis_option_fields(), "synthesis", options);
   if (!(options.weight_floor >= 0 && options.weight_floor < 1))
     throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
 }

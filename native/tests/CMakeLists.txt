@@ -27,6 +27,7 @@ add_executable(facesynth_tests
   region_weights_test.cpp
   segmentation_test.cpp
   steerable_pyramid_test.cpp
+  option_table_test.cpp
   synthesis_options_test.cpp
   synthesis_test.cpp
   uv_analysis_test.cpp

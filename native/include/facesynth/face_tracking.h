@@ -19,6 +19,7 @@
 #include <facesynth/face_track.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/one_euro_filter.h>
+#include <facesynth/option_table.h>
 #include <facesynth/progress.h>
 
 #include <filesystem>
@@ -28,21 +29,28 @@
 
 namespace facesynth {
 
+// The user-facing members' ranges, defaults and help: tracking_option_fields() (face_tracking.cpp).
 struct TrackingOptions {
-  bool smoothing = true;
+  bool smoothing = true;                      // the One Euro filter over each run of tracked frames
   OneEuroParameters one_euro{2.0, 3.0, 1.0};  // units: eye distances, seconds (see above)
   double lost_below = 0.3;                    // confidence under which a frame is detected afresh / lost
   double min_tracked_fraction = 0.5;          // fewer tracked frames than this: the whole clip fails
 };
 
-// Throws InvalidArgument naming the option and its range.
+// The table of TrackingOptions (option_table.h): smoothing, min_cutoff, beta, lost_below and
+// min_tracked_fraction. The CLI's track flags, track()'s keywords, the stub and the add-on's are made from it.
+const std::vector<OptionField<TrackingOptions>>& tracking_option_fields();
+
+// InvalidArgument("tracking: " + the first row's problem), also for one_euro.derivative_cutoff <= 0.
 void check_tracking_options(const TrackingOptions& options);
 
 // One frame at a time, for callers that decode themselves.
 class FaceTracker {
  public:
+  // lost_below: in [0, 1] (TrackingOptions::lost_below).
   FaceTracker(const LandmarkDetector& detector, double lost_below);
-  // `rgb`: H by W by 3 CV_8U (R, G, B) or H by W CV_8U gray. Returns the frame's raw (unsmoothed) points.
+  // `rgb`: H by W by 3 CV_8U (R, G, B) or H by W CV_8U gray. Returns the frame's raw (unsmoothed) points: a
+  // lost frame has none (and the confidence of the best fit it rejected). InvalidArgument for another type.
   TrackedFrame track(const cv::Mat& rgb, int frame, double time);
 
  private:
@@ -68,12 +76,14 @@ FaceTrack track_frames(VideoReader& reader, const LandmarkDetector& detector, do
                        const ProgressCallback& progress = {}, double progress_share = 1.0);
 
 // Applies the One Euro filter to the tracked frames of `track` in place (each run of consecutive tracked
-// frames filtered on its own; lost frames stay lost).
+// frames filtered on its own; lost frames stay lost). InvalidArgument for parameters OneEuroFilter refuses.
 void smooth_track(FaceTrack& track, const OneEuroParameters& parameters);
 
-// Decodes `video` (video_reader.h) and tracks every frame. FileError naming the video when it cannot be read,
-// when no frame shows a face, or when fewer than `min_tracked_fraction` of its frames were tracked. Progress is
-// reported per frame (fraction from the container's frame count estimate); an exception from it cancels.
+// Decodes `video` (video_reader.h) and tracks every frame. InvalidArgument for options out of range
+// (check_tracking_options, before the video is opened); FileError naming the video when it cannot be read or
+// decoded, has no frames, when no frame shows a face, or when fewer than `min_tracked_fraction` of its frames
+// were tracked. Progress is reported per frame (fraction from the container's frame count estimate); an
+// exception from it cancels, and is rethrown.
 FaceTrack track_video(const std::filesystem::path& video, const LandmarkDetector& detector,
                       const TrackingOptions& options, const ProgressCallback& progress = {});
 

@@ -18,6 +18,7 @@
 
 #include <facesynth/face_layout.h>
 #include <facesynth/face_track.h>
+#include <facesynth/option_table.h>
 #include <facesynth/points.h>
 
 #include <opencv2/core.hpp>
@@ -28,10 +29,14 @@ namespace facesynth {
 struct RetargetOptions {
   std::optional<int> actor_neutral_frame;  // default: median_shape_frame(track)
   std::optional<Points> actor_neutral;     // the actor's neutral shape itself (68 by 2), instead of a frame's
-  bool keep_head_motion = true;
-  double strength = 1.0;  // scales the expression (not the head motion): 0 holds the neutral, > 1 exaggerates
-  FaceGroupGains gains;   // and per part of the face: jaw, brows, eyes, mouth
+  bool keep_head_motion = true;            // step 4's keep (true) or remove
+  double strength = 1.0;  // s: scales the expression (not the head motion): 0 holds the neutral, > 1 exaggerates
+  FaceGroupGains gains;   // g: and per part of the face: jaw, brows, eyes, mouth (each in [0, 10])
 };
+
+// The table of RetargetOptions (option_table.h): head_motion and strength, with their ranges and defaults. The
+// CLI's retarget flags, retarget()'s and retarget_take()'s keywords, the stub and the add-on's are made from it.
+const std::vector<OptionField<RetargetOptions>>& retarget_option_fields();
 
 // The tracked frame nearest the clip's median shape: every tracked frame's points taken onto the first
 // tracked frame's by the head-motion similarity above, the coordinate-wise median of those, and the frame of

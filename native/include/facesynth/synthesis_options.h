@@ -1,9 +1,10 @@
-// The options of online synthesis (synthesis.h), and the one table that describes the user-facing ones:
-// their names, labels, help, ranges and defaults. The Python module's keywords and its stub, the CLI's
-// flags and the Blender add-on's properties are all made from synthesis_option_fields(); adding an option
-// is its member below and its row in synthesis_options.cpp.
+// The options of online synthesis (synthesis.h), and the one table that describes the user-facing ones
+// (option_table.h): their names, labels, help, ranges and defaults. The Python module's keywords and its stub,
+// the CLI's flags and the Blender add-on's properties are all made from synthesis_option_fields(); adding an
+// option is its member below and its row in synthesis_options.cpp.
 #pragma once
 
+#include <facesynth/option_table.h>
 #include <facesynth/region_weights.h>
 
 #include <optional>
@@ -48,47 +49,14 @@ struct SynthesisOptions {
 // UV maps blend fewer levels: docs/design-notes.md, "Synthesis".
 SynthesisOptions recommended_synthesis_options(const Model& model);
 
-// What a table row's value is. Every value travels as a double: integers and booleans (0 or 1) exactly, a
-// choice as the index of its name.
-enum class OptionType { real, integer, boolean, choice };
-
-struct OptionChoice {
-  std::string name;   // the value as text: the module's and the CLI's spelling; the add-on's is upper case
-  std::string label;  // a short title
-  std::string help;
-};
-
 // One user-facing member of SynthesisOptions.
-struct SynthesisOptionField {
-  std::string name;   // snake_case: the module's keyword and the add-on's property; the CLI's flag is
-                      // --name-with-dashes (--no-name for a boolean that defaults to true)
-  std::string label;  // a short title (the add-on's property name)
-  std::string help;   // what it does
-  OptionType type;
-  double low, high;   // real and integer: the range, inclusive (high = infinity: no upper limit)
-  std::vector<OptionChoice> choices;  // choice: the values, in index order
-  std::string varies;                 // how recommended_synthesis_options changes the default, or empty
-  double (*get)(const SynthesisOptions&);
-  void (*set)(SynthesisOptions&, double);
-
-  double default_value() const { return get(SynthesisOptions{}); }
-  // The value as the user writes it: "0.65", "3", "true", "dominant".
-  std::string text(double value) const;
-  // Why `value` is not one this option takes ("threshold must be in [0, 1], got 2"), or empty.
-  std::string problem(double value) const;
-  // `text` as a value (a number, true/false, or a choice's name); InvalidArgument naming the option and
-  // what it takes otherwise.
-  double parse(const std::string& text) const;
-};
-
-// A range in the words every message and help text uses: "in [0, 1]", or ">= 1" when high is infinite.
-std::string range_text(double low, double high);
+using SynthesisOptionField = OptionField<SynthesisOptions>;
 
 // The rows, in the order help and panels list them.
 const std::vector<SynthesisOptionField>& synthesis_option_fields();
 // The row called `name`; InvalidArgument listing the names otherwise.
 const SynthesisOptionField& synthesis_option_field(const std::string& name);
-// options.name = value after field.problem(value) is empty; InvalidArgument with that problem otherwise.
+// options.name = value after field.problem(value) is empty; InvalidArgument("synthesis: " + that problem) otherwise.
 void set_synthesis_option(SynthesisOptions& options, const std::string& name, double value);
 // InvalidArgument("synthesis: " + problem) for the first member out of its range, also weight_floor.
 void check_synthesis_options(const SynthesisOptions& options);

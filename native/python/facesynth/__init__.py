@@ -4,6 +4,7 @@ A thin package over the compiled core (facesynth._facesynth), importable from De
 Blender's embedded Python. Long calls release the GIL; bad arguments raise ValueError, file problems OSError.
 """
 from ._facesynth import (  # noqa: F401
+    DLIB_POINT_COUNT,
     FileError,
     Model,
     SteerablePyramid,
@@ -24,10 +25,12 @@ from ._facesynth import (  # noqa: F401
     read_track,
     resample_arkit_take,
     retarget,
+    retarget_options,
     retarget_take,
     scale_arkit_take,
     synthesis_options,
     track,
+    tracking_options,
     uv_seams,
     write_arkit_take,
     write_image,
@@ -37,6 +40,7 @@ from ._facesynth import (  # noqa: F401
 )
 
 __all__ = [
+    "DLIB_POINT_COUNT",
     "FileError",
     "Model",
     "SteerablePyramid",
@@ -57,10 +61,12 @@ __all__ = [
     "read_track",
     "resample_arkit_take",
     "retarget",
+    "retarget_options",
     "retarget_take",
     "scale_arkit_take",
     "synthesis_options",
     "track",
+    "tracking_options",
     "uv_seams",
     "write_arkit_take",
     "write_image",

@@ -71,8 +71,10 @@ def test_bad_videos_tracks_and_options_are_refused_naming_them(tmp_path, clip):
     text.write_text("not a video")
     with pytest.raises(OSError, match=r"notes\.mp4: not a video FFmpeg can read"):
         facesynth.track(text)
-    with pytest.raises(ValueError, match=r"min_cutoff must be a finite number > 0"):
+    with pytest.raises(ValueError, match=r"tracking: min_cutoff must be >= 0.01, got 0"):
         facesynth.track(clip, min_cutoff=0.0)
+    with pytest.raises(ValueError, match=r"no tracking option 'smooth' \(the options: smoothing, min_cutoff, "):
+        facesynth.track(clip, smooth=False)
     truncated = tmp_path / "TRACK.json"
     truncated.write_text('{"video": "a.mp4", "fps": 25, "width": 400, "height": 300, "layout": "ibug68", "frames": [')
     with pytest.raises(OSError, match=r"TRACK\.json: not a TRACK\.json"):
