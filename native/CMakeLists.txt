@@ -115,11 +115,17 @@ target_link_libraries(facesynth_core
   PRIVATE dlib::dlib nlohmann_json::nlohmann_json PkgConfig::FFTW3F ZLIB::ZLIB PNG::PNG JPEG::JPEG TIFF::TIFF
           ${FACESYNTH_OPENEXR} ${CMAKE_DL_LIBS})
 
+# --- the evaluations' reports (report.json, .md, .html, montages, figures): presentation above the core --------
+add_library(facesynth_report STATIC report/evaluation_report.cpp report/video_evaluation_report.cpp)
+target_include_directories(facesynth_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/report/include)
+target_compile_options(facesynth_report PRIVATE -Wall -Wextra)
+target_link_libraries(facesynth_report PUBLIC facesynth_core PRIVATE nlohmann_json::nlohmann_json)
+
 # --- the command-line tool -------------------------------------------------------------------------------------
 add_executable(facesynth cli/main.cpp cli/command_line.cpp cli/images.cpp cli/model_commands.cpp
                          cli/performance_commands.cpp
                          cli/photo_commands.cpp)
-target_link_libraries(facesynth PRIVATE facesynth_core nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(facesynth PRIVATE facesynth_report facesynth_core nlohmann_json::nlohmann_json CLI11::CLI11)
 target_compile_options(facesynth PRIVATE -Wall -Wextra)
 
 if(FACESYNTH_BUILD_PYTHON)

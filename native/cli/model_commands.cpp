@@ -1,8 +1,10 @@
 // The commands on models: analyze, synthesize, evaluate, info.
 #include <facesynth/errors.h>
 #include <facesynth/evaluation.h>
+#include <facesynth/evaluation_report.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/video_evaluation.h>
+#include <facesynth/video_evaluation_report.h>
 #include <facesynth/file_io.h>
 #include <facesynth/image_io.h>
 #include <facesynth/model.h>

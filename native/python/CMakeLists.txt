@@ -32,7 +32,7 @@ endif()
 set(FACESYNTH_PYTHON_DIR ${CMAKE_BINARY_DIR}/python/facesynth)
 # Libraries linked statically (the zip's OpenCV, dlib and libtiff) stay private to the module: Blender's own
 # OpenCV and libtiff cannot bind to them, nor they to it.
-target_link_libraries(_facesynth PRIVATE facesynth_core -Wl,--exclude-libs,ALL)
+target_link_libraries(_facesynth PRIVATE facesynth_report facesynth_core -Wl,--exclude-libs,ALL)
 set_target_properties(_facesynth PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${FACESYNTH_PYTHON_DIR})
 foreach(file __init__.py __init__.pyi py.typed)
   configure_file(facesynth/${file} ${FACESYNTH_PYTHON_DIR}/${file} COPYONLY)

@@ -5,6 +5,7 @@
 #include <facesynth/retargeting.h>
 #include <facesynth/prototype_set.h>
 #include <facesynth/video_evaluation.h>
+#include <facesynth/video_evaluation_report.h>
 
 #include <optional>
 

@@ -45,7 +45,7 @@ add_executable(facesynth_tests
   video_reader_test.cpp
 )
 find_package(ZLIB REQUIRED)
-target_link_libraries(facesynth_tests PRIVATE facesynth_core GTest::gtest GTest::gtest_main ZLIB::ZLIB
+target_link_libraries(facesynth_tests PRIVATE facesynth_report facesynth_core GTest::gtest GTest::gtest_main ZLIB::ZLIB
   nlohmann_json::nlohmann_json
   TIFF::TIFF)
 target_compile_definitions(facesynth_tests PRIVATE FACESYNTH_SAMPLE_FACES="${FACESYNTH_SAMPLE_FACES}")

@@ -3,6 +3,7 @@
 #include <facesynth/prototype_picking.h>
 #include <facesynth/prototype_set.h>
 #include <facesynth/video_evaluation.h>
+#include <facesynth/video_evaluation_report.h>
 
 #include <gtest/gtest.h>
 

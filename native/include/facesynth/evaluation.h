@@ -1,4 +1,4 @@
-// Leave-one-out evaluation (paper §5's cross-validation, made objective): every non-neutral prototype is held
+// Leave-one-out evaluation (paper §5's cross-validation, made objective; the reports: evaluation_report.h): every non-neutral prototype is held
 // out, a model is analysed from the others, and the held-out photo is synthesised at its own points by both
 // methods and compared with it.
 //
@@ -68,15 +68,6 @@ struct EvaluationOptions {
 // Leave-one-out over a loaded set. Needs at least 3 prototypes (2 remain for each model).
 std::vector<HeldOutResult> evaluate_leave_one_out(const PrototypeSet& set, const EvaluationOptions& options = {},
                                                   const ProgressCallback& progress = {});
-
-// Writes report.json, report.md, <stem>.png montages (truth | blend shape | multi-layer | detail crops),
-// figures.png (per-prototype and mean detail ratio and SSIM of both methods: y axes with ticks, each bar's
-// value, full names, a legend) and report.html (the table with the better value of each pair shaded, the
-// figures and every montage, as local files beside it: a browser opens it with no network) into `folder`
-// (created if missing). report.json and report.md give every figure twice: over the whole face mask and
-// inside it (HeldOutResult's inside scores).
-void write_evaluation_report(const std::vector<HeldOutResult>& results, const std::filesystem::path& folder,
-                             bool in_sample = false);
 
 // In sample: one model of the whole set, each non-neutral prototype synthesised at its own points and scored
 // against itself (the same figures) — what a model reproduces; ideally itself. Needs

@@ -49,9 +49,4 @@ VideoEvaluation evaluate_on_video(const PrototypeSet& set, const std::filesystem
                                   const std::filesystem::path& side_by_side = {},
                                   const ProgressCallback& progress = {});
 
-// report.json (every scored frame and the means), report.md (the means, the prototypes' frames) and
-// report.html (per-frame curves of SSIM and detail ratio of both methods as inline SVG, the table) into
-// `folder` (created if missing).
-void write_video_evaluation_report(const VideoEvaluation& evaluation, const std::filesystem::path& folder);
-
 }  // namespace facesynth

@@ -1,5 +1,5 @@
-// What the evaluation reports (evaluation.cpp, video_evaluation.cpp) write the same way: scores as JSON and
-// text escaped for HTML.
+// What the evaluation reports (evaluation_report.cpp, video_evaluation_report.cpp) write the same way: scores
+// as JSON and text escaped for HTML.
 #pragma once
 
 #include <facesynth/evaluation.h>
