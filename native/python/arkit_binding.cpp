@@ -6,10 +6,10 @@
 #include <optional>
 
 #include "bindings.h"
+#include "arkit_binding.h"
 #include "performance_binding.h"
 
 namespace facesynth::python {
-namespace {
 
 py::dict take_to_dict(const ArkitTake& take) {
   const auto rows = static_cast<Eigen::Index>(take.rows.size());
@@ -31,12 +31,16 @@ py::dict take_to_dict(const ArkitTake& take) {
   return result;
 }
 
+namespace {
+
 Eigen::MatrixXd columns_of(const py::dict& take, const char* key, int columns) {
   if (!take.contains(key)) throw InvalidArgument(std::string("take has no \"") + key + "\"");
   DoubleArray array = take[key].cast<DoubleArray>();
   if (columns == 1) array = array.attr("reshape")(-1, 1).cast<DoubleArray>();
   return matrix_from(array, columns, (std::string("take[\"") + key + "\"]").c_str());
 }
+
+}  // namespace
 
 ArkitTake take_from_dict(const py::dict& take) {
   const Eigen::MatrixXd time = columns_of(take, "time", 1), weights = columns_of(take, "weights", kArkitShapeCount);
@@ -58,7 +62,6 @@ ArkitTake take_from_dict(const py::dict& take) {
   return result;
 }
 
-}  // namespace
 
 void bind_arkit(py::module_& m) {
   m.def(

@@ -1,5 +1,6 @@
 #include <facesynth/model.h>
 #include <facesynth/animation.h>
+#include <facesynth/arkit_performance.h>
 #include <facesynth/model_file.h>
 #include <facesynth/synthesis.h>
 #include <facesynth/uv_analysis.h>
@@ -12,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "arkit_binding.h"
 #include "bindings.h"
 #include "performance_binding.h"
 #include "option_tables_binding.h"
@@ -260,6 +262,28 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
           py::arg("points"), py::arg("positions"),
           "Where the post-warp to `points` moves `positions` ((M, 2), the neutral's image coordinates): the\n"
           "forward map, for a mesh deformed in place of the pixel post-warp (synthesize(post_warp=False)).")
+      .def(
+          "take_positions",
+          [](const PyModel& m, const py::dict& take) {
+            const ArkitTake converted = take_from_dict(take);
+            std::vector<Eigen::MatrixXd> positions;
+            {
+              py::gil_scoped_release release;
+              positions = arkit_take_positions(converted, m.get());
+            }
+            const py::ssize_t rows = py::ssize_t(positions.size()), points = py::ssize_t(m.get().point_count());
+            py::array_t<double> result({rows, points, py::ssize_t(3)});
+            auto view = result.mutable_unchecked<3>();
+            for (py::ssize_t r = 0; r < rows; ++r)
+              for (py::ssize_t i = 0; i < points; ++i)
+                for (py::ssize_t a = 0; a < 3; ++a) view(r, i, a) = positions[size_t(r)](i, a);
+            return result;
+          },
+          py::arg("take"),
+          "A UV model's (a mesh rig's) feature-vertex positions for each row of an ARKit take: (rows, N, 3), the\n"
+          "neutral's plus each row's weight of every ARKit shape times the offset of the prototype named after it\n"
+          "(jawOpen, JawOpen, jawOpen_L, ...); prototypes named otherwise take no part, head angles do not apply.\n"
+          "ValueError for a photo model or one with no ARKit-named prototype (the message lists its names).")
       .def("weights", &PyModel::weights, py::arg("points"),
            "Region blend weights for `points`: float64 (regions, prototypes), each row on the simplex.")
       .def("regions", &PyModel::regions, "Region label of every pixel, int32 (H, W); -1 outside the face.");

@@ -84,4 +84,39 @@ FaceTrack retarget_arkit_take(const ArkitTake& take, const Points& rig_neutral, 
   return retarget_track(actor, rig_neutral, rig_size, retarget);
 }
 
+std::vector<std::pair<int, int>> arkit_named_prototypes(const Model& model) {
+  std::vector<std::pair<int, int>> named;
+  for (int i = 0; i < int(model.prototypes.size()); ++i) {
+    if (i == model.neutral_index) continue;
+    const int shape = arkit_shape_index(model.prototypes[size_t(i)].name);
+    if (shape >= 0) named.emplace_back(i, shape);
+  }
+  return named;
+}
+
+std::vector<Eigen::MatrixXd> arkit_take_positions(const ArkitTake& take, const Model& model) {
+  if (model.kind != ModelKind::uv_map)
+    throw InvalidArgument("a take drives a mesh rig's feature vertices through a UV model, not a " +
+                          model.description());
+  if (take.rows.empty()) throw InvalidArgument("the take has no rows");
+  const std::vector<std::pair<int, int>> named = arkit_named_prototypes(model);
+  if (named.empty()) {
+    std::string names;
+    for (const ModelPrototype& p : model.prototypes) names += (names.empty() ? "" : ", ") + p.name;
+    throw InvalidArgument("none of the model's expressions is named after an ARKit shape (" + names +
+                          "): name them jawOpen, eyeBlinkLeft, ... (or JawOpen, eyeBlink_L)");
+  }
+  const Eigen::MatrixXd& neutral = model.prototypes[size_t(model.neutral_index)].positions;
+  std::vector<Eigen::MatrixXd> offsets;
+  for (const auto& [prototype, shape] : named) offsets.push_back(model.prototypes[size_t(prototype)].positions - neutral);
+  std::vector<Eigen::MatrixXd> positions;
+  positions.reserve(take.rows.size());
+  for (const ArkitTakeRow& row : take.rows) {
+    Eigen::MatrixXd p = neutral;
+    for (size_t k = 0; k < named.size(); ++k) p += row.weights(named[k].second) * offsets[k];
+    positions.push_back(std::move(p));
+  }
+  return positions;
+}
+
 }  // namespace facesynth

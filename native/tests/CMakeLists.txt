@@ -9,6 +9,7 @@ set(FACESYNTH_TEST_PHOTOS ${PROJECT_SOURCE_DIR}/.deps/skimage-data CACHE PATH
 
 add_executable(facesynth_tests
   alignment_test.cpp
+  arkit_performance_test.cpp
   arkit_solver_test.cpp
   arkit_take_test.cpp
   colour_test.cpp

@@ -1,10 +1,12 @@
 // Performances and ARKit takes, both ways: a tracked video's frames as a take of ARKit weights (Live Link
-// Face's CSV), and a take as a performance of a rig (the points `animate` and the add-on take).
+// Face's CSV), and a take as a performance of a rig (the points `animate` and the add-on take; for a mesh rig
+// whose expressions are ARKit shapes, its feature vertices' positions).
 #pragma once
 
 #include <facesynth/arkit_solver.h>
 #include <facesynth/arkit_take.h>
 #include <facesynth/face_track.h>
+#include <facesynth/model.h>
 #include <facesynth/progress.h>
 #include <facesynth/retargeting.h>
 
@@ -27,5 +29,17 @@ ArkitTake arkit_take_of_track(const FaceTrack& track, const ArkitSolveOptions& o
 // name (the take's file name). InvalidArgument for an empty take, a neutral row out of range, or retarget_track's.
 FaceTrack retarget_arkit_take(const ArkitTake& take, const Points& rig_neutral, cv::Size rig_size,
                               const RetargetOptions& options = {}, const std::string& name = "take.csv");
+
+// A take as a performance of a UV model (a mesh rig, uv_analysis.h) whose prototypes are named after ARKit
+// shapes (arkit_shape_index: jawOpen, JawOpen, jawOpen_L, ...): for each row r, the feature vertices at
+//   P_r = P_neutral + Σ_k w_r,k (P_k - P_neutral)
+// over the prototypes k named after a shape (P: their N by 3 positions in the mesh's frame, w_r,k the row's
+// weight of that shape). Prototypes named otherwise take no part; head angles do not apply (a mesh rig is in
+// its own frame). Returns one N by 3 matrix per row. InvalidArgument for a photo model, an empty take, or a
+// model none of whose prototypes is an ARKit shape (the message lists its names).
+std::vector<Eigen::MatrixXd> arkit_take_positions(const ArkitTake& take, const Model& model);
+
+// Of a model's prototypes, those named after an ARKit shape: (prototype index, shape index) pairs.
+std::vector<std::pair<int, int>> arkit_named_prototypes(const Model& model);
 
 }  // namespace facesynth
