@@ -95,9 +95,9 @@ def plane_vertices():
 
 flat = plane_vertices()
 points = addon.rig.read_points(scene, bpy.context.evaluated_depsgraph_get())
-settings.warp = "MESH"
+settings.warp = "PLANE"
 texture = model.synthesize(points, post_warp=False, layout="blender")[::-1]
-check(np.abs(image_pixels(settings.image) - texture).max() < 1e-6, "MESH mode does not show the neutral-geometry texture")
+check(np.abs(image_pixels(settings.image) - texture).max() < 1e-6, "PLANE mode does not show the neutral-geometry texture")
 expected_vertices = addon.rig_maths.image_to_local(model.warp_positions(points, addon.rig.of(scene).rest_positions()),
                                               width, height)
 bent = plane_vertices()
@@ -106,7 +106,11 @@ check(np.abs(bent[:, :2] - expected_vertices).max() < 1e-5 and np.abs(bent[:, 2]
 check(np.abs(bent - flat).max() > 1e-3, "the plane did not bend")
 settings.warp = "PIXELS"
 check(np.array_equal(plane_vertices(), flat), "the plane is not flat again in PIXELS mode")
-check(np.array_equal(image_pixels(settings.image), moved), "PIXELS frame not reproduced after MESH mode")
+check(np.array_equal(image_pixels(settings.image), moved), "PIXELS frame not reproduced after PLANE mode")
+# A .blend stores the enum's number: files saved when PLANE was called MESH (number 1) read as PLANE.
+settings["warp"] = 1
+check(settings.warp == "PLANE", f"a stored warp of 1 reads as {settings.warp}, not PLANE")
+settings.warp = "PIXELS"
 
 # The regions overlay mixes the model's region map over the face, and goes away again.
 overlay = settings.plane.active_material.node_tree.nodes["FaceSynth Overlay"]

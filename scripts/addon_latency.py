@@ -72,7 +72,7 @@ for size in sizes:
     step = settings.plane.dimensions.y / size
 
     move_medians = {}
-    for mode in ("PIXELS", "MESH"):
+    for mode in ("PIXELS", "PLANE"):
         settings.warp = mode
         move_times = []
         for i in range(moves):  # a drag: the mouth corners move a few pixels each event
@@ -102,10 +102,10 @@ for size in sizes:
     settings.live_update = False
     bend_ms = median_ms(bend)
     settings.live_update = True
-    results.append((size, move_medians["PIXELS"], move_medians["MESH"], synth, synth_hwc, no_warp, vertices, bend_ms,
+    results.append((size, move_medians["PIXELS"], move_medians["PLANE"], synth, synth_hwc, no_warp, vertices, bend_ms,
                     copy, setup_seconds, len(rest)))
     print(f"{size}²: move -> image median {move_medians['PIXELS']:.1f} ms (pixels), "
-          f"{move_medians['MESH']:.1f} ms (mesh)", flush=True)
+          f"{move_medians['PLANE']:.1f} ms (plane)", flush=True)
 
 print("\n| size | move -> image, post-warp of pixels (median) | move -> image and mesh, mesh post-warp | "
       "synthesis into Blender's layout | synthesis (H, W, 3) | without post-warp | forward map at the vertices | "

@@ -1,6 +1,6 @@
 """Where the post-warp happens, measured (run by scripts/compare-warp-modes inside background Blender): the
 sample face rig rendered with Cycles in both modes at three poses — the pixels warped by the native module
-(PIXELS) and the texture in the neutral's geometry on a plane bent by the same warp's forward map (MESH) —
+(PIXELS) and the texture in the neutral's geometry on a plane bent by the same warp's forward map (PLANE) —
 side by side with their difference, and how far dlib's points on each render are from the empties."""
 import pathlib
 import sys
@@ -45,18 +45,18 @@ rows = []
 for name, points in poses.items():
     addon.rig.set_points(settings, points)
     renders, errors = {}, {}
-    for mode in ("PIXELS", "MESH"):
+    for mode in ("PIXELS", "PLANE"):
         settings.warp = mode
         bpy.context.view_layer.update()
         renders[mode] = render(f"{name}_{mode.lower()}")
         found = core.detect_landmarks(renders[mode])
         errors[mode] = np.linalg.norm(found - empties_in_camera(), axis=1).mean()
     cpu = model.synthesize(points)  # the CPU post-warp's own frame, as the image holds it (sRGB)
-    difference = np.abs(renders["MESH"] - renders["PIXELS"])
+    difference = np.abs(renders["PLANE"] - renders["PIXELS"])
     to_cpu = {mode: np.abs(renders[mode] - cpu)[face].mean() * 255 for mode in renders}
     rows.append((name, difference[face].mean() * 255, np.percentile(difference[face].max(axis=1), 99) * 255,
-                 to_cpu["PIXELS"], to_cpu["MESH"], errors["PIXELS"], errors["MESH"]))
-    side = np.concatenate([renders["PIXELS"], renders["MESH"], np.clip(8 * difference, 0, 1)], axis=1)
+                 to_cpu["PIXELS"], to_cpu["PLANE"], errors["PIXELS"], errors["PLANE"]))
+    side = np.concatenate([renders["PIXELS"], renders["PLANE"], np.clip(8 * difference, 0, 1)], axis=1)
     core.write_image(out / f"{name}_pixels_mesh_difference.png", side)
 settings.warp = "PIXELS"
 print("\n| pose | mesh vs pixels render, mean /255 (face) | 99th percentile /255 | pixels render vs CPU frame "

@@ -25,11 +25,11 @@ if own:
     for obj in scene.objects:
         obj.select_set(obj.name in objects)
     bpy.context.view_layer.objects.active = face
-    layout = "MESH" if face.data.uv_layers.active is not None else "UNWRAP"
+    layout = "UV_MAP" if face.data.uv_layers.active is not None else "UNWRAP"
     print(f"== your meshes: {', '.join(objects)} (neutral: {face.name}; UVs: {layout.lower()})", flush=True)
 else:
     face, _, _, _ = face_scene()
-    layout = "MESH"
+    layout = "UV_MAP"
     print("== the procedural mesh (two UV islands, bulges and dents with ripples)", flush=True)
 bpy.ops.wm.save_as_mainfile(filepath=str(out / "mesh_rig.blend"))  # the model is cached beside it
 check = bpy.ops.facesynth.setup_mesh(resolution=1024, uv_layout=layout)

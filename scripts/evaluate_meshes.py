@@ -90,7 +90,7 @@ def set_up(training):
     neutral.select_set(True)
     bpy.context.view_layer.objects.active = neutral
     result = bpy.ops.facesynth.setup_mesh(resolution=arguments.resolution, subdivision_levels=0,
-                                          uv_layout="UNWRAP" if needs_uv else "MESH")
+                                          uv_layout="UNWRAP" if needs_uv else "UV_MAP")
     if result != {"FINISHED"}:
         raise SystemExit(f"Set Up from Mesh failed with {[o.name for o in training]}")
     needs_uv = False  # the unwrap is the neutral's UV map from now on: one layout for every model

@@ -23,11 +23,13 @@ from . import native, status  # noqa: E402  (numpy-free: they explain what is mi
 
 native.load()
 if native.has_numpy:  # the rest needs numpy; without it only the panel saying what to install registers
-    from . import (bake, cache, handlers, mesh_prototypes, mesh_rig, operators, panels, performance,  # noqa: E402,F401
-                   photo_rig, properties, rig, rig_data, rig_maths, runtime, synthesis_options, viewport)
+    from . import (arkit_keys, bake, cache, handlers, mesh_prototypes, mesh_rig, modal_progress,  # noqa: E402,F401
+                   operators, option_properties, panels, performance, performance_controls, photo_rig, properties,
+                   rig, rig_data, rig_maths, runtime, synthesis_options, viewport)
     # In import order, lowest layer first (a reload re-imports them so).
-    _full = (rig_maths, synthesis_options, cache, rig_data, photo_rig, mesh_prototypes, mesh_rig, rig, viewport,
-             runtime, bake, performance, properties, operators, panels, handlers)
+    _full = (rig_maths, option_properties, synthesis_options, cache, rig_data, photo_rig, mesh_prototypes, mesh_rig,
+             rig, viewport, runtime, bake, performance, performance_controls, arkit_keys, properties, modal_progress,
+             operators, panels, handlers)
     classes = (status.FaceSynthPreferences,) + properties.classes + operators.classes + panels.classes
 else:
     _full = ()

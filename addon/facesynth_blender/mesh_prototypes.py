@@ -96,7 +96,7 @@ def unwrap_uv(context, obj):
     return layer
 
 
-UV_LAYOUTS = [("MESH", "Mesh's UVs", "The mesh's active UV map"),
+UV_LAYOUTS = [("UV_MAP", "Mesh's UVs", "The mesh's active UV map"),
               ("FRONT", "Front projection", "Seen from -Y (X right, Z up), fitted to the UV square: flat surfaces"),
               ("UNWRAP", "Unwrap", "Angle-based unwrap of the whole mesh: scans without UVs")]
 
@@ -132,7 +132,7 @@ def feature_vertices(obj, offsets, neutral):
     return chosen
 
 
-def prototype_set(context, obj, resolution, folder, uv_layout="MESH"):
+def prototype_set(context, obj, resolution, folder, uv_layout="UV_MAP"):
     """Writes the mesh's expressions as a UV prototype set into `folder` (UVs: UV_LAYOUTS); returns the
     feature vertices."""
     mesh = obj.data
@@ -185,7 +185,7 @@ class PrototypeSet:
     Blender's data), keyed like photo sets (cache.py) so an unchanged mesh is not analysed again; `remove()`
     deletes the folder once the model is made."""
 
-    def __init__(self, context, obj, resolution, uv_layout="MESH"):
+    def __init__(self, context, obj, resolution, uv_layout="UV_MAP"):
         self.temporary = pathlib.Path(tempfile.mkdtemp(prefix="facesynth-uv-"))
         try:
             self.folder = self.temporary / (bpy.path.clean_name(obj.name) or "mesh")

@@ -6,7 +6,7 @@ import bpy
 import numpy as np
 from mathutils import Matrix
 
-from . import rig_data
+from . import native, rig_data
 
 VERTEX_PROPERTY = "facesynth_vertex"   # an empty's vertex index
 MODIFIER_DISPLACE = "FaceSynth Displace"
@@ -17,6 +17,14 @@ class MeshRig(rig_data.Rig):
     """The scene's mesh rig, read from and written to its settings (scene.facesynth)."""
     kind = "MESH"
     synthesizes_offsets = True
+
+    def performance_problem(self):
+        """A take drives the rig when some of its expressions are ARKit shapes (Model.take_positions)."""
+        if any(pose.name != self.settings.neutral and native.core.arkit_shape_index(pose.name) >= 0
+               for pose in self.settings.poses):
+            return None
+        return ("A performance drives a photo rig of dlib's 68 points, or a mesh rig whose expressions (shape keys) "
+                "are ARKit shapes: jawOpen, eyeBlinkLeft, ...")
 
     def own_problem(self, scene):
         """Why the rig's own objects cannot show a frame, or None."""

@@ -8,6 +8,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
 from . import arkit_keys, bake, cache, mesh_prototypes, mesh_rig, native, performance, rig, runtime, viewport
 from . import performance_controls as controls
+from .modal_progress import ModalProgress
 
 
 
@@ -135,36 +136,25 @@ class _AnalysingOperator:
 
         self._thread = threading.Thread(target=work, name="facesynth-setup", daemon=True)
         self._thread.start()
-        window_manager = context.window_manager
-        self._timer = window_manager.event_timer_add(0.1, window=context.window)
-        window_manager.progress_begin(0, 100)
-        window_manager.modal_handler_add(self)
+        self._progress = ModalProgress(self, context, 0.1)
         return {"RUNNING_MODAL"}
 
     def _end(self, context):
         global progress_of_setup
         progress_of_setup = None
         self._release()
-        window_manager = context.window_manager
-        window_manager.event_timer_remove(self._timer)
-        window_manager.progress_end()
-        context.workspace.status_text_set(None)
-        for area in context.screen.areas:
-            area.tag_redraw()
+        self._progress.end(context)
 
     def modal(self, context, event):
         state = self._state
-        if event.type == "ESC" and event.value == "PRESS":
-            state.cancel = True
-        if event.type != "TIMER":
+        if ModalProgress.cancelling(event):
+            state.cancel = True  # the worker stops at its next progress call
+        if not ModalProgress.ticking(event):
             return {"RUNNING_MODAL"}
         if self._thread.is_alive():
-            context.window_manager.progress_update(int(100 * state.fraction))
-            context.workspace.status_text_set(
-                f"FaceSynth: {self._doing} {self._name}: {100 * state.fraction:.0f}% {state.stage} (Esc cancels)")
-            for area in context.screen.areas:
-                if area.type == "VIEW_3D":
-                    area.tag_redraw()
+            self._progress.show(context, int(100 * state.fraction),
+                                f"FaceSynth: {self._doing} {self._name}: {100 * state.fraction:.0f}% {state.stage} "
+                                f"(Esc cancels)")
             return {"RUNNING_MODAL"}
         self._end(context)
         if isinstance(state.error, Cancelled):
@@ -329,6 +319,30 @@ class _ImportingOperator(_FileOperator):
         self._predictor = _shape_predictor(context)
         return path.name
 
+    def _track(self, progress):
+        """The source's track: a TRACK.json read, or the video tracked (in the worker thread)."""
+        if self._source.suffix.lower() == ".json":
+            return native.core.read_track(self._source)
+        return native.core.track(self._source, smoothing=self._controls["smoothing"], shape_predictor=self._predictor,
+                                 progress=progress)
+
+    def _scaled_take(self, progress):
+        """The source as an ARKit take at the scene's frame rate, its weights scaled by the controls' gains and
+        strength: a take resampled from its timecodes (a 60 fps take into a 24 fps scene interpolated), a track
+        or a video solved for the 52 weights."""
+        core, given = native.core, self._controls
+        if self._source.suffix.lower() == ".csv":
+            take = core.resample_arkit_take(core.read_arkit_take(self._source), self._scene_fps)
+        else:
+            neutral = None if given["actor_neutral_frame"] < 0 else given["actor_neutral_frame"]
+            try:
+                take = core.arkit_take(self._track(progress), actor_neutral_frame=neutral, fps=self._scene_fps,
+                                       progress=progress)
+            except ValueError as error:
+                raise ValueError(f"{self._source}: {error}") from None
+        gains = {group: gain * given["strength"] for group, gain in controls.gains(given).items()}
+        return core.scale_arkit_take(take, gains)
+
 
 @controls.add_controls
 class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
@@ -359,11 +373,17 @@ class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
 
     def _prepare(self, context):
         name = self._prepare_source(context)
-        model = runtime.load_model(context.scene.facesynth)
+        model = self._model = runtime.load_model(context.scene.facesynth)
+        self._onto_mesh = rig.of(context.scene).synthesizes_offsets  # a mesh rig: its feature vertices, from a take
         self._neutral, self._size = model.neutral_points, (model.shape[1], model.shape[0])
         return name
 
     def _analyse(self, progress):
+        if self._onto_mesh:  # its expressions are ARKit shapes (MeshRig.performance_problem): a take drives them
+            try:
+                return None, self._model.take_positions(self._scaled_take(progress))
+            except ValueError as error:
+                raise ValueError(f"{self._source}: {error}") from None
         given = self._controls
         neutral = None if given["actor_neutral_frame"] < 0 else given["actor_neutral_frame"]
         retargeting = dict(actor_neutral_frame=neutral, head_motion=given["head_motion"],
@@ -377,11 +397,7 @@ class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
             except ValueError as error:
                 raise ValueError(f"{self._source}: {error}") from None
             return rig_track, rig_track
-        if self._source.suffix.lower() == ".json":
-            track = native.core.read_track(self._source)
-        else:
-            track = native.core.track(self._source, smoothing=given["smoothing"], shape_predictor=self._predictor,
-                                      progress=progress)
+        track = self._track(progress)
         try:
             rig_track = native.core.retarget(track, self._neutral, self._size, **retargeting)
         except ValueError as error:
@@ -390,8 +406,12 @@ class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
 
     def _finish(self, context, result):
         track, rig_track = result
-        summary = performance.import_track(context, rig_track, (track["width"], track["height"]), self._source,
-                                           self._controls["frame_start"], self.add_sound, self.show_video)
+        if self._onto_mesh:
+            summary = performance.import_mesh_positions(context, rig_track, self._scene_fps, self._source,
+                                                        self._controls["frame_start"], self.add_sound)
+        else:
+            summary = performance.import_track(context, rig_track, (track["width"], track["height"]), self._source,
+                                               self._controls["frame_start"], self.add_sound, self.show_video)
         controls.remember(context.scene, self._controls, self._source)
         runtime.forget(context.scene)
         runtime.update(context.scene, context.evaluated_depsgraph_get(), force=True)
@@ -426,22 +446,7 @@ class FACESYNTH_OT_import_arkit_performance(_ImportingOperator, bpy.types.Operat
         return self._prepare_source(context)
 
     def _analyse(self, progress):
-        core, suffix, given = native.core, self._source.suffix.lower(), self._controls
-        if suffix == ".csv":
-            take = core.resample_arkit_take(core.read_arkit_take(self._source), self._scene_fps)
-        else:
-            if suffix == ".json":
-                track = core.read_track(self._source)
-            else:
-                track = core.track(self._source, smoothing=given["smoothing"], shape_predictor=self._predictor,
-                                   progress=progress)
-            neutral = None if given["actor_neutral_frame"] < 0 else given["actor_neutral_frame"]
-            try:
-                take = core.arkit_take(track, actor_neutral_frame=neutral, fps=self._scene_fps, progress=progress)
-            except ValueError as error:
-                raise ValueError(f"{self._source}: {error}") from None
-        gains = {group: gain * given["strength"] for group, gain in controls.gains(given).items()}
-        return core.scale_arkit_take(take, gains)
+        return self._scaled_take(progress)
 
     def _finish(self, context, take):
         scene, obj = context.scene, self._object
@@ -452,11 +457,7 @@ class FACESYNTH_OT_import_arkit_performance(_ImportingOperator, bpy.types.Operat
         words = [f"{frames} frames onto {len(matched)} shape keys of {obj.name}"]
         if unmatched:
             words.append(f"not ARKit: {', '.join(unmatched)}")
-        sound = performance.take_sound(self._source) if self._source.suffix.lower() == ".csv" else (
-            None if self._source.suffix.lower() == ".json" else self._source)
-        if self.add_sound and sound is not None:
-            words.append(f"sound from {sound.name}" if performance.add_sound(scene, sound, frame_start) else
-                         f"no sound in {sound.name}")
+        words += performance.sound_words(scene, self._source, frame_start, self.add_sound)
         controls.remember(scene, self._controls, self._source, obj)
         self.report({"INFO"}, "FaceSynth: " + "; ".join(words) + f" at {self._scene_fps:g} fps")
 
@@ -599,8 +600,8 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
         return self._finish(context)
 
     def invoke(self, context, event):
-        """In the UI: one frame per timer tick, progress in the status bar, Esc cancels (files already written
-        stay, each complete)."""
+        """In the UI: one frame per timer tick on the main thread (frame_set is main-thread only; modal_progress),
+        progress in the status bar, Esc cancels (files already written stay, each complete)."""
         if bpy.app.background:
             return self.execute(context)
         try:
@@ -608,27 +609,22 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
         except Exception as exception:
             self.report({"ERROR"}, str(exception))
             return {"CANCELLED"}
-        window_manager = context.window_manager
-        self._timer = window_manager.event_timer_add(0.01, window=context.window)
-        window_manager.progress_begin(0, len(self._frames))
-        window_manager.modal_handler_add(self)
+        self._progress = ModalProgress(self, context, 0.01, total=len(self._frames))
         return {"RUNNING_MODAL"}
 
     def _end(self, context):
         try:
             self._writer.wait()
         finally:
-            context.window_manager.event_timer_remove(self._timer)
-        context.window_manager.progress_end()
-        context.workspace.status_text_set(None)
+            self._progress.end(context)
 
     def modal(self, context, event):
-        if event.type == "ESC" and event.value == "PRESS":
+        if ModalProgress.cancelling(event):
             self._end(context)
             context.scene.frame_set(self._frame_before)
             self.report({"WARNING"}, f"FaceSynth: bake cancelled after {len(self._written)} frames")
             return {"CANCELLED"}
-        if event.type != "TIMER":
+        if not ModalProgress.ticking(event):
             return {"RUNNING_MODAL"}
         try:
             frame = self._frames[len(self._written)]
@@ -637,9 +633,8 @@ class FACESYNTH_OT_bake(bpy.types.Operator):
             self._end(context)
             self.report({"ERROR"}, str(exception))
             return {"CANCELLED"}
-        context.window_manager.progress_update(len(self._written))
-        context.workspace.status_text_set(f"FaceSynth: baked frame {frame} ({len(self._written)}/"
-                                          f"{len(self._frames)}; Esc cancels)")
+        self._progress.show(context, len(self._written),
+                            f"FaceSynth: baked frame {frame} ({len(self._written)}/{len(self._frames)}; Esc cancels)")
         if len(self._written) < len(self._frames):
             return {"RUNNING_MODAL"}
         try:
@@ -675,7 +670,7 @@ class FACESYNTH_OT_setup_mesh(_AnalysingOperator, bpy.types.Operator):
 
     resolution: IntProperty(name="Map size", default=1024, min=64, max=8192,
                             description="Width and height of the displacement map, in texels")
-    uv_layout: EnumProperty(name="UVs", items=mesh_prototypes.UV_LAYOUTS, default="MESH",
+    uv_layout: EnumProperty(name="UVs", items=mesh_prototypes.UV_LAYOUTS, default="UV_MAP",
                             description="The UV layout the maps live in: the mesh's own, or one made first")
     subdivision_levels: IntProperty(name="Subdivisions", default=0, min=0, max=4,
                                     description="Simple subdivisions before the Displace modifier (0: none: maps "

@@ -126,7 +126,7 @@ class VIEW3D_PT_facesynth_performance(_FaceSynthPanel, bpy.types.Panel):
         column.prop(stored, "actor_neutral_frame", text="Neutral Frame")
         column.prop(stored, "frame_start")
         row = column.row(align=True)
-        if target is None:
+        if target is None and not rig.of(context.scene).synthesizes_offsets:  # a mesh rig has no head to move
             row.prop(stored, "head_motion", toggle=True)
         row.prop(stored, "smoothing", toggle=True)
         column.prop(stored, "strength")

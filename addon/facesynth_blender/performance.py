@@ -34,8 +34,14 @@ def held_points(track):
 def keyframe_empties(settings, points, frame_start):
     """Replaces the empties' location animation with one key per frame from `frame_start`: points (F, N, 2)
     in image coordinates. Filled with keyframe_points.add + foreach_set (a 4800-frame clip is a million keys)."""
-    frames = np.arange(frame_start, frame_start + len(points), dtype=np.float32)
     local = image_to_local(points.reshape(-1, 2), settings.width, settings.height).reshape(points.shape)
+    keyframe_local_positions(settings, local, frame_start)  # the empties stay on the plane: z is not animated
+
+
+def keyframe_local_positions(settings, local, frame_start):
+    """Replaces the empties' location animation with one linear key per frame from `frame_start`: local (F, N,
+    D), positions in the empties' parent's frame, D = 2 (x, y: the photo rig's plane) or 3 (the mesh rig)."""
+    frames = np.arange(frame_start, frame_start + len(local), dtype=np.float32)
     for index, empty in enumerate(rig_data.point_empties(settings)):
         empty.matrix_parent_inverse.identity()
         animation = empty.animation_data or empty.animation_data_create()
@@ -44,7 +50,7 @@ def keyframe_empties(settings, points, frame_start):
         action = animation.action
         for curve in [c for c in action.fcurves if c.data_path == "location"]:
             action.fcurves.remove(curve)
-        for axis in (0, 1):  # the empties stay on the plane: z is not animated
+        for axis in range(local.shape[2]):
             fill_linear_keys(action.fcurves.new("location", index=axis, action_group="Performance"), frames,
                              local[:, index, axis])
 
@@ -156,16 +162,32 @@ def import_track(context, rig_track, actor_size, source, frame_start, add_sound_
     if lost:
         words.append(f"{lost} lost (held)")
     source = pathlib.Path(source)
-    if source.suffix.lower() == ".csv":
-        sound = take_sound(source)
-        if add_sound_strip and sound is None:
-            words.append("no sound beside the take")
-        elif add_sound_strip:
-            words.append(f"sound from {sound.name}" if add_sound(scene, sound, frame_start) else
-                         f"no sound in {sound.name}")
-    elif source.suffix.lower() != ".json":
-        if add_sound_strip:
-            words.append("sound added" if add_sound(scene, source, frame_start) else "no sound in the clip")
-        if show_video:
-            add_reference_plane(settings, source, *actor_size, frame_start, len(points))
+    words += sound_words(scene, source, frame_start, add_sound_strip)
+    if source.suffix.lower() not in (".csv", ".json") and show_video:
+        add_reference_plane(settings, source, *actor_size, frame_start, len(points))
     return ", ".join(words) + f" at {rig_track['fps']:g} fps"
+
+
+def sound_words(scene, source, frame_start, add_sound_strip):
+    """The sound of a performance `source` in the sequencer when asked: a video's own, an ARKit take's from the
+    file beside it (take_sound), none for a TRACK.json. Returns what it did, for the operator's report."""
+    source = pathlib.Path(source)
+    if not add_sound_strip or source.suffix.lower() == ".json":
+        return []
+    sound = take_sound(source) if source.suffix.lower() == ".csv" else source
+    if sound is None:
+        return ["no sound beside the take"]
+    if add_sound(scene, sound, frame_start):
+        return [f"sound from {sound.name}"]
+    return [f"no sound in {sound.name}"]
+
+
+def import_mesh_positions(context, positions, fps, source, frame_start, add_sound_strip):
+    """Keyframes the mesh rig's empties from `positions` (F, N, 3 in the mesh's frame: Model.take_positions),
+    one frame per row at `fps`, with the sound of `source` when asked. Returns a summary for the report."""
+    scene = context.scene
+    keyframe_local_positions(scene.facesynth, positions, frame_start)
+    set_timing(scene, fps, frame_start, len(positions))
+    words = [f"{len(positions)} frames from {pathlib.Path(source).name} onto the mesh rig"]
+    words += sound_words(scene, source, frame_start, add_sound_strip)
+    return ", ".join(words) + f" at {fps:g} fps"

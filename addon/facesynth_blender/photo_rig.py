@@ -50,8 +50,8 @@ class PhotoRig(rig_data.Rig):
         return grid_rest_positions(s.grid_columns, s.grid_rows, s.width, s.height)
 
     def bent_positions(self):
-        """The rest grid when frames bend the plane to the points (the Mesh post-warp), else None."""
-        return self.rest_positions() if self.settings.warp == "MESH" else None
+        """The rest grid when frames bend the plane to the points (the Plane post-warp), else None."""
+        return self.rest_positions() if self.settings.warp == "PLANE" else None
 
     def deform(self, positions):
         """Moves the plane's vertices to (V, 2) image coordinates (rest_positions' order), on the plane (z = 0)."""

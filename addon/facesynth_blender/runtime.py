@@ -71,7 +71,7 @@ def pose_points(model, name):
 
 
 def _bend(current, scene_name, vertices):
-    """The plane's mesh for a frame: `vertices` (the post-warp's forward map of the rest grid, MESH mode), or
+    """The plane's mesh for a frame: `vertices` (the post-warp's forward map of the rest grid, the Plane post-warp), or
     flat (None: PIXELS mode, and mesh rigs; flattened once after a mode switch or a load, then left alone)."""
     if vertices is not None:
         current.deform(vertices)
