@@ -5,12 +5,14 @@
 #include <facesynth/face_track.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/file_io.h>
+#include <facesynth/image_io.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/model_file.h>
 #include <facesynth/prototype_picking.h>
 #include <facesynth/prototype_set.h>
 #include <facesynth/retargeting.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 
@@ -144,6 +146,45 @@ FrameRange frame_range(const std::optional<std::string>& text) {
   return range;
 }
 
+// A mesh rig's model (a UV model) driven by an ARKit take: each row's feature vertices (arkit_take_positions), its
+// map written as frame_NNNNN.exr by row number (offsets in the mesh's frame, as `synthesize` writes them).
+int animate_from_take(const CommandLine& args, const std::shared_ptr<const Model>& model,
+                      const SynthesisOptions& options, const FrameRange& range) {
+  const fs::path out = *args.out;
+  if (is_video_path(out) || args.audio)
+    throw UsageError("a UV model's maps are offsets, not pictures: animate writes them as frame_NNNNN.exr into a "
+                     "folder (no video, no --audio)");
+  ArkitTake take = read_arkit_take(args.second_input);
+  if (args.fps) take = resample_arkit_take(take, *args.fps);
+  std::vector<Eigen::MatrixXd> positions;
+  try {
+    positions = arkit_take_positions(take, *model);
+  } catch (const InvalidArgument& problem) {
+    throw FileError(fs::path(take.rows.empty() ? args.second_input : args.inputs[0]), problem.what());
+  }
+  const int rows = int(positions.size()), last = range.last < 0 ? rows - 1 : range.last;
+  if (range.first > last || last >= rows)
+    throw FileError(args.second_input, "rows " + std::to_string(range.first) + ":" + std::to_string(last) +
+                                           " are not within the take's rows 0:" + std::to_string(rows - 1));
+  const std::vector<Eigen::MatrixXd> chosen(positions.begin() + range.first, positions.begin() + last + 1);
+  std::vector<int> frames(chosen.size());
+  for (size_t i = 0; i < frames.size(); ++i) frames[i] = range.first + int(i);
+  std::error_code error;
+  fs::create_directories(out, error);
+  check_destination(out / "frame_00000.exr");
+  const Synthesizer synthesizer(model);
+  animate_points(
+      synthesizer, chosen, frames, options,
+      [&](int frame, const cv::Mat& map) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%05d.exr", frame);
+        write_image(out / name, map, CV_32F);
+      },
+      progress_printer());
+  std::cerr << args.second_input << ": " << chosen.size() << " rows animated -> " << out.string() << "\n";
+  return 0;
+}
+
 int run_animate(const CommandLine& args) {
   const fs::path out = *args.out;
   const FrameRange range = frame_range(args.frames);
@@ -151,6 +192,9 @@ int run_animate(const CommandLine& args) {
   const auto model = std::make_shared<const Model>(load_model(args.inputs[0]));
   SynthesisOptions options = recommended_synthesis_options(*model);
   args.detail.apply(options);
+  if (model->kind == ModelKind::uv_map && is_arkit_take_path(args.second_input))
+    return animate_from_take(args, model, options, range);
+  if (args.fps) throw UsageError("--fps resamples an ARKit take driving a UV model; a track plays at its own rate");
   const FaceTrack track = read_track(args.second_input);
   const Synthesizer synthesizer(model);
   int frames = 0;
@@ -242,10 +286,15 @@ Command animate_command(CLI::App& app, CommandLine& args) {
       app, "animate", "every frame of a retargeted performance, synthesised",
       "OUT ending in .mp4, .mov or .mkv: a video through the ffmpeg program (H.264, the track's fps; --audio adds "
       "a file's sound from the first frame's time); otherwise a folder of frame_NNNNN.png by frame number, each "
-      "as 'facesynth synthesize' writes it. A frame the tracker lost holds the last tracked one.");
+      "as 'facesynth synthesize' writes it. A frame the tracker lost holds the last tracked one. A UV model (a mesh "
+      "rig) whose expressions are named after ARKit shapes takes an ARKit take instead: each row's feature "
+      "vertices blended from those expressions by its weights, its map as frame_NNNNN.exr by row.");
   add_one_input(*command, args, "MODEL", "A model file (analyze)");
-  command->add_option("RIG_TRACK", args.second_input, "A track in the model's image (facesynth retarget onto it)")
+  command->add_option("RIG_TRACK", args.second_input,
+                      "A track in the model's image (facesynth retarget onto it), or for a UV model a TAKE.csv")
       ->required();
+  command->add_option("--fps", args.fps, "A take's rows a second, interpolated in time (default: its own rows)")
+      ->check(in_range(1, 240));
   command->add_option("-o", args.out, "The video or the folder of frames to write")->required();
   command->add_option("--frames", args.frames, "the frames to animate: A:B (A to B, B included), A: (A to the end) or A (frame A alone); default: all");
   command->add_option("--audio", args.audio, "A video or sound file whose sound the video gets");

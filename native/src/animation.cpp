@@ -75,7 +75,22 @@ void animate(const Synthesizer& synthesizer, const FaceTrack& track, const Synth
              const ProgressCallback& progress, int workers) {
   check_synthesis_options(options);
   const std::vector<Points> points = animation_points(track, synthesizer.model(), range);
-  const std::size_t begin = frame_indices(track, range).first, count = points.size();
+  const std::size_t begin = frame_indices(track, range).first;
+  std::vector<Eigen::MatrixXd> frame_points(points.begin(), points.end());
+  std::vector<int> frames;
+  for (std::size_t i = 0; i < points.size(); ++i) frames.push_back(track.frames[begin + i].frame);
+  animate_points(synthesizer, frame_points, frames, options, sink, progress, workers);
+}
+
+void animate_points(const Synthesizer& synthesizer, const std::vector<Eigen::MatrixXd>& points,
+                    const std::vector<int>& frames, const SynthesisOptions& options,
+                    const std::function<void(int, const cv::Mat&)>& sink, const ProgressCallback& progress,
+                    int workers) {
+  check_synthesis_options(options);
+  if (frames.size() != points.size())
+    throw InvalidArgument("animate: " + std::to_string(points.size()) + " frames of points but " +
+                          std::to_string(frames.size()) + " frame numbers");
+  const std::size_t count = points.size();
   const int threads = std::max(1, std::min<int>(workers > 0 ? workers : std::thread::hardware_concurrency(), 8));
   const std::size_t window = 2 * threads;  // frames synthesised ahead of the one being delivered
 
@@ -122,7 +137,7 @@ void animate(const Synthesizer& synthesizer, const FaceTrack& track, const Synth
         image = std::move(ready[next_to_deliver]);
         ready.erase(next_to_deliver);
       }
-      sink(track.frames[begin + next_to_deliver].frame, image);
+      sink(frames[next_to_deliver], image);
       if (progress) progress(double(next_to_deliver + 1) / count, "animating");
       std::lock_guard<std::mutex> lock(mutex);
       ++next_to_deliver;

@@ -35,6 +35,14 @@ void animate(const Synthesizer& synthesizer, const FaceTrack& track, const Synth
              const FrameRange& range, const std::function<void(int frame, const cv::Mat& image)>& sink,
              const ProgressCallback& progress = {}, int workers = 0);
 
+// The frame loop animate() runs, for points of any origin (a mesh rig's feature vertices from a take:
+// arkit_take_positions): points[i] (as Synthesizer::synthesize takes them) synthesised and handed to
+// sink(frames[i], image) in order, the same workers, progress and errors. InvalidArgument when the counts differ.
+void animate_points(const Synthesizer& synthesizer, const std::vector<Eigen::MatrixXd>& points,
+                    const std::vector<int>& frames, const SynthesisOptions& options,
+                    const std::function<void(int frame, const cv::Mat& image)>& sink,
+                    const ProgressCallback& progress = {}, int workers = 0);
+
 // Whether `path` names a video file animate_to_file writes through ffmpeg (.mp4, .mov, .mkv), rather than a
 // folder of frames.
 bool is_video_path(const std::filesystem::path& path);

@@ -114,3 +114,69 @@ def test_an_inconsistent_uv_set_is_refused_before_anything_is_written(tmp_path):
         facesynth.write_uv_prototype_set(tmp_path / "two", ["neutral", "left_weak"], maps, coverage, FEATURE_UV,
                                          positions, "neutral")
     assert not (tmp_path / "two").exists()
+
+
+@pytest.fixture(scope="module")
+def arkit_uv_model(uv_set, tmp_path_factory):
+    """The same set with its expressions named as a Faceit head's shape keys: two ARKit shapes, one not."""
+    _, maps, positions = uv_set
+    renamed = {"neutral": "neutral", "jawOpen": "left_strong", "EyeBlinkRight": "right_strong", "smirk": "left_weak"}
+    folder = tmp_path_factory.mktemp("arkit_uv") / "set"
+    coverage = np.full((SIZE, SIZE), 255, np.uint8)
+    facesynth.write_uv_prototype_set(folder, list(renamed), [maps[v] for v in renamed.values()], coverage, FEATURE_UV,
+                                     [positions[v] for v in renamed.values()], "neutral",
+                                     feature_vertices=list(range(100, 130)))
+    path = tmp_path_factory.mktemp("arkit_uv_model") / "rig.fsm"
+    facesynth.Model.analyze(folder, grid=16).save(path)
+    return path, {name: positions[v] for name, v in renamed.items()}
+
+
+def test_a_take_drives_a_uv_model_through_its_arkit_named_expressions(arkit_uv_model, tmp_path):
+    model_path, positions = arkit_uv_model
+    model = facesynth.Model.load(model_path)
+    rows = 7
+    weights = np.zeros((rows, 52))
+    jaw, blink = facesynth.arkit_shape_index("jawOpen"), facesynth.arkit_shape_index("eyeBlinkRight")
+    weights[:, jaw] = np.linspace(0, 1, rows)
+    weights[:, blink] = 0.5
+    weights[:, facesynth.arkit_shape_index("mouthSmileLeft")] = 1.0  # the rig has no such expression
+    take = dict(timecode_rate=30, time=np.arange(rows) / 30.0, weights=weights)
+    moved = model.take_positions(take)
+    assert moved.shape == (rows, len(FEATURE_UV), 3)
+    neutral = positions["neutral"]
+    for r in range(rows):
+        expected = (neutral + weights[r, jaw] * (positions["jawOpen"] - neutral)
+                    + 0.5 * (positions["EyeBlinkRight"] - neutral))
+        np.testing.assert_allclose(moved[r], expected, atol=1e-12)
+    # The CLI: every row's map, as the module synthesises it at those positions.
+    take_path = tmp_path / "take.csv"
+    facesynth.write_arkit_take(take_path, take)
+    out = tmp_path / "maps"
+    made = subprocess.run([CLI, "animate", str(model_path), str(take_path), "-o", str(out), "--frames", "2:4"],
+                          capture_output=True, text=True)
+    assert made.returncode == 0, made.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["frame_00002.exr", "frame_00003.exr", "frame_00004.exr"]
+    np.testing.assert_allclose(facesynth.read_image(out / "frame_00003.exr"), model.synthesize(moved[3]), atol=1e-6)
+    # Bad input: a video output, a row range past the take, a rig of no ARKit shape (named, with its expressions).
+    video = subprocess.run([CLI, "animate", str(model_path), str(take_path), "-o", str(tmp_path / "a.mp4")],
+                           capture_output=True, text=True)
+    assert video.returncode == 2 and "frame_NNNNN.exr into a folder" in video.stderr, video.stderr
+    past = subprocess.run([CLI, "animate", str(model_path), str(take_path), "-o", str(out), "--frames", "5:9"],
+                          capture_output=True, text=True)
+    assert past.returncode == 1 and "take.csv: rows 5:9 are not within the take's rows 0:6" in past.stderr, past.stderr
+
+
+def test_a_take_is_refused_by_a_uv_model_of_no_arkit_shape(uv_set, tmp_path):
+    folder, _, _ = uv_set
+    model = facesynth.Model.analyze(folder, grid=16)
+    take = dict(time=np.zeros(1), weights=np.zeros((1, 52)))
+    with pytest.raises(ValueError, match=r"none of the model's expressions is named after an ARKit shape \(.*left_weak"):
+        model.take_positions(take)
+    model_path = tmp_path / "plain.fsm"
+    model.save(model_path)
+    take_path = tmp_path / "take.csv"
+    facesynth.write_arkit_take(take_path, take)
+    refused = subprocess.run([CLI, "animate", str(model_path), str(take_path), "-o", str(tmp_path / "maps")],
+                             capture_output=True, text=True)
+    assert refused.returncode == 1 and "plain.fsm: none of the model's expressions" in refused.stderr, refused.stderr
+    assert not (tmp_path / "maps").exists()
