@@ -5,14 +5,12 @@
 #include <facesynth/face_track.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/file_io.h>
-#include <facesynth/image_io.h>
 #include <facesynth/landmark_detector.h>
 #include <facesynth/model_file.h>
 #include <facesynth/prototype_picking.h>
 #include <facesynth/prototype_set.h>
 #include <facesynth/retargeting.h>
 
-#include <cstdio>
 #include <filesystem>
 #include <iostream>
 
@@ -169,18 +167,8 @@ int animate_from_take(const CommandLine& args, const std::shared_ptr<const Model
   const std::vector<Eigen::MatrixXd> chosen(positions.begin() + range.first, positions.begin() + last + 1);
   std::vector<int> frames(chosen.size());
   for (size_t i = 0; i < frames.size(); ++i) frames[i] = range.first + int(i);
-  std::error_code error;
-  fs::create_directories(out, error);
-  check_destination(out / "frame_00000.exr");
   const Synthesizer synthesizer(model);
-  animate_points(
-      synthesizer, chosen, frames, options,
-      [&](int frame, const cv::Mat& map) {
-        char name[32];
-        std::snprintf(name, sizeof name, "frame_%05d.exr", frame);
-        write_image(out / name, map, CV_32F);
-      },
-      progress_printer());
+  animate_points(synthesizer, chosen, frames, options, frame_folder_sink(out, ".exr", CV_32F), progress_printer());
   std::cerr << args.second_input << ": " << chosen.size() << " rows animated -> " << out.string() << "\n";
   return 0;
 }

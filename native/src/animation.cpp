@@ -179,19 +179,22 @@ int animate_to_file(const Synthesizer& synthesizer, const FaceTrack& track, cons
     return written;
   }
   if (audio) throw InvalidArgument("sound (audio) can only be added to a video file (.mp4, .mov, .mkv), not a folder");
-  std::error_code error;
-  fs::create_directories(out, error);
-  check_destination(out / "frame_00000.png");
+  const FrameSink write = frame_folder_sink(out, ".png", CV_8U);
   animate(
-      synthesizer, track, options, range,
-      [&](int frame, const cv::Mat& image) {
-        char name[32];
-        std::snprintf(name, sizeof name, "frame_%05d.png", frame);
-        write_image(out / name, image, CV_8U);
-        ++written;
-      },
+      synthesizer, track, options, range, [&](int frame, const cv::Mat& image) { write(frame, image), ++written; },
       progress);
   return written;
+}
+
+FrameSink frame_folder_sink(const std::filesystem::path& folder, const std::string& extension, int depth) {
+  std::error_code error;
+  std::filesystem::create_directories(folder, error);
+  check_destination(folder / ("frame_00000" + extension));
+  return [folder, extension, depth](int frame, const cv::Mat& image) {
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%05d", frame);
+    write_image(folder / (name + extension), image, depth);
+  };
 }
 
 }  // namespace facesynth

@@ -10,6 +10,7 @@
 #include <functional>
 #include <opencv2/core.hpp>
 #include <optional>
+#include <string>
 #include <vector>
 
 namespace facesynth {
@@ -42,6 +43,13 @@ void animate_points(const Synthesizer& synthesizer, const std::vector<Eigen::Mat
                     const std::vector<int>& frames, const SynthesisOptions& options,
                     const std::function<void(int frame, const cv::Mat& image)>& sink,
                     const ProgressCallback& progress = {}, int workers = 0);
+
+// What animate() hands each frame to.
+using FrameSink = std::function<void(int frame, const cv::Mat& image)>;
+
+// A sink writing each frame into `folder` as frame_NNNNN<extension> by frame number (write_image at `depth`:
+// ".png" and CV_8U, or ".exr" and CV_32F for maps), the folder created and checked writable before any frame.
+FrameSink frame_folder_sink(const std::filesystem::path& folder, const std::string& extension, int depth);
 
 // Whether `path` names a video file animate_to_file writes through ffmpeg (.mp4, .mov, .mkv), rather than a
 // folder of frames.
