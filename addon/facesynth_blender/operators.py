@@ -6,7 +6,8 @@ import threading
 import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty, StringProperty
 
-from . import arkit_keys, bake, cache, mesh_prototypes, mesh_rig, native, performance, rig, runtime, viewport
+from . import (arkit_keys, bake, cache, mesh_prototypes, mesh_rig, native, option_properties, performance, rig, runtime,
+               viewport)
 from . import performance_controls as controls
 from .modal_progress import ModalProgress
 
@@ -180,6 +181,7 @@ def _build_photo_rig(context, model, stored_model_path, folder):
         viewport.frame_in_viewports(context, context.scene.facesynth.plane)
 
 
+@option_properties.with_rows(("analysis", "grid"))
 class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
     """Analyse a prototype folder (or reuse its cached model) and build the rig: image plane, feature point empties, camera"""
     bl_idname = "facesynth.setup"
@@ -189,7 +191,6 @@ class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
     directory: StringProperty(name="Prototypes", subtype="DIR_PATH",
                               description="Prototype folder (default: the panel's)")
     use_sample: BoolProperty(name="Use sample face", default=False)
-    grid: IntProperty(name="Grid", default=64, min=4, max=256, description="Segmentation grid (cells per side)")
     regions: IntProperty(name="Regions", default=0, min=0, description="Region count (0: automatic)")
 
     @classmethod
@@ -253,6 +254,7 @@ class _FileOperator(_AnalysingOperator):
         return path
 
 
+@option_properties.with_rows(("prototype_pick", "count"), ("analysis", "grid"))
 class FACESYNTH_OT_setup_from_video(_FileOperator, bpy.types.Operator):
     """Pick prototype stills out of a video of the face (the neutral and the frames that cover its expressions best) and set up the rig from them; the clip's own performance can then be imported onto it"""
     bl_idname = "facesynth.setup_from_video"
@@ -262,12 +264,9 @@ class FACESYNTH_OT_setup_from_video(_FileOperator, bpy.types.Operator):
 
     filepath: StringProperty(name="Video", subtype="FILE_PATH", description="A video of the face (any format FFmpeg reads)")
     filter_glob: StringProperty(default="*.mp4;*.mov;*.mkv;*.avi;*.webm;*.m4v", options={"HIDDEN"})
-    count: IntProperty(name="Prototypes", default=12, min=2, max=200,
-                       description="How many stills, the neutral included (fewer when the clip has too little variety)")
     neutral_frame: IntProperty(name="Neutral Frame", default=-1, min=-1,
                                description="The clip's frame (from 0) to be the neutral (-1: near the clip's median "
                                            "shape with the mouth closed and both eyes open)")
-    grid: IntProperty(name="Grid", default=64, min=4, max=256, description="Segmentation grid (cells per side)")
     regions: IntProperty(name="Regions", default=0, min=0, description="Region count (0: automatic)")
 
     @classmethod

@@ -16,6 +16,18 @@ def row(table, name):
     return next((row for row in rows(table) if row["name"] == name), None)
 
 
+def with_rows(*rows):
+    """A class decorator adding a property per (table, name) row before registration; none without the module
+    (its operators are unavailable then: poll() is False)."""
+    def add(cls):
+        for table, name in rows:
+            made = property_for(row(table, name))
+            if made is not None:
+                cls.__annotations__[name] = made
+        return cls
+    return add
+
+
 def property_for(row, note="", **extra):
     """A property for one row: an EnumProperty for a choice (identifiers: the names in capitals), a
     BoolProperty for a bool (the CLI's words for it, if any, are not the add-on's), else an Int- or

@@ -7,8 +7,10 @@
 #include <facesynth/model.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/option_table.h>
+#include <facesynth/prototype_picking.h>
 #include <facesynth/retargeting.h>
 #include <facesynth/synthesis_options.h>
+#include <facesynth/video_evaluation.h>
 
 #include <CLI/CLI.hpp>
 
@@ -64,21 +66,23 @@ struct CommandLine {
   std::string input;                // the positional of the commands that take one (copied into inputs)
   std::optional<std::string> out, neutral, shape_predictor, points, regions_image, bits;
   std::string regions = "auto";
-  std::optional<int> grid, levels, orientations;
   bool in_place = false, no_equalize = false, json = false, in_sample = false;
   OptionFlags<SynthesisOptions> detail{synthesis_option_fields, "synthesis", "Synthesis options (synthesis_options.h)"};
   OptionFlags<TrackingOptions> tracking{tracking_option_fields, "tracking", "Tracking options (face_tracking.h)"};
   OptionFlags<RetargetOptions> retargeting{retarget_option_fields, "retargeting", "Retargeting options (retargeting.h)"};
+  OptionFlags<AnalysisOptions> analysis{analysis_option_fields, "analysis", "Analysis options (model.h)"};
+  OptionFlags<PrototypePickOptions> picking{prototype_pick_option_fields, "prototype picking",
+                                            "Picking options (prototype_picking.h)"};
+  OptionFlags<VideoEvaluationOptions> video_evaluation{video_evaluation_option_fields, "video evaluation",
+                                                       "With --video (video_evaluation.h)"};
   std::optional<std::string> to;  // retarget
   std::optional<int> actor_neutral_frame;
   std::optional<double> fps;  // arkit
   std::optional<std::string> gains;  // retarget
   std::string second_input;  // animate: RIG_TRACK.json after MODEL
-  int count = 12;            // prototypes
   std::optional<int> neutral_frame;
   std::optional<std::string> track;
   std::optional<std::string> video;  // evaluate --video
-  int every = 10;
   std::optional<std::string> frames, audio;
 };
 

@@ -75,9 +75,7 @@ void print_summary(const nlohmann::json& summary, bool json) {
 int run_analyze(const CommandLine& args) {
   const auto& out = args.out;
   AnalysisOptions options;
-  options.levels = args.levels.value_or(options.levels);
-  options.orientations = args.orientations.value_or(options.orientations);
-  options.segmentation.grid = args.grid.value_or(options.segmentation.grid);
+  args.analysis.apply(options);
   if (args.regions != "auto") options.segmentation.regions = std::stoi(args.regions);  // checked when read
   options.alignment.equalize_colours = !args.no_equalize;
   PrototypeSetOptions set_options;
@@ -164,7 +162,7 @@ int run_evaluate(const CommandLine& args) {
     if (args.in_sample) throw UsageError("--in-sample and --video are two different evaluations: give one");
     VideoEvaluationOptions video_options;
     video_options.evaluation = options;
-    video_options.every = args.every;
+    args.video_evaluation.apply(video_options);
     const LandmarkDetector detector = landmark_detector(args);
     const VideoEvaluation evaluation = evaluate_on_video(set, *args.video, detector, video_options,
                                                          fs::path(*out) / "side_by_side.mp4", progress_printer());
@@ -213,10 +211,7 @@ Command analyze_command(CLI::App& app, CommandLine& args) {
                                                                         : "is auto or a count >= 1, got '" + text + "'";
           },
           "auto|N"));
-  command->add_option("--grid", args.grid, "Segmentation grid, cells per side (default 64)")->check(in_range(2, 1024));
-  command->add_option("--levels", args.levels, "Steerable pyramid levels (default 3)")->check(in_range(1, 16));
-  command->add_option("--orientations", args.orientations, "Orientations per level (default 4)")
-      ->check(in_range(1, 16));
+  args.analysis.add_to(*command);
   add_no_equalize(*command, args);
   add_json(*command, args, "Print the model's summary as JSON");
   return {command, run_analyze};
@@ -253,8 +248,7 @@ Command evaluate_command(CLI::App& app, CommandLine& args) {
   command->add_option("--video", args.video,
                       "Evaluate on this clip of the same person instead: every N-th frame re-synthesised at its "
                       "tracked points and scored against itself (report and side_by_side.mp4)");
-  command->add_option("--every", args.every, "With --video: score every N-th frame (default 10)")
-      ->check(in_range(1, 10000));
+  args.video_evaluation.add_to(*command);
   add_shape_predictor(*command, args);                    // with --video
   args.detail.add_to(*command, {"method", "post_warp"});  // both methods are scored, post-warped
   add_json(*command, args, "Print report.json instead of report.md");

@@ -37,7 +37,7 @@ int run_track(const CommandLine& args) {
 
 int run_prototypes(const CommandLine& args) {
   PrototypePickOptions options;
-  options.count = args.count;
+  args.picking.apply(options);
   options.neutral_frame = args.neutral_frame;
   const std::optional<FaceTrack> track = args.track ? std::optional<FaceTrack>(read_track(*args.track)) : std::nullopt;
   const LandmarkDetector detector = landmark_detector(args);
@@ -223,8 +223,7 @@ Command prototypes_command(CLI::App& app, CommandLine& args) {
       "frames that cover the clip's expressions best (farthest-point sampling), never a blurred frame, a blink, "
       "a head turned past analyze's warning, or a near-duplicate.");
   add_input_and_output(*command, args, "VIDEO", "A video of one face", "The prototype folder to write");
-  command->add_option("--count", args.count, "How many prototypes, the neutral included (default 12)")
-      ->check(in_range(2, 200));
+  args.picking.add_to(*command);
   command->add_option("--neutral-frame", args.neutral_frame, "The neutral's frame (default: chosen as above)")
       ->check(in_range(0, 1e9));
   command->add_option("--track", args.track, "The video's TRACK.json (default: tracked here)");

@@ -73,7 +73,9 @@ int run_align(const CommandLine& args) {
 }
 
 int run_pyramid(const CommandLine& args) {
-  const int levels = args.levels.value_or(3), orientations = args.orientations.value_or(4);
+  AnalysisOptions analysis;  // the pyramid analyze would build
+  args.analysis.apply(analysis);
+  const int levels = analysis.levels, orientations = analysis.orientations;
   const fs::path out = output_folder(args);
   const cv::Mat gray = luminance(read_image(args.inputs[0]).pixels);
   const SteerablePyramid pyramid(gray, levels, orientations);
@@ -121,9 +123,7 @@ Command pyramid_command(CLI::App& app, CommandLine& args) {
       add_command(app, "pyramid", "steerable pyramid of an image's luminance",
                   "Writes every band (contrast-stretched), the lowpass and prints the reconstruction error.");
   add_input_and_output(*command, args, "IMAGE", "An image", "Output folder");
-  command->add_option("--levels", args.levels, "Levels (default 3)")->check(in_range(1, 16));
-  command->add_option("--orientations", args.orientations, "Orientations per level (default 4)")
-      ->check(in_range(1, 16));
+  args.analysis.add_to(*command, {"grid"});
   return {command, run_pyramid};
 }
 

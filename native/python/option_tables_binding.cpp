@@ -87,6 +87,14 @@ void bind_option_tables(py::module_& m) {
         (std::string("The options Model.synthesize takes (the one definition: synthesis_options.h),") + kRowsDoc).c_str());
   m.def("tracking_options", [] { return option_rows(tracking_option_fields()); },
         (std::string("The options track() takes (the one definition: face_tracking.h),") + kRowsDoc).c_str());
+  m.def("analysis_options", [] { return option_rows(analysis_option_fields()); },
+        (std::string("The options Model.analyze takes (the one definition: model.h),") + kRowsDoc).c_str());
+  m.def("prototype_pick_options", [] { return option_rows(prototype_pick_option_fields()); },
+        (std::string("The options pick_prototypes() takes (the one definition: prototype_picking.h),") + kRowsDoc)
+            .c_str());
+  m.def("video_evaluation_options", [] { return option_rows(video_evaluation_option_fields()); },
+        (std::string("The options evaluate_video() takes besides the synthesis options (video_evaluation.h),") +
+         kRowsDoc).c_str());
   m.def("retarget_options", [] { return option_rows(retarget_option_fields()); },
         (std::string("The options retarget() and retarget_take() take (the one definition: retargeting.h),") +
          kRowsDoc).c_str());

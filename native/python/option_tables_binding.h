@@ -1,11 +1,15 @@
-// The options tables (option_table.h: synthesis_options.h, face_tracking.h, retargeting.h) in Python:
+// The options tables (option_table.h: synthesis_options.h, face_tracking.h, retargeting.h, model.h's analysis,
+// prototype_picking.h, video_evaluation.h) in Python:
 // keywords in, rows and values out, docstrings listing them.
 #pragma once
 
 #include <facesynth/face_tracking.h>
+#include <facesynth/model.h>
 #include <facesynth/option_table.h>
+#include <facesynth/prototype_picking.h>
 #include <facesynth/retargeting.h>
 #include <facesynth/synthesis_options.h>
+#include <facesynth/video_evaluation.h>
 
 #include <string>
 #include <vector>

@@ -7,6 +7,7 @@
 #include <facesynth/video_evaluation.h>
 #include <facesynth/video_evaluation_report.h>
 
+#include <algorithm>
 #include <optional>
 
 #include "performance_binding.h"
@@ -127,13 +128,20 @@ void bind_performance(py::module_& m) {
         write_track(path, converted);
       },
       py::arg("path"), py::arg("track"), "Writes a track (as track() returns it) as TRACK.json, atomically.");
+  static const std::string pick_doc =
+      "Prototype stills picked out of a video of the face (facesynth prototypes): frame_NNNNN.png, .pts and\n"
+      "prototypes.json into `folder`, a set Model.analyze takes as it is: the neutral and count - 1 expressions\n"
+      "(fewer when the clip has too little variety); track: the video's track, else tracked here.\n"
+      "Returns {frames: [neutral first, then in picking order], neutral: its stem, folder}.\n"
+      "Keyword options (native/include/facesynth/prototype_picking.h):\n" +
+      option_doc_lines(prototype_pick_option_fields());
   m.def(
       "pick_prototypes",
-      [](const std::filesystem::path& video, const std::filesystem::path& folder, int count,
-         std::optional<int> neutral_frame, std::optional<py::dict> track,
-         std::optional<std::filesystem::path> shape_predictor, py::object progress) {
+      [](const std::filesystem::path& video, const std::filesystem::path& folder, std::optional<int> neutral_frame,
+         std::optional<py::dict> track, std::optional<std::filesystem::path> shape_predictor, py::object progress,
+         const py::kwargs& keywords) {
         PrototypePickOptions options;
-        options.count = count;
+        apply_keywords(prototype_pick_option_fields(), "prototype picking", keywords, options);
         options.neutral_frame = neutral_frame;
         const std::optional<FaceTrack> given = track ? std::optional<FaceTrack>(track_from_dict(*track)) : std::nullopt;
         const ProgressCallback callback = progress_from(progress);
@@ -149,20 +157,24 @@ void bind_performance(py::module_& m) {
         result["folder"] = picked.folder;
         return result;
       },
-      py::arg("video"), py::arg("folder"), py::kw_only(), py::arg("count") = 12, py::arg("neutral_frame") = py::none(),
+      py::arg("video"), py::arg("folder"), py::kw_only(), py::arg("neutral_frame") = py::none(),
       py::arg("track") = py::none(), py::arg("shape_predictor") = py::none(), py::arg("progress") = py::none(),
-      "Prototype stills picked out of a video of the face (facesynth prototypes): frame_NNNNN.png, .pts and\n"
-      "prototypes.json into `folder`, a set Model.analyze takes as it is. count: the neutral and count - 1\n"
-      "expressions (fewer when the clip has too little variety); track: the video's track, else tracked here.\n"
-      "Returns {frames: [neutral first, then in picking order], neutral: its stem, folder}.");
+      pick_doc.c_str());
   m.def(
       "evaluate_video",
       [](const std::filesystem::path& prototypes, const std::filesystem::path& video, const std::filesystem::path& out,
-         int every, std::optional<std::filesystem::path> shape_predictor, py::object progress,
-         const py::kwargs& keywords) {
+         std::optional<std::filesystem::path> shape_predictor, py::object progress, const py::kwargs& keywords) {
         VideoEvaluationOptions options;
-        options.every = every;
-        apply_keywords(synthesis_option_fields(), "synthesis", keywords, options.evaluation.synthesis);
+        py::kwargs synthesis_keywords;  // the rest: the video evaluation's own rows go to its table
+        py::kwargs own_keywords;
+        for (const auto& [key, value] : keywords) {
+          const std::string name = py::str(key);
+          const bool own = std::any_of(video_evaluation_option_fields().begin(), video_evaluation_option_fields().end(),
+                                       [&](const OptionDescription& field) { return field.name == name; });
+          (own ? own_keywords : synthesis_keywords)[key] = value;
+        }
+        apply_keywords(video_evaluation_option_fields(), "video evaluation", own_keywords, options);
+        apply_keywords(synthesis_option_fields(), "synthesis", synthesis_keywords, options.evaluation.synthesis);
         const ProgressCallback callback = progress_from(progress);
         VideoEvaluation evaluation;
         {
@@ -185,11 +197,12 @@ void bind_performance(py::module_& m) {
         result["mean"] = mean;
         return result;
       },
-      py::arg("prototypes"), py::arg("video"), py::arg("out"), py::kw_only(), py::arg("every") = 10,
+      py::arg("prototypes"), py::arg("video"), py::arg("out"), py::kw_only(),
       py::arg("shape_predictor") = py::none(), py::arg("progress") = py::none(),
       "Evaluation on a clip of the same person (facesynth evaluate PROTOTYPE_DIR --video): every N-th frame\n"
       "re-synthesised from the prototypes at its tracked points by both methods and scored against itself;\n"
-      "report.json, report.md, report.html and side_by_side.mp4 into `out`. Synthesis options as keywords.\n"
+      "report.json, report.md, report.html and side_by_side.mp4 into `out`. Keywords: every (video_evaluation.h:\n"
+      "video_evaluation_option_fields) and the synthesis options.\n"
       "Returns {frames: scored count, prototype_frames, mean: {multilayer, blendshape: {ssim, ...}}}.");
   m.def(
       "median_shape_frame", [](const py::dict& track) { return median_shape_frame(track_from_dict(track)); },

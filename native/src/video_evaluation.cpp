@@ -43,9 +43,8 @@ PrototypeSet at_size(const PrototypeSet& set, cv::Size size) {
   return scaled;
 }
 
-void check_options(const VideoEvaluationOptions& options) {
-  if (options.every < 1 || options.every > 10000)
-    throw InvalidArgument("every must be in [1, 10000], got " + std::to_string(options.every));
+void check_video_options(const VideoEvaluationOptions& options) {
+  check_options(video_evaluation_option_fields(), "video evaluation", options);
   if (options.margin < 0 || options.margin > 10000)
     throw InvalidArgument("margin must be in [0, 10000], got " + std::to_string(options.margin));
   check_synthesis_options(options.evaluation.synthesis);
@@ -78,10 +77,19 @@ FaceTrack track_and_match(const fs::path& video, const PrototypeSet& set, const 
 
 }  // namespace
 
+const std::vector<OptionField<VideoEvaluationOptions>>& video_evaluation_option_fields() {
+  using O = VideoEvaluationOptions;
+  static const std::vector<OptionField<VideoEvaluationOptions>> fields = {
+      {"every", "Every", "Score every N-th frame of the clip", OptionType::integer, 1, 10000, {}, "",
+       [](const O& o) { return double(o.every); }, [](O& o, double v) { o.every = int(v); }},
+  };
+  return fields;
+}
+
 VideoEvaluation evaluate_on_video(const PrototypeSet& original, const fs::path& video, const LandmarkDetector& detector,
                                   const VideoEvaluationOptions& options, const fs::path& side_by_side,
                                   const ProgressCallback& progress) {
-  check_options(options);
+  check_video_options(options);
   VideoEvaluation result;
   result.video = video.filename().string();
   VideoInfo info;

@@ -1,8 +1,11 @@
 #include <facesynth/errors.h>
 #include <facesynth/face_tracking.h>
+#include <facesynth/model.h>
 #include <facesynth/option_table.h>
+#include <facesynth/prototype_picking.h>
 #include <facesynth/retargeting.h>
 #include <facesynth/synthesis_options.h>
+#include <facesynth/video_evaluation.h>
 
 #include <gtest/gtest.h>
 
@@ -37,6 +40,9 @@ TEST(OptionTables, EachRowReadsAndWritesItsOwnMember) {
   check_table(synthesis_option_fields(), "synthesis");
   check_table(tracking_option_fields(), "tracking");
   check_table(retarget_option_fields(), "retargeting");
+  check_table(analysis_option_fields(), "analysis");
+  check_table(prototype_pick_option_fields(), "prototype picking");
+  check_table(video_evaluation_option_fields(), "video evaluation");
 }
 
 TEST(OptionTables, ABooleanWithWordsTakesThemAndTrueOrFalse) {

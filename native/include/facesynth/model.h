@@ -23,6 +23,7 @@
 
 #include <facesynth/alignment.h>
 #include <facesynth/colour.h>
+#include <facesynth/option_table.h>
 #include <facesynth/points.h>
 #include <facesynth/progress.h>
 #include <facesynth/prototype_set.h>
@@ -42,6 +43,11 @@ struct AnalysisOptions {
   int orientations = 4;
   bool mirror_for_segmentation = true;  // include mirrored prototypes in the correlation (paper §3.2)
 };
+
+// The table of AnalysisOptions (option_table.h): grid, levels and orientations, their ranges and defaults (the
+// image's size limits them further: segmentation.h, steerable_pyramid.h). The CLI's analyze, evaluate and
+// pyramid flags, Model.analyze's keywords, the stub and the add-on's Grid are made from it.
+const std::vector<OptionField<AnalysisOptions>>& analysis_option_fields();
 
 enum class ModelKind {
   photo,   // image space: alignment, post-warp, N by 2 points; 3 channels are colour

@@ -18,6 +18,7 @@
 
 #include <facesynth/face_track.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/option_table.h>
 #include <facesynth/progress.h>
 
 #include <filesystem>
@@ -28,9 +29,13 @@
 namespace facesynth {
 
 struct PrototypePickOptions {
-  int count = 12;                    // K: the neutral and K - 1 expressions, in [2, 200]
+  int count = 12;                    // K: the neutral and K - 1 expressions (range: the table)
   std::optional<int> neutral_frame;  // default: as above
 };
+
+// The table of PrototypePickOptions (option_table.h): count. The CLI's prototypes flag, pick_prototypes()'s
+// keyword, the stub and the add-on's Prototypes are made from it.
+const std::vector<OptionField<PrototypePickOptions>>& prototype_pick_option_fields();
 
 // What each frame was measured at, beside its track: the sharpness (variance of the Laplacian over the
 // face's box; 0 where the face was lost).

@@ -11,6 +11,7 @@
 
 #include <facesynth/evaluation.h>
 #include <facesynth/landmark_detector.h>
+#include <facesynth/option_table.h>
 
 #include <filesystem>
 #include <string>
@@ -20,9 +21,13 @@ namespace facesynth {
 
 struct VideoEvaluationOptions {
   EvaluationOptions evaluation;
-  int every = 10;   // score every N-th frame, N in [1, 10000]
+  int every = 10;   // score every N-th frame (range: the table)
   int margin = 12;  // frames either side of a prototype's own frame left out, in [0, 10000]
 };
+
+// The table of VideoEvaluationOptions (option_table.h): every. The CLI's evaluate --every, evaluate_video()'s
+// keyword and the stub are made from it.
+const std::vector<OptionField<VideoEvaluationOptions>>& video_evaluation_option_fields();
 
 struct ScoredFrame {
   int frame = 0;

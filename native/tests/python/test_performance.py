@@ -256,6 +256,6 @@ def test_evaluate_video_through_the_module_and_the_cli(clip, tracked, tmp_path):
                           str(tmp_path / "cli"), "--json"], capture_output=True, text=True, timeout=300)
     assert cli.returncode == 0, cli.stderr
     assert json.loads(cli.stdout)["mean"]["multilayer"]["ssim"] == pytest.approx(result["mean"]["multilayer"]["ssim"])
-    with pytest.raises(ValueError, match=r"every must be in \[1, 10000\]"):
+    with pytest.raises(ValueError, match=r"every must be an integer in \[1, 10000\]"):
         facesynth.evaluate_video(tmp_path / "set", clip, tmp_path / "bad", every=0)
     assert not (tmp_path / "bad").exists()
