@@ -5,6 +5,7 @@
 
 #include <facesynth/landmark_detector.h>
 #include <facesynth/model.h>
+#include <facesynth/arkit_solver.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/option_table.h>
 #include <facesynth/prototype_picking.h>
@@ -70,6 +71,8 @@ struct CommandLine {
   OptionFlags<SynthesisOptions> detail{synthesis_option_fields, "synthesis", "Synthesis options (synthesis_options.h)"};
   OptionFlags<TrackingOptions> tracking{tracking_option_fields, "tracking", "Tracking options (face_tracking.h)"};
   OptionFlags<RetargetOptions> retargeting{retarget_option_fields, "retargeting", "Retargeting options (retargeting.h)"};
+  OptionFlags<ArkitSolveOptions> arkit_solving{arkit_solve_option_fields, "the ARKit fit",
+                                               "ARKit fit options (arkit_solver.h)"};
   OptionFlags<AnalysisOptions> analysis{analysis_option_fields, "analysis", "Analysis options (model.h)"};
   OptionFlags<PrototypePickOptions> picking{prototype_pick_option_fields, "prototype picking",
                                             "Picking options (prototype_picking.h)"};

@@ -101,6 +101,7 @@ int run_retarget(const CommandLine& args) {
 
 int run_arkit(const CommandLine& args) {
   ArkitSolveOptions options;
+  args.arkit_solving.apply(options);
   options.actor_neutral_frame = args.actor_neutral_frame;
   const fs::path out = *args.out;
   check_destination(out);
@@ -265,6 +266,7 @@ Command arkit_command(CLI::App& app, CommandLine& args) {
                           "median shape)");
   command->add_option("--fps", args.fps, "Rows a second, interpolated in time (default: the track's frame rate)")
       ->check(in_range(1, 240));
+  args.arkit_solving.add_to(*command);
   return {command, run_arkit};
 }
 

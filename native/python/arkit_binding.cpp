@@ -7,6 +7,7 @@
 
 #include "bindings.h"
 #include "arkit_binding.h"
+#include "option_tables_binding.h"
 #include "performance_binding.h"
 
 namespace facesynth::python {
@@ -84,14 +85,22 @@ void bind_arkit(py::module_& m) {
   m.def("arkit_shape_index", &arkit_shape_index, py::arg("name"),
         "The index (Live Link Face's order) of an ARKit shape name, matched without case and with _L / _R read as\n"
         "Left / Right (EyeBlinkLeft, eyeBlinkLeft, eyeBlink_L); -1 when no shape has that name.");
+  static const std::string arkit_take_doc =
+      "A tracked performance as ARKit weights (facesynth arkit): per frame the head's 3-D pose and the 52\n"
+      "weights in [0, 1] fitted jointly to the points, from the actor's neutral frame (default: the median\n"
+      "shape's). A lost frame repeats the last tracked one. fps: rows a second, interpolated (default: the\n"
+      "track's). Returns a take: {timecode_rate, has_head, shapes (52 names), time (N,) s, weights (N, 52),\n"
+      "head (N, 3) yaw, pitch, roll in radians, eyes (N, 6)}.\n"
+      "Keyword options (arkit_solve_options(); native/include/facesynth/arkit_solver.h):\n" +
+      option_doc_lines(arkit_solve_option_fields());
   m.def(
       "arkit_take",
-      [](const py::dict& track, std::optional<int> actor_neutral_frame, double regularization,
-         std::optional<double> fps, py::object progress) {
+      [](const py::dict& track, std::optional<int> actor_neutral_frame, std::optional<double> fps, py::object progress,
+         const py::kwargs& keywords) {
         const FaceTrack actor = track_from_dict(track);
         ArkitSolveOptions options;
+        apply_keywords(arkit_solve_option_fields(), "the ARKit fit", keywords, options);
         options.actor_neutral_frame = actor_neutral_frame;
-        options.regularization = regularization;
         const ProgressCallback callback = progress_from(progress);
         ArkitTake take;
         {
@@ -101,14 +110,8 @@ void bind_arkit(py::module_& m) {
         }
         return take_to_dict(take);
       },
-      py::arg("track"), py::kw_only(), py::arg("actor_neutral_frame") = py::none(),
-      py::arg("regularization") = kDefaultArkitRegularization, py::arg("fps") = py::none(),
-      py::arg("progress") = py::none(),
-      "A tracked performance as ARKit weights (facesynth arkit): per frame the head's 3-D pose and the 52\n"
-      "weights in [0, 1] fitted jointly to the points, from the actor's neutral frame (default: the median\n"
-      "shape's). A lost frame repeats the last tracked one. fps: rows a second, interpolated (default: the\n"
-      "track's). Returns a take: {timecode_rate, has_head, shapes (52 names), time (N,) s, weights (N, 52),\n"
-      "head (N, 3) yaw, pitch, roll in radians, eyes (N, 6)}.");
+      py::arg("track"), py::kw_only(), py::arg("actor_neutral_frame") = py::none(), py::arg("fps") = py::none(),
+      py::arg("progress") = py::none(), arkit_take_doc.c_str());
   m.def(
       "read_arkit_take",
       [](const std::filesystem::path& path, std::optional<int> timecode_rate) {

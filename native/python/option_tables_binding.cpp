@@ -95,6 +95,8 @@ void bind_option_tables(py::module_& m) {
   m.def("video_evaluation_options", [] { return option_rows(video_evaluation_option_fields()); },
         (std::string("The options evaluate_video() takes besides the synthesis options (video_evaluation.h),") +
          kRowsDoc).c_str());
+  m.def("arkit_solve_options", [] { return option_rows(arkit_solve_option_fields()); },
+        (std::string("The options arkit_take() takes (the one definition: arkit_solver.h),") + kRowsDoc).c_str());
   m.def("retarget_options", [] { return option_rows(retarget_option_fields()); },
         (std::string("The options retarget() and retarget_take() take (the one definition: retargeting.h),") +
          kRowsDoc).c_str());

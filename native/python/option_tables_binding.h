@@ -3,6 +3,7 @@
 // keywords in, rows and values out, docstrings listing them.
 #pragma once
 
+#include <facesynth/arkit_solver.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/model.h>
 #include <facesynth/option_table.h>

@@ -214,11 +214,22 @@ FacePoints3d lift_actor_neutral(const Points& neutral_points, HeadPose* pose_out
   return lifted;
 }
 
+const std::vector<OptionField<ArkitSolveOptions>>& arkit_solve_option_fields() {
+  using O = ArkitSolveOptions;
+  static const std::vector<OptionField<ArkitSolveOptions>> fields = {
+      {"regularization", "Regularization",
+       "λ of the weights' ridge term, in cm² (arkit_solver.h): higher holds small weights at 0", OptionType::real, 0,
+       10, {}, "", [](const O& o) { return o.regularization; }, [](O& o, double v) { o.regularization = v; }},
+  };
+  return fields;
+}
+
 ArkitFit fit_arkit_frame(const Points& points, const FacePoints3d& actor_neutral, const std::optional<ArkitFit>& start,
                          double regularization) {
   check_dlib68_face(points, "the frame's points");
-  if (!(regularization >= 0.0 && regularization <= 10.0))
-    throw InvalidArgument("the ARKit fit's regularization must be in [0, 10] cm², got " + std::to_string(regularization));
+  ArkitSolveOptions checked;
+  checked.regularization = regularization;
+  check_options(arkit_solve_option_fields(), "the ARKit fit", checked);
   ArkitFit fit;
   if (start) {
     fit = *start;

@@ -1,3 +1,4 @@
+#include <facesynth/arkit_solver.h>
 #include <facesynth/errors.h>
 #include <facesynth/face_tracking.h>
 #include <facesynth/model.h>
@@ -43,6 +44,7 @@ TEST(OptionTables, EachRowReadsAndWritesItsOwnMember) {
   check_table(analysis_option_fields(), "analysis");
   check_table(prototype_pick_option_fields(), "prototype picking");
   check_table(video_evaluation_option_fields(), "video evaluation");
+  check_table(arkit_solve_option_fields(), "the ARKit fit");
 }
 
 TEST(OptionTables, ABooleanWithWordsTakesThemAndTrueOrFalse) {

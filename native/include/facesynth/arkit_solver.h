@@ -22,6 +22,7 @@
 
 #include <facesynth/arkit_basis.h>
 #include <facesynth/face_track.h>
+#include <facesynth/option_table.h>
 #include <facesynth/points.h>
 #include <facesynth/progress.h>
 
@@ -50,7 +51,7 @@ struct ArkitFit {
   double rms_error = 0.0;  // pixels, over the 68 points
 };
 
-constexpr double kDefaultArkitRegularization = 0.02;  // λ, cm²  // λ, cm²  // λ, cm²  // λ, cm²  // λ, cm²  // λ, cm²
+constexpr double kDefaultArkitRegularization = 0.02;  // λ, cm²
 
 // The actor's neutral face in 3-D: the basis's neutral posed onto `neutral_points` (68 by 2, pixels; the pose
 // only), and each point's remaining image-plane difference carried back into the face's axes at the basis's
@@ -67,8 +68,12 @@ ArkitFit fit_arkit_frame(const Points& points, const FacePoints3d& actor_neutral
 
 struct ArkitSolveOptions {
   std::optional<int> actor_neutral_frame;  // default: median_shape_frame(track) (retargeting.h)
-  double regularization = kDefaultArkitRegularization;
+  double regularization = kDefaultArkitRegularization;  // λ above
 };
+
+// The table of ArkitSolveOptions (option_table.h): regularization. The CLI's arkit flag, arkit_take()'s keyword
+// and the stub are made from it.
+const std::vector<OptionField<ArkitSolveOptions>>& arkit_solve_option_fields();
 
 struct ArkitTrackFit {
   std::vector<std::optional<ArkitFit>> frames;  // one per track frame; none for a lost frame
