@@ -59,7 +59,7 @@ class VIEW3D_PT_facesynth(_FaceSynthPanel, bpy.types.Panel):
             if matched:  # a Faceit or FaceBuilder head: its ARKit shape keys, keyed from a performance
                 box = column.box()
                 box.label(text=f"{len(matched)} ARKit shape keys", icon="SHAPEKEY_DATA")
-                box.operator("facesynth.import_arkit_performance", text="Import Performance", icon="FILE_MOVIE")
+                box.operator("facesynth.import_arkit_performance", text="Import onto Shape Keys", icon="FILE_MOVIE")
         if not rig.has_rig(context.scene):
             return
         problem = rig.problem(context.scene) or runtime.message(context.scene)
