@@ -19,9 +19,11 @@ def option_lines(table, indent):
     for row in getattr(facesynth, f"{table}_options")():
         if row["type"] == "choice":
             annotation = "Literal[" + ", ".join(f'"{c["name"]}"' for c in row["choices"]) + "]"
+        elif row["type"] == "int" and row["choices"]:  # a word for its lowest value (regions: "auto")
+            annotation = f'Union[Literal["{row["choices"][0]["name"]}"], int]'
         else:
             annotation = row["type"]  # float, int or bool: already Python's names
-        default = f'"{row["default"]}"' if row["type"] == "choice" else repr(row["default"])
+        default = f'"{row["default"]}"' if isinstance(row["default"], str) else repr(row["default"])
         if row["varies"]:  # None: the model's own default
             annotation, default = f"Optional[{annotation}]", "None"
         lines.append(f"{indent}{row['name']}: {annotation} = {default},\n")

@@ -181,7 +181,7 @@ def _build_photo_rig(context, model, stored_model_path, folder):
         viewport.frame_in_viewports(context, context.scene.facesynth.plane)
 
 
-@option_properties.with_rows(("analysis", "grid"))
+@option_properties.with_rows(("analysis", "grid"), ("analysis", "regions"))
 class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
     """Analyse a prototype folder (or reuse its cached model) and build the rig: image plane, feature point empties, camera"""
     bl_idname = "facesynth.setup"
@@ -191,7 +191,6 @@ class FACESYNTH_OT_setup(_AnalysingOperator, bpy.types.Operator):
     directory: StringProperty(name="Prototypes", subtype="DIR_PATH",
                               description="Prototype folder (default: the panel's)")
     use_sample: BoolProperty(name="Use sample face", default=False)
-    regions: IntProperty(name="Regions", default=0, min=0, description="Region count (0: automatic)")
 
     @classmethod
     def poll(cls, context):
@@ -254,7 +253,7 @@ class _FileOperator(_AnalysingOperator):
         return path
 
 
-@option_properties.with_rows(("prototype_pick", "count"), ("analysis", "grid"))
+@option_properties.with_rows(("prototype_pick", "count"), ("analysis", "grid"), ("analysis", "regions"))
 class FACESYNTH_OT_setup_from_video(_FileOperator, bpy.types.Operator):
     """Pick prototype stills out of a video of the face (the neutral and the frames that cover its expressions best) and set up the rig from them; the clip's own performance can then be imported onto it"""
     bl_idname = "facesynth.setup_from_video"
@@ -267,7 +266,6 @@ class FACESYNTH_OT_setup_from_video(_FileOperator, bpy.types.Operator):
     neutral_frame: IntProperty(name="Neutral Frame", default=-1, min=-1,
                                description="The clip's frame (from 0) to be the neutral (-1: near the clip's median "
                                            "shape with the mouth closed and both eyes open)")
-    regions: IntProperty(name="Regions", default=0, min=0, description="Region count (0: automatic)")
 
     @classmethod
     def poll(cls, context):

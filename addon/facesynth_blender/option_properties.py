@@ -42,5 +42,9 @@ def property_for(row, note="", **extra):
     if row["type"] == "bool":
         return BoolProperty(default=row["default"], **common)
     limits = {key: row[key] for key in ("min", "max") if row[key] is not None}
+    if row["type"] == "int" and row["choices"]:  # a word for the lowest value (regions: "auto" is 0)
+        word = row["choices"][0]
+        common["description"] += f" ({row['min']}: {word['help']})"
+        return IntProperty(default=row["min"] if row["default"] == word["name"] else row["default"], **limits, **common)
     kind = IntProperty if row["type"] == "int" else FloatProperty
     return kind(default=row["default"], **limits, **common)

@@ -66,7 +66,6 @@ struct CommandLine {
   std::vector<std::string> inputs;  // the positional arguments
   std::string input;                // the positional of the commands that take one (copied into inputs)
   std::optional<std::string> out, neutral, shape_predictor, points, regions_image, bits;
-  std::string regions = "auto";
   bool in_place = false, no_equalize = false, json = false, in_sample = false;
   OptionFlags<SynthesisOptions> detail{synthesis_option_fields, "synthesis", "Synthesis options (synthesis_options.h)"};
   OptionFlags<TrackingOptions> tracking{tracking_option_fields, "tracking", "Tracking options (face_tracking.h)"};

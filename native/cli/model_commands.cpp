@@ -76,7 +76,6 @@ int run_analyze(const CommandLine& args) {
   const auto& out = args.out;
   AnalysisOptions options;
   args.analysis.apply(options);
-  if (args.regions != "auto") options.segmentation.regions = std::stoi(args.regions);  // checked when read
   options.alignment.equalize_colours = !args.no_equalize;
   PrototypeSetOptions set_options;
   set_options.neutral = args.neutral;
@@ -201,16 +200,6 @@ Command analyze_command(CLI::App& app, CommandLine& args) {
   add_input_and_output(*command, args, "PROTOTYPE_DIR",
                        "A prototype set: photos with .pts files, or a UV prototype set", "The model file to write");
   add_neutral(*command, args);
-  command->add_option("--regions", args.regions, "Region count, or auto (normalized cuts' criterion)")
-      ->capture_default_str()
-      ->check(CLI::Validator(
-          [](std::string& text) -> std::string {
-            if (text == "auto") return "";
-            int count = 0;
-            return CLI::detail::lexical_cast(text, count) && count >= 1 ? ""
-                                                                        : "is auto or a count >= 1, got '" + text + "'";
-          },
-          "auto|N"));
   args.analysis.add_to(*command);
   add_no_equalize(*command, args);
   add_json(*command, args, "Print the model's summary as JSON");

@@ -95,15 +95,11 @@ class PyModel {
   }
 
   static PyModel analyze(const std::filesystem::path& directory, std::optional<std::string> neutral,
-                         const py::object& regions, py::object progress, const py::kwargs& keywords) {
+                         py::object progress, const py::kwargs& keywords) {
     PrototypeSetOptions set_options;
     set_options.neutral = std::move(neutral);
     AnalysisOptions options;
     apply_keywords(analysis_option_fields(), "analysis", keywords, options);
-    if (!regions.is_none() && !(py::isinstance<py::str>(regions) && regions.cast<std::string>() == "auto")) {
-      if (!py::isinstance<py::int_>(regions)) throw InvalidArgument("regions must be 'auto', None or an int");
-      options.segmentation.regions = regions.cast<int>();
-    }
     const ProgressCallback callback = progress_from(progress);
     py::gil_scoped_release release;
     if (is_uv_prototype_set(directory))
@@ -227,7 +223,7 @@ void bind_model(py::module_& m) {
   static const std::string analyze_doc =
       "Analyses a prototype folder (images + .pts; missing .pts are detected with dlib), or a UV\n"
       "prototype set (write_uv_prototype_set; prototypes.json kind uv_map) without alignment.\n"
-      "regions: 'auto' (normalized cuts' criterion) or a count. progress: optional callable(fraction, stage),\n"
+      "progress: optional callable(fraction, stage),\n"
       "called from the analysing thread. Keyword options (analysis_options(); native/include/facesynth/model.h):\n" +
       option_doc_lines(analysis_option_fields());
   py::class_<PyModel> model(m, "Model", R"doc(
@@ -236,7 +232,7 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
 )doc");
   model
       .def_static("analyze", &PyModel::analyze, py::arg("directory"), py::kw_only(), py::arg("neutral") = py::none(),
-                  py::arg("regions") = "auto", py::arg("progress") = py::none(), analyze_doc.c_str())
+                  py::arg("progress") = py::none(), analyze_doc.c_str())
       .def_static("load", &PyModel::load, py::arg("path"), "Loads and validates a model file (OSError when bad).")
       .def("save", &PyModel::save, py::arg("path"), "Saves the model atomically.")
       .def("synthesize", &PyModel::synthesize, py::arg("points"), py::kw_only(), py::arg("out") = py::none(),

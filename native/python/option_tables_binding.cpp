@@ -9,6 +9,7 @@ py::object option_value(const OptionDescription& field, double value) {
     case OptionType::real:
       return py::float_(value);
     case OptionType::integer:
+      if (!field.choices.empty() && value == field.low) return py::str(field.choices[0].name);  // regions: "auto"
       return py::int_(int(value));
     case OptionType::boolean:
       return py::bool_(value != 0);
@@ -23,6 +24,11 @@ double keyword_number(const OptionDescription& field, const py::handle& value) {
   if (field.type == OptionType::boolean) {
     if (!py::isinstance<py::bool_>(value)) throw InvalidArgument(field.name + " must be True or False");
     return value.cast<bool>() ? 1 : 0;
+  }
+  if (field.type == OptionType::integer && !field.choices.empty() && py::isinstance<py::str>(value)) {
+    if (py::str(value).cast<std::string>() == field.choices[0].name) return field.low;
+    throw InvalidArgument(field.name + " takes an int or '" + field.choices[0].name + "', got " +
+                          std::string(py::repr(value)));
   }
   const bool integral = py::isinstance<py::int_>(value) && !py::isinstance<py::bool_>(value);
   if (!(integral || (field.type == OptionType::real && py::isinstance<py::float_>(value))))
@@ -39,8 +45,11 @@ py::dict option_row(const OptionDescription& field, double default_value) {
   row["help"] = field.help;
   row["type"] = kTypes[int(field.type)];
   const bool ranged = field.type == OptionType::real || field.type == OptionType::integer;
-  row["min"] = ranged ? option_value(field, field.low) : py::none();
-  row["max"] = ranged && !std::isinf(field.high) ? option_value(field, field.high) : py::none();
+  const auto number = [&](double value) -> py::object {  // the range as numbers, whatever word low has
+    return field.type == OptionType::integer ? py::object(py::int_(int(value))) : py::object(py::float_(value));
+  };
+  row["min"] = ranged ? number(field.low) : py::none();
+  row["max"] = ranged && !std::isinf(field.high) ? number(field.high) : py::none();
   row["default"] = option_value(field, default_value);
   py::list choices;
   for (const OptionChoice& choice : field.choices)
@@ -58,6 +67,8 @@ std::string option_doc_line(const OptionDescription& field, double default_value
   std::string line = "  " + field.name + " = " + value + ": " + field.help;
   if (field.type == OptionType::choice)
     for (const OptionChoice& choice : field.choices) line += "; '" + choice.name + "': " + choice.help;
+  if (field.type == OptionType::integer && !field.choices.empty())  // regions: 'auto' or a count
+    line += "; '" + field.choices[0].name + "' (or " + std::to_string(int(field.low)) + "): " + field.choices[0].help;
   if (!field.varies.empty()) line += " (" + field.varies + ")";
   return line + "\n";
 }

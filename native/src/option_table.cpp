@@ -39,6 +39,9 @@ std::string OptionDescription::text(double value) const {
       if (!choices.empty()) return choices.at(value != 0 ? 0 : 1).name;
       return value != 0 ? "true" : "false";
     case OptionType::choice: return choices.at(size_t(value)).name;
+    case OptionType::integer:
+      if (!choices.empty() && value == low) return choices[0].name;
+      return number_text(value);
     default: return number_text(value);
   }
 }
@@ -68,6 +71,7 @@ double OptionDescription::parse(const std::string& text) const {
     throw InvalidArgument(name + " must be " + (choices.empty() ? "true or false" : choice_list(*this)) + ", got '" +
                           text + "'");
   }
+  if (type == OptionType::integer && !choices.empty() && text == choices[0].name) return low;
   double value = 0;  // whatever the locale: Blender may run under any LC_NUMERIC
   const char* end = detail::parse_double(text.data(), text.data() + text.size(), value);
   if (end != text.data() + text.size() || !std::isfinite(value))

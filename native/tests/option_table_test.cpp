@@ -62,6 +62,21 @@ TEST(OptionTables, ABooleanWithWordsTakesThemAndTrueOrFalse) {
   EXPECT_EQ(option_field(tracking_option_fields(), "tracking", "smoothing").parse("none"), 0.0);
 }
 
+TEST(OptionTables, AnIntegerWithAWordTakesItForItsLowestValue) {
+  const OptionField<AnalysisOptions>& regions = option_field(analysis_option_fields(), "analysis", "regions");
+  EXPECT_EQ(regions.parse("auto"), 0.0);
+  EXPECT_EQ(regions.parse("12"), 12.0);
+  EXPECT_EQ(regions.text(0), "auto");
+  EXPECT_EQ(regions.text(12), "12");
+  EXPECT_EQ(regions.text(regions.default_value()), "auto");
+  AnalysisOptions options;
+  set_option(analysis_option_fields(), "analysis", options, "regions", 12);
+  EXPECT_EQ(options.segmentation.regions, std::optional<int>(12));
+  set_option(analysis_option_fields(), "analysis", options, "regions", 0);
+  EXPECT_FALSE(options.segmentation.regions.has_value());  // auto: normalized cuts' criterion
+  EXPECT_THROW(regions.parse("lots"), InvalidArgument);
+}
+
 TEST(OptionTables, ChecksNameTheTableAndTheLimit) {
   TrackingOptions tracking;
   tracking.one_euro.beta = -1;

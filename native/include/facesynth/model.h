@@ -44,9 +44,9 @@ struct AnalysisOptions {
   bool mirror_for_segmentation = true;  // include mirrored prototypes in the correlation (paper §3.2)
 };
 
-// The table of AnalysisOptions (option_table.h): grid, levels and orientations, their ranges and defaults (the
-// image's size limits them further: segmentation.h, steerable_pyramid.h). The CLI's analyze, evaluate and
-// pyramid flags, Model.analyze's keywords, the stub and the add-on's Grid are made from it.
+// The table of AnalysisOptions (option_table.h): grid, regions (0: "auto"), levels and orientations, their
+// ranges and defaults (the image's size limits them further: segmentation.h, steerable_pyramid.h). The CLI's
+// analyze and pyramid flags, Model.analyze's keywords, the stub and the add-on's Grid and Regions are made from it.
 const std::vector<OptionField<AnalysisOptions>>& analysis_option_fields();
 
 enum class ModelKind {

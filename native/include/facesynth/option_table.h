@@ -30,10 +30,12 @@ struct OptionDescription {
   double low, high;   // real and integer: the range, inclusive (high = infinity: no upper limit)
   // choice: the values, in index order. boolean: empty, or the CLI's two words for true and false
   // (--head-motion keep|remove), which the CLI and parse() take; the module and the add-on take a bool.
+  // integer: empty, or one word for `low` (regions: 0 is "auto"), which the CLI and the module take too.
   std::vector<OptionChoice> choices;
   std::string varies;  // how the default differs by model (synthesis), or empty
 
-  // The value as the user writes it: "0.65", "3", "true" (or a boolean's word), "dominant".
+  // The value as the user writes it: "0.65", "3" (or an integer's word for low), "true" (or a boolean's word),
+  // "dominant".
   std::string text(double value) const;
   // Why `value` is not one this option takes ("threshold must be in [0, 1], got 2"), or empty.
   std::string problem(double value) const;

@@ -83,7 +83,7 @@ def test_bad_inputs_raise_clear_python_errors(tmp_path, prototype_folder, model)
         facesynth.Model.analyze(tmp_path)
     with pytest.raises(ValueError, match="levels"):
         facesynth.Model.analyze(prototype_folder, levels=9)
-    with pytest.raises(ValueError, match="regions"):
+    with pytest.raises(ValueError, match="regions takes an int or 'auto', got 'many'"):
         facesynth.Model.analyze(prototype_folder, regions="many")
     (tmp_path / "junk.fsm").write_bytes(b"not a model at all")
     with pytest.raises(OSError, match="not a facesynth model file"):
