@@ -123,7 +123,7 @@ Command pyramid_command(CLI::App& app, CommandLine& args) {
       add_command(app, "pyramid", "steerable pyramid of an image's luminance",
                   "Writes every band (contrast-stretched), the lowpass and prints the reconstruction error.");
   add_input_and_output(*command, args, "IMAGE", "An image", "Output folder");
-  args.analysis.add_to(*command, {"grid", "regions"});  // the pyramid's own two
+  args.analysis.add_to(*command, {"grid", "regions"});  // levels and orientations: a pyramid has no regions
   return {command, run_pyramid};
 }
 
