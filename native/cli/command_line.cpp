@@ -41,7 +41,7 @@ void add_option_flag(CLI::App& command, const OptionDescription& field, const st
     return;
   }
   std::string help = field.help, type_name;
-  if (!field.choices.empty() && field.type != OptionType::integer) {
+  if (field.type == OptionType::choice || field.type == OptionType::boolean) {  // its words
     for (const OptionChoice& choice : field.choices) {
       help += "; " + choice.name + ": " + choice.help;
       type_name += (type_name.empty() ? "{" : ",") + choice.name;
@@ -50,10 +50,10 @@ void add_option_flag(CLI::App& command, const OptionDescription& field, const st
   } else {
     type_name =
         std::string(field.type == OptionType::integer ? "INT" : "FLOAT") + " " + range_text(field.low, field.high);
-  }
-  if (field.type == OptionType::integer && !field.choices.empty()) {  // a word for low
-    help += "; " + field.choices[0].name + " (" + std::to_string(int(field.low)) + "): " + field.choices[0].help;
-    type_name = field.choices[0].name + "|" + type_name;
+    if (!field.choices.empty()) {  // an integer's word for low
+      help += "; " + field.choices[0].name + " (" + std::to_string(int(field.low)) + "): " + field.choices[0].help;
+      type_name = field.choices[0].name + "|" + type_name;
+    }
   }
   help += " (default " + default_text + (field.varies.empty() ? "" : ", " + field.varies) + ")";
   command.add_option("--" + flag, given[field.name], help)

@@ -43,8 +43,7 @@ void add_option_flag(CLI::App& command, const OptionDescription& field, const st
 // recommended_synthesis_options).
 template <typename Options>
 struct OptionFlags {
-  const std::vector<OptionField<Options>>& (*table)();
-  std::string what;   // "synthesis", "tracking", "retargeting": the table's word in messages
+  const OptionTable<Options>& (*table)();
   std::string group;  // the --help section
   std::map<std::string, std::string> given;  // option name -> its value as typed (map nodes: stable for CLI11)
 
@@ -57,7 +56,7 @@ struct OptionFlags {
   // The options given, over `options`.
   void apply(Options& options) const {
     for (const auto& [name, text] : given)
-      if (!text.empty()) set_option(table(), what, options, name, option_field(table(), what, name).parse(text));
+      if (!text.empty()) set_option(table(), options, name, option_field(table(), name).parse(text));
   }
 };
 
@@ -67,15 +66,13 @@ struct CommandLine {
   std::string input;                // the positional of the commands that take one (copied into inputs)
   std::optional<std::string> out, neutral, shape_predictor, points, regions_image, bits;
   bool in_place = false, no_equalize = false, json = false, in_sample = false;
-  OptionFlags<SynthesisOptions> detail{synthesis_option_fields, "synthesis", "Synthesis options (synthesis_options.h)"};
-  OptionFlags<TrackingOptions> tracking{tracking_option_fields, "tracking", "Tracking options (face_tracking.h)"};
-  OptionFlags<RetargetOptions> retargeting{retarget_option_fields, "retargeting", "Retargeting options (retargeting.h)"};
-  OptionFlags<ArkitSolveOptions> arkit_solving{arkit_solve_option_fields, "the ARKit fit",
-                                               "ARKit fit options (arkit_solver.h)"};
-  OptionFlags<AnalysisOptions> analysis{analysis_option_fields, "analysis", "Analysis options (model.h)"};
-  OptionFlags<PrototypePickOptions> picking{prototype_pick_option_fields, "prototype picking",
-                                            "Picking options (prototype_picking.h)"};
-  OptionFlags<VideoEvaluationOptions> video_evaluation{video_evaluation_option_fields, "video evaluation",
+  OptionFlags<SynthesisOptions> detail{synthesis_option_fields, "Synthesis options (synthesis_options.h)"};
+  OptionFlags<TrackingOptions> tracking{tracking_option_fields, "Tracking options (face_tracking.h)"};
+  OptionFlags<RetargetOptions> retargeting{retarget_option_fields, "Retargeting options (retargeting.h)"};
+  OptionFlags<ArkitSolveOptions> arkit_solving{arkit_solve_option_fields, "ARKit fit options (arkit_solver.h)"};
+  OptionFlags<AnalysisOptions> analysis{analysis_option_fields, "Analysis options (model.h)"};
+  OptionFlags<PrototypePickOptions> picking{prototype_pick_option_fields, "Picking options (prototype_picking.h)"};
+  OptionFlags<VideoEvaluationOptions> video_evaluation{video_evaluation_option_fields,
                                                        "With --video (video_evaluation.h)"};
   std::optional<std::string> to;  // retarget
   std::optional<int> actor_neutral_frame;

@@ -63,21 +63,15 @@ ArkitTake take_from_dict(const py::dict& take) {
   return result;
 }
 
-
 void bind_arkit(py::module_& m) {
   m.def(
       "arkit_basis",
       [] {
         const ArkitBasis& basis = arkit_basis();
-        py::array_t<double> offsets({kArkitShapeCount, kDlibPointCount, 3});
-        auto view = offsets.mutable_unchecked<3>();
-        for (int k = 0; k < kArkitShapeCount; ++k)
-          for (int i = 0; i < kDlibPointCount; ++i)
-            for (int a = 0; a < 3; ++a) view(k, i, a) = basis.offsets[k](i, a);
         py::dict result;
         result["names"] = basis.names;
         result["neutral"] = to_array(basis.neutral);
-        result["offsets"] = offsets;
+        result["offsets"] = to_array(basis.offsets, kDlibPointCount, 3);
         return result;
       },
       "ARKit's 52 shapes as motions of dlib's 68 points, from ICT-FaceKit: {names (camelCase, Live Link Face's\n"
@@ -99,7 +93,7 @@ void bind_arkit(py::module_& m) {
          const py::kwargs& keywords) {
         const FaceTrack actor = track_from_dict(track);
         ArkitSolveOptions options;
-        apply_keywords(arkit_solve_option_fields(), "the ARKit fit", keywords, options);
+        apply_keywords(arkit_solve_option_fields(), keywords, options);
         options.actor_neutral_frame = actor_neutral_frame;
         const ProgressCallback callback = progress_from(progress);
         ArkitTake take;

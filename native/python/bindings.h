@@ -14,6 +14,7 @@
 #include <functional>
 #include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 namespace facesynth::python {
 
@@ -62,6 +63,19 @@ inline py::array_t<double> to_array(const Eigen::MatrixXd& matrix) {
   auto view = array.mutable_unchecked<2>();
   for (Eigen::Index i = 0; i < matrix.rows(); ++i)
     for (Eigen::Index d = 0; d < matrix.cols(); ++d) view(i, d) = matrix(i, d);
+  return array;
+}
+
+// Matrices of one shape (each R by C) as a float64 (count, R, C) array; `rows`, `columns` give the shape when
+// there are none.
+template <typename Matrix>
+py::array_t<double> to_array(const std::vector<Matrix>& matrices, Eigen::Index rows, Eigen::Index columns) {
+  py::array_t<double> array({static_cast<py::ssize_t>(matrices.size()), static_cast<py::ssize_t>(rows),
+                             static_cast<py::ssize_t>(columns)});
+  auto view = array.mutable_unchecked<3>();
+  for (std::size_t k = 0; k < matrices.size(); ++k)
+    for (Eigen::Index i = 0; i < rows; ++i)
+      for (Eigen::Index d = 0; d < columns; ++d) view(py::ssize_t(k), i, d) = matrices[k](i, d);
   return array;
 }
 

@@ -32,7 +32,7 @@ class PyModel {
     const Model& m = *model_;
     const Eigen::MatrixXd p = matrix_from(points, m.point_dimensions(), "points");
     SynthesisOptions options = recommended_synthesis_options(m);
-    apply_keywords(synthesis_option_fields(), "synthesis", keywords, options);
+    apply_keywords(synthesis_option_fields(), keywords, options);
     if (layout != "hwc" && layout != "blender")
       throw InvalidArgument("layout must be 'hwc' or 'blender', got '" + layout + "'");
     const bool blender = layout == "blender";
@@ -72,7 +72,7 @@ class PyModel {
               std::optional<std::filesystem::path> audio, const py::object& progress,
               const py::kwargs& keywords) const {
     SynthesisOptions options = recommended_synthesis_options(*model_);
-    apply_keywords(synthesis_option_fields(), "synthesis", keywords, options);
+    apply_keywords(synthesis_option_fields(), keywords, options);
     const FaceTrack performance = track_from_dict(track);
     const FrameRange range = frames ? FrameRange{frames->first, frames->second} : FrameRange{};
     const ProgressCallback callback = progress_from(progress);
@@ -99,7 +99,7 @@ class PyModel {
     PrototypeSetOptions set_options;
     set_options.neutral = std::move(neutral);
     AnalysisOptions options;
-    apply_keywords(analysis_option_fields(), "analysis", keywords, options);
+    apply_keywords(analysis_option_fields(), keywords, options);
     const ProgressCallback callback = progress_from(progress);
     py::gil_scoped_release release;
     if (is_uv_prototype_set(directory))
@@ -267,13 +267,7 @@ statistics). Create with Model.analyze(directory, ...) or Model.load(path); save
               py::gil_scoped_release release;
               positions = arkit_take_positions(converted, m.get());
             }
-            const py::ssize_t rows = py::ssize_t(positions.size()), points = py::ssize_t(m.get().point_count());
-            py::array_t<double> result({rows, points, py::ssize_t(3)});
-            auto view = result.mutable_unchecked<3>();
-            for (py::ssize_t r = 0; r < rows; ++r)
-              for (py::ssize_t i = 0; i < points; ++i)
-                for (py::ssize_t a = 0; a < 3; ++a) view(r, i, a) = positions[size_t(r)](i, a);
-            return result;
+            return to_array(positions, m.get().point_count(), 3);
           },
           py::arg("take"),
           "A UV model's (a mesh rig's) feature-vertex positions for each row of an ARKit take: (rows, N, 3), the\n"

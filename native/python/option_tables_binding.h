@@ -33,23 +33,22 @@ std::string option_doc_line(const OptionDescription& field, double default_value
 // Each keyword onto `options`: a row's name with a value of its type, or None (left as it is). ValueError
 // naming the option and what it takes; an unknown keyword lists the table's names.
 template <typename Options>
-void apply_keywords(const std::vector<OptionField<Options>>& table, const std::string& what,
-                    const py::kwargs& keywords, Options& options) {
+void apply_keywords(const OptionTable<Options>& table, const py::kwargs& keywords, Options& options) {
   for (const auto& [key, value] : keywords) {
-    const OptionField<Options>& field = option_field(table, what, py::str(key));
-    if (!value.is_none()) set_option(table, what, options, field.name, keyword_number(field, value));
+    const OptionField<Options>& field = option_field(table, py::str(key));
+    if (!value.is_none()) set_option(table, options, field.name, keyword_number(field, value));
   }
 }
 
 template <typename Options>
-py::list option_rows(const std::vector<OptionField<Options>>& table) {
+py::list option_rows(const OptionTable<Options>& table) {
   py::list rows;
   for (const OptionField<Options>& field : table) rows.append(option_row(field, field.default_value()));
   return rows;
 }
 
 template <typename Options>
-std::string option_doc_lines(const std::vector<OptionField<Options>>& table) {
+std::string option_doc_lines(const OptionTable<Options>& table) {
   std::string doc;
   for (const OptionField<Options>& field : table) doc += option_doc_line(field, field.default_value());
   return doc;

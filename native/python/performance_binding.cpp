@@ -71,7 +71,7 @@ RetargetOptions retarget_options(std::optional<int> actor_neutral_frame, const p
                                  const py::kwargs& keywords) {
   RetargetOptions options;
   options.actor_neutral_frame = actor_neutral_frame;
-  apply_keywords(retarget_option_fields(), "retargeting", keywords, options);
+  apply_keywords(retarget_option_fields(), keywords, options);
   options.gains = gains_from(gains);
   return options;
 }
@@ -95,7 +95,7 @@ void bind_performance(py::module_& m) {
       [](const std::filesystem::path& video, std::optional<std::filesystem::path> shape_predictor, py::object progress,
          const py::kwargs& keywords) {
         TrackingOptions options;
-        apply_keywords(tracking_option_fields(), "tracking", keywords, options);
+        apply_keywords(tracking_option_fields(), keywords, options);
         check_tracking_options(options);  // before the GIL is released and the model is read
         const ProgressCallback callback = progress_from(progress);
         FaceTrack track;
@@ -141,7 +141,7 @@ void bind_performance(py::module_& m) {
          std::optional<py::dict> track, std::optional<std::filesystem::path> shape_predictor, py::object progress,
          const py::kwargs& keywords) {
         PrototypePickOptions options;
-        apply_keywords(prototype_pick_option_fields(), "prototype picking", keywords, options);
+        apply_keywords(prototype_pick_option_fields(), keywords, options);
         options.neutral_frame = neutral_frame;
         const std::optional<FaceTrack> given = track ? std::optional<FaceTrack>(track_from_dict(*track)) : std::nullopt;
         const ProgressCallback callback = progress_from(progress);
@@ -173,8 +173,8 @@ void bind_performance(py::module_& m) {
                                        [&](const OptionDescription& field) { return field.name == name; });
           (own ? own_keywords : synthesis_keywords)[key] = value;
         }
-        apply_keywords(video_evaluation_option_fields(), "video evaluation", own_keywords, options);
-        apply_keywords(synthesis_option_fields(), "synthesis", synthesis_keywords, options.evaluation.synthesis);
+        apply_keywords(video_evaluation_option_fields(), own_keywords, options);
+        apply_keywords(synthesis_option_fields(), synthesis_keywords, options.evaluation.synthesis);
         const ProgressCallback callback = progress_from(progress);
         VideoEvaluation evaluation;
         {

@@ -214,22 +214,20 @@ FacePoints3d lift_actor_neutral(const Points& neutral_points, HeadPose* pose_out
   return lifted;
 }
 
-const std::vector<OptionField<ArkitSolveOptions>>& arkit_solve_option_fields() {
+const OptionTable<ArkitSolveOptions>& arkit_solve_option_fields() {
   using O = ArkitSolveOptions;
-  static const std::vector<OptionField<ArkitSolveOptions>> fields = {
+  static const OptionTable<ArkitSolveOptions> table{"the ARKit fit", {
       {"regularization", "Regularization",
        "λ of the weights' ridge term, in cm² (arkit_solver.h): higher holds small weights at 0", OptionType::real, 0,
        10, {}, "", [](const O& o) { return o.regularization; }, [](O& o, double v) { o.regularization = v; }},
-  };
-  return fields;
+  }};
+  return table;
 }
 
 ArkitFit fit_arkit_frame(const Points& points, const FacePoints3d& actor_neutral, const std::optional<ArkitFit>& start,
                          double regularization) {
   check_dlib68_face(points, "the frame's points");
-  ArkitSolveOptions checked;
-  checked.regularization = regularization;
-  check_options(arkit_solve_option_fields(), "the ARKit fit", checked);
+  check_option(arkit_solve_option_fields(), "regularization", regularization);
   ArkitFit fit;
   if (start) {
     fit = *start;

@@ -22,7 +22,7 @@ void centre_and_radius(const Points& points, Eigen::RowVector2d& centre, double&
 
 constexpr double kUnbounded = std::numeric_limits<double>::infinity();
 
-std::vector<OptionField<TrackingOptions>> make_fields() {
+std::vector<OptionField<TrackingOptions>> tracking_rows() {
   using O = TrackingOptions;
   return {
       {"smoothing", "Smoothing", "Remove tracking jitter with the One Euro filter", OptionType::boolean, 0, 1,
@@ -48,13 +48,13 @@ std::vector<OptionField<TrackingOptions>> make_fields() {
 
 }  // namespace
 
-const std::vector<OptionField<TrackingOptions>>& tracking_option_fields() {
-  static const std::vector<OptionField<TrackingOptions>> fields = make_fields();
-  return fields;
+const OptionTable<TrackingOptions>& tracking_option_fields() {
+  static const OptionTable<TrackingOptions> table{"tracking", tracking_rows()};
+  return table;
 }
 
 void check_tracking_options(const TrackingOptions& options) {
-  check_options(tracking_option_fields(), "tracking", options);
+  check_options(tracking_option_fields(), options);
   if (!(std::isfinite(options.one_euro.derivative_cutoff) && options.one_euro.derivative_cutoff > 0))
     throw InvalidArgument("tracking: derivative_cutoff must be a finite number > 0, got " +
                           std::to_string(options.one_euro.derivative_cutoff));
@@ -62,9 +62,7 @@ void check_tracking_options(const TrackingOptions& options) {
 
 FaceTracker::FaceTracker(const LandmarkDetector& detector, double lost_below)
     : detector_(detector), lost_below_(lost_below) {
-  if (const std::string why = option_field(tracking_option_fields(), "tracking", "lost_below").problem(lost_below);
-      !why.empty())
-    throw InvalidArgument("tracking: " + why);
+  check_option(tracking_option_fields(), "lost_below", lost_below);
 }
 
 FaceBox FaceTracker::box_from(const Points& points) const {

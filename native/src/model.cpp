@@ -119,9 +119,9 @@ std::string Model::neutral_reason() const {
   return facesynth::neutral_reason(faces, names, static_cast<std::size_t>(neutral_index));
 }
 
-const std::vector<OptionField<AnalysisOptions>>& analysis_option_fields() {
+const OptionTable<AnalysisOptions>& analysis_option_fields() {
   using O = AnalysisOptions;
-  static const std::vector<OptionField<AnalysisOptions>> fields = {
+  static const OptionTable<AnalysisOptions> table{"analysis", {
       {"grid", "Grid", "Segmentation grid: cells per side of the motion-correlation graph", OptionType::integer, 2,
        1024, {}, "", [](const O& o) { return double(o.segmentation.grid); },
        [](O& o, double v) { o.segmentation.grid = int(v); }},
@@ -133,12 +133,12 @@ const std::vector<OptionField<AnalysisOptions>>& analysis_option_fields() {
        [](const O& o) { return double(o.levels); }, [](O& o, double v) { o.levels = int(v); }},
       {"orientations", "Orientations", "Steerable pyramid orientations per level", OptionType::integer, 1, 16, {}, "",
        [](const O& o) { return double(o.orientations); }, [](O& o, double v) { o.orientations = int(v); }},
-  };
-  return fields;
+  }};
+  return table;
 }
 
 Model analyze(const PrototypeSet& set, const AnalysisOptions& options, const ProgressCallback& progress) {
-  check_options(analysis_option_fields(), "analysis", options);
+  check_options(analysis_option_fields(), options);
   check_the_set_moves(set);
   report(progress, 0.0, "neutral " + set.neutral_reason);
   const Prototype& neutral = set.neutral();

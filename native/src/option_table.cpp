@@ -1,18 +1,13 @@
 #include <facesynth/option_table.h>
 
 #include <cmath>
-#include <sstream>
 
 #include "number_text.h"
 
 namespace facesynth {
 namespace {
 
-std::string number_text(double value) {
-  std::ostringstream text;
-  text << value;
-  return text.str();
-}
+using detail::shortest_text;
 
 std::string choice_list(const OptionDescription& field) {
   std::string list;
@@ -24,7 +19,7 @@ std::string choice_list(const OptionDescription& field) {
 }  // namespace
 
 std::string range_text(double low, double high) {
-  return std::isinf(high) ? ">= " + number_text(low) : "in [" + number_text(low) + ", " + number_text(high) + "]";
+  return std::isinf(high) ? ">= " + shortest_text(low) : "in [" + shortest_text(low) + ", " + shortest_text(high) + "]";
 }
 
 void throw_unknown_option(const std::string& what, const std::string& name, const std::vector<std::string>& names) {
@@ -41,21 +36,21 @@ std::string OptionDescription::text(double value) const {
     case OptionType::choice: return choices.at(size_t(value)).name;
     case OptionType::integer:
       if (!choices.empty() && value == low) return choices[0].name;
-      return number_text(value);
-    default: return number_text(value);
+      return shortest_text(value);
+    default: return shortest_text(value);
   }
 }
 
 std::string OptionDescription::problem(double value) const {
   if (type == OptionType::choice) {
     if (value == std::floor(value) && value >= 0 && value < double(choices.size())) return "";
-    return name + " must be " + choice_list(*this) + ", got " + number_text(value);
+    return name + " must be " + choice_list(*this) + ", got " + shortest_text(value);
   }
   if (type == OptionType::boolean) return value == 0 || value == 1 ? "" : name + " must be true or false";
   const std::string kind = type == OptionType::integer ? "an integer " : "";
   const bool whole = type != OptionType::integer || value == std::floor(value);
   if (!(std::isfinite(value) && value >= low && value <= high && whole))
-    return name + " must be " + kind + range_text(low, high) + ", got " + number_text(value);
+    return name + " must be " + kind + range_text(low, high) + ", got " + shortest_text(value);
   return "";
 }
 

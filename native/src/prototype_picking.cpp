@@ -50,18 +50,18 @@ std::string still_name(int frame) {
 
 }  // namespace
 
-const std::vector<OptionField<PrototypePickOptions>>& prototype_pick_option_fields() {
+const OptionTable<PrototypePickOptions>& prototype_pick_option_fields() {
   using O = PrototypePickOptions;
-  static const std::vector<OptionField<PrototypePickOptions>> fields = {
+  static const OptionTable<PrototypePickOptions> table{"prototype picking", {
       {"count", "Prototypes", "How many prototypes to pick, the neutral included (fewer when the clip has too little variety)", OptionType::integer, 2, 200, {},
        "", [](const O& o) { return double(o.count); }, [](O& o, double v) { o.count = int(v); }},
-  };
-  return fields;
+  }};
+  return table;
 }
 
 std::vector<int> pick_prototype_frames(const FaceTrack& track, const FrameMeasures& measures,
                                        const PrototypePickOptions& options) {
-  check_options(prototype_pick_option_fields(), "prototype picking", options);
+  check_options(prototype_pick_option_fields(), options);
   if (measures.sharpness.size() != track.frames.size()) throw InvalidArgument("one sharpness per frame is needed");
   std::vector<double> sharpness, opening;
   for (std::size_t i = 0; i < track.frames.size(); ++i)

@@ -48,17 +48,17 @@ std::vector<Eigen::Matrix2d> transfer_jacobians(const Points& actor_neutral, con
 
 }  // namespace
 
-const std::vector<OptionField<RetargetOptions>>& retarget_option_fields() {
+const OptionTable<RetargetOptions>& retarget_option_fields() {
   using O = RetargetOptions;
-  static const std::vector<OptionField<RetargetOptions>> fields = {
+  static const OptionTable<RetargetOptions> table{"retargeting", {
       {"head_motion", "Head Motion", "Carry the actor's head motion over, scaled to the rig, or hold the rig's head still",
        OptionType::boolean, 0, 1,
        {{"keep", "Keep", "Scaled to the rig"}, {"remove", "Remove", "The rig's head stays"}}, "",
        [](const O& o) { return o.keep_head_motion ? 1.0 : 0.0; }, [](O& o, double v) { o.keep_head_motion = v != 0; }},
       {"strength", "Strength", "Expression strength: 0 holds the neutral, above 1 exaggerates", OptionType::real, 0,
        10, {}, "", [](const O& o) { return o.strength; }, [](O& o, double v) { o.strength = v; }},
-  };
-  return fields;
+  }};
+  return table;
 }
 
 Points without_head_motion(const Points& points, const Points& reference) {
@@ -107,7 +107,7 @@ const Points& actor_neutral_points(const FaceTrack& track, std::optional<int> fr
 
 FaceTrack retarget_track(const FaceTrack& track, const Points& rig_neutral, cv::Size rig_size,
                          const RetargetOptions& options) {
-  check_options(retarget_option_fields(), "retargeting", options);
+  check_options(retarget_option_fields(), options);
   check_face_group_gains(options.gains);
   check_dlib68_face(rig_neutral, "the rig's neutral points");
   if (rig_size.width <= 0 || rig_size.height <= 0) throw InvalidArgument("the rig's image size must be positive");

@@ -140,8 +140,7 @@ Synthesizer::State::State(const Model& model, double feather_cells_) : m(model),
 
 int Synthesizer::State::rim_cells(const SynthesisOptions& options) const {
   const double rim_fraction = options.rim_fraction.value_or(m.source_depth == CV_32F ? 0.0 : kPhotoRimFraction);
-  if (const std::string why = synthesis_option_field("rim_fraction").problem(rim_fraction); !why.empty())
-    throw InvalidArgument("synthesis: " + why);
+  check_option(synthesis_option_fields(), "rim_fraction", rim_fraction);
   return int(std::lround(rim_fraction * face_px / cell_px));
 }
 

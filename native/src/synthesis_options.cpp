@@ -12,7 +12,7 @@ namespace {
 
 constexpr double kUnbounded = std::numeric_limits<double>::infinity();
 
-std::vector<SynthesisOptionField> make_fields() {
+std::vector<SynthesisOptionField> synthesis_rows() {
   using O = SynthesisOptions;
   return {
       {"method", "Method", "Multi-layer (the paper's) or blend shape (Zhang et al.'s, the baseline)",
@@ -75,21 +75,21 @@ SynthesisOptions recommended_synthesis_options(const Model& model) {
   return options;
 }
 
-const std::vector<SynthesisOptionField>& synthesis_option_fields() {
-  static const std::vector<SynthesisOptionField> fields = make_fields();
-  return fields;
+const OptionTable<SynthesisOptions>& synthesis_option_fields() {
+  static const OptionTable<SynthesisOptions> table{"synthesis", synthesis_rows()};
+  return table;
 }
 
 const SynthesisOptionField& synthesis_option_field(const std::string& name) {
-  return option_field(synthesis_option_fields(), "synthesis", name);
+  return option_field(synthesis_option_fields(), name);
 }
 
 void set_synthesis_option(SynthesisOptions& options, const std::string& name, double value) {
-  set_option(synthesis_option_fields(), "synthesis", options, name, value);
+  set_option(synthesis_option_fields(), options, name, value);
 }
 
 void check_synthesis_options(const SynthesisOptions& options) {
-  check_options(synthesis_option_fields(), "synthesis", options);
+  check_options(synthesis_option_fields(), options);
   if (!(options.weight_floor >= 0 && options.weight_floor < 1))
     throw InvalidArgument("synthesis: weight_floor must be in [0, 1)");
 }

@@ -30,7 +30,7 @@ void extend_regions_to_all_cells(cv::Mat& labels) {
 }  // namespace
 
 Model analyze_uv_maps(const UvPrototypeSet& set, const AnalysisOptions& options, const ProgressCallback& progress) {
-  check_options(analysis_option_fields(), "analysis", options);
+  check_options(analysis_option_fields(), options);
   const std::string where = set.folder.empty() ? std::string("UV analysis") : set.folder.string();
   validate_uv_prototype_set(set, where);
   const cv::Mat& neutral = set.maps[set.neutral_index];

@@ -44,7 +44,7 @@ PrototypeSet at_size(const PrototypeSet& set, cv::Size size) {
 }
 
 void check_video_options(const VideoEvaluationOptions& options) {
-  check_options(video_evaluation_option_fields(), "video evaluation", options);
+  check_options(video_evaluation_option_fields(), options);
   if (options.margin < 0 || options.margin > 10000)
     throw InvalidArgument("margin must be in [0, 10000], got " + std::to_string(options.margin));
   check_synthesis_options(options.evaluation.synthesis);
@@ -77,13 +77,13 @@ FaceTrack track_and_match(const fs::path& video, const PrototypeSet& set, const 
 
 }  // namespace
 
-const std::vector<OptionField<VideoEvaluationOptions>>& video_evaluation_option_fields() {
+const OptionTable<VideoEvaluationOptions>& video_evaluation_option_fields() {
   using O = VideoEvaluationOptions;
-  static const std::vector<OptionField<VideoEvaluationOptions>> fields = {
+  static const OptionTable<VideoEvaluationOptions> table{"video evaluation", {
       {"every", "Every", "Score every N-th frame of the clip", OptionType::integer, 1, 10000, {}, "",
        [](const O& o) { return double(o.every); }, [](O& o, double v) { o.every = int(v); }},
-  };
-  return fields;
+  }};
+  return table;
 }
 
 VideoEvaluation evaluate_on_video(const PrototypeSet& original, const fs::path& video, const LandmarkDetector& detector,

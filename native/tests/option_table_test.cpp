@@ -19,7 +19,8 @@ namespace {
 // Every row of a table: a unique name, a label and help, a default in its own range, and another allowed
 // value, written and read back, changes that row's member alone.
 template <typename Options>
-void check_table(const std::vector<OptionField<Options>>& table, const std::string& what) {
+void check_table(const OptionTable<Options>& table) {
+  EXPECT_FALSE(table.what.empty()) << "a table without the word its messages start with";
   std::set<std::string> names;
   for (const OptionField<Options>& field : table) {
     EXPECT_TRUE(names.insert(field.name).second) << field.name << " twice";
@@ -29,7 +30,7 @@ void check_table(const std::vector<OptionField<Options>>& table, const std::stri
     const double other = field.type == OptionType::real ? (std::isinf(field.high) ? field.low + 1 : field.high)
                                                         : field.default_value() == field.high ? field.low : field.high;
     Options options;
-    set_option(table, what, options, field.name, other);
+    set_option(table, options, field.name, other);
     EXPECT_EQ(field.get(options), other) << field.name;
     EXPECT_EQ(field.parse(field.text(other)), other) << field.name << ": its text does not read back";
     for (const OptionField<Options>& rest : table)
@@ -38,17 +39,17 @@ void check_table(const std::vector<OptionField<Options>>& table, const std::stri
 }
 
 TEST(OptionTables, EachRowReadsAndWritesItsOwnMember) {
-  check_table(synthesis_option_fields(), "synthesis");
-  check_table(tracking_option_fields(), "tracking");
-  check_table(retarget_option_fields(), "retargeting");
-  check_table(analysis_option_fields(), "analysis");
-  check_table(prototype_pick_option_fields(), "prototype picking");
-  check_table(video_evaluation_option_fields(), "video evaluation");
-  check_table(arkit_solve_option_fields(), "the ARKit fit");
+  check_table(synthesis_option_fields());
+  check_table(tracking_option_fields());
+  check_table(retarget_option_fields());
+  check_table(analysis_option_fields());
+  check_table(prototype_pick_option_fields());
+  check_table(video_evaluation_option_fields());
+  check_table(arkit_solve_option_fields());
 }
 
 TEST(OptionTables, ABooleanWithWordsTakesThemAndTrueOrFalse) {
-  const OptionField<RetargetOptions>& head = option_field(retarget_option_fields(), "retargeting", "head_motion");
+  const OptionField<RetargetOptions>& head = option_field(retarget_option_fields(), "head_motion");
   EXPECT_EQ(head.parse("keep"), 1.0);
   EXPECT_EQ(head.parse("remove"), 0.0);
   EXPECT_EQ(head.parse("false"), 0.0);
@@ -59,20 +60,20 @@ TEST(OptionTables, ABooleanWithWordsTakesThemAndTrueOrFalse) {
   } catch (const InvalidArgument& problem) {
     EXPECT_STREQ(problem.what(), "head_motion must be 'keep' or 'remove', got 'off'");
   }
-  EXPECT_EQ(option_field(tracking_option_fields(), "tracking", "smoothing").parse("none"), 0.0);
+  EXPECT_EQ(option_field(tracking_option_fields(), "smoothing").parse("none"), 0.0);
 }
 
 TEST(OptionTables, AnIntegerWithAWordTakesItForItsLowestValue) {
-  const OptionField<AnalysisOptions>& regions = option_field(analysis_option_fields(), "analysis", "regions");
+  const OptionField<AnalysisOptions>& regions = option_field(analysis_option_fields(), "regions");
   EXPECT_EQ(regions.parse("auto"), 0.0);
   EXPECT_EQ(regions.parse("12"), 12.0);
   EXPECT_EQ(regions.text(0), "auto");
   EXPECT_EQ(regions.text(12), "12");
   EXPECT_EQ(regions.text(regions.default_value()), "auto");
   AnalysisOptions options;
-  set_option(analysis_option_fields(), "analysis", options, "regions", 12);
+  set_option(analysis_option_fields(), options, "regions", 12);
   EXPECT_EQ(options.segmentation.regions, std::optional<int>(12));
-  set_option(analysis_option_fields(), "analysis", options, "regions", 0);
+  set_option(analysis_option_fields(), options, "regions", 0);
   EXPECT_FALSE(options.segmentation.regions.has_value());  // auto: normalized cuts' criterion
   EXPECT_THROW(regions.parse("lots"), InvalidArgument);
 }
@@ -90,9 +91,9 @@ TEST(OptionTables, ChecksNameTheTableAndTheLimit) {
   tracking.one_euro.derivative_cutoff = 0;  // not a row, still checked
   EXPECT_THROW(check_tracking_options(tracking), InvalidArgument);
   RetargetOptions retargeting;
-  EXPECT_THROW(set_option(retarget_option_fields(), "retargeting", retargeting, "strength", 11), InvalidArgument);
+  EXPECT_THROW(set_option(retarget_option_fields(), retargeting, "strength", 11), InvalidArgument);
   try {
-    option_field(retarget_option_fields(), "retargeting", "strenght");
+    option_field(retarget_option_fields(), "strenght");
     ADD_FAILURE() << "a misspelt name was found";
   } catch (const InvalidArgument& problem) {
     EXPECT_STREQ(problem.what(), "no retargeting option 'strenght' (the options: head_motion, strength)");
@@ -101,7 +102,7 @@ TEST(OptionTables, ChecksNameTheTableAndTheLimit) {
 
 TEST(OptionTables, NumbersReadTheSameInAnyLocale) {
   // parse() reads "0.5" as the C locale does, whatever LC_NUMERIC a host (Blender) set.
-  const OptionField<TrackingOptions>& lost = option_field(tracking_option_fields(), "tracking", "lost_below");
+  const OptionField<TrackingOptions>& lost = option_field(tracking_option_fields(), "lost_below");
   EXPECT_EQ(lost.parse("0.5"), 0.5);
   EXPECT_THROW(lost.parse("0,5"), InvalidArgument);
   EXPECT_THROW(lost.parse(" 0.5"), InvalidArgument);

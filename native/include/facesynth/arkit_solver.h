@@ -73,7 +73,7 @@ struct ArkitSolveOptions {
 
 // The table of ArkitSolveOptions (option_table.h): regularization. The CLI's arkit flag, arkit_take()'s keyword
 // and the stub are made from it.
-const std::vector<OptionField<ArkitSolveOptions>>& arkit_solve_option_fields();
+const OptionTable<ArkitSolveOptions>& arkit_solve_option_fields();
 
 struct ArkitTrackFit {
   std::vector<std::optional<ArkitFit>> frames;  // one per track frame; none for a lost frame

@@ -39,7 +39,7 @@ struct TrackingOptions {
 
 // The table of TrackingOptions (option_table.h): smoothing, min_cutoff, beta, lost_below and
 // min_tracked_fraction. The CLI's track flags, track()'s keywords, the stub and the add-on's are made from it.
-const std::vector<OptionField<TrackingOptions>>& tracking_option_fields();
+const OptionTable<TrackingOptions>& tracking_option_fields();
 
 // InvalidArgument("tracking: " + the first row's problem), also for one_euro.derivative_cutoff <= 0.
 void check_tracking_options(const TrackingOptions& options);

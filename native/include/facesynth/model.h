@@ -47,7 +47,7 @@ struct AnalysisOptions {
 // The table of AnalysisOptions (option_table.h): grid, regions (0: "auto"), levels and orientations, their
 // ranges and defaults (the image's size limits them further: segmentation.h, steerable_pyramid.h). The CLI's
 // analyze and pyramid flags, Model.analyze's keywords, the stub and the add-on's Grid and Regions are made from it.
-const std::vector<OptionField<AnalysisOptions>>& analysis_option_fields();
+const OptionTable<AnalysisOptions>& analysis_option_fields();
 
 enum class ModelKind {
   photo,   // image space: alignment, post-warp, N by 2 points; 3 channels are colour

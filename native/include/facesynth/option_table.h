@@ -56,38 +56,52 @@ struct OptionField : OptionDescription {
 // A range in the words every message and help text uses: "in [0, 1]", or ">= 1" when high is infinite.
 std::string range_text(double low, double high);
 
+// The table of one options struct: its rows, in the order help and panels list them, and the word its
+// messages start with ("tracking: beta must be >= 0, got -1").
+template <typename Options>
+struct OptionTable {
+  std::string what;  // "synthesis", "tracking", ...
+  std::vector<OptionField<Options>> rows;
+
+  auto begin() const { return rows.begin(); }
+  auto end() const { return rows.end(); }
+};
+
 // InvalidArgument("no <what> option 'name' (the options: ...)").
 [[noreturn]] void throw_unknown_option(const std::string& what, const std::string& name,
                                        const std::vector<std::string>& names);
 
-// The row of `table` called `name`; InvalidArgument listing the names otherwise. what: "synthesis", ...
+// The row of `table` called `name`; InvalidArgument listing the names otherwise.
 template <typename Options>
-const OptionField<Options>& option_field(const std::vector<OptionField<Options>>& table, const std::string& what,
-                                         const std::string& name) {
+const OptionField<Options>& option_field(const OptionTable<Options>& table, const std::string& name) {
   std::vector<std::string> names;
   for (const OptionField<Options>& field : table) {
     if (field.name == name) return field;
     names.push_back(field.name);
   }
-  throw_unknown_option(what, name, names);
+  throw_unknown_option(table.what, name, names);
 }
 
-// options.name = value after field.problem(value) is empty; InvalidArgument("<what>: " + that problem)
-// otherwise.
+// InvalidArgument("<what>: " + the problem) unless the row `name` takes `value`.
 template <typename Options>
-void set_option(const std::vector<OptionField<Options>>& table, const std::string& what, Options& options,
-                const std::string& name, double value) {
-  const OptionField<Options>& field = option_field(table, what, name);
-  if (const std::string why = field.problem(value); !why.empty()) throw InvalidArgument(what + ": " + why);
-  field.set(options, value);
+void check_option(const OptionTable<Options>& table, const std::string& name, double value) {
+  if (const std::string why = option_field(table, name).problem(value); !why.empty())
+    throw InvalidArgument(table.what + ": " + why);
+}
+
+// options.name = value after check_option.
+template <typename Options>
+void set_option(const OptionTable<Options>& table, Options& options, const std::string& name, double value) {
+  check_option(table, name, value);
+  option_field(table, name).set(options, value);
 }
 
 // InvalidArgument("<what>: " + problem) for the first row whose member is out of its range.
 template <typename Options>
-void check_options(const std::vector<OptionField<Options>>& table, const std::string& what, const Options& options) {
+void check_options(const OptionTable<Options>& table, const Options& options) {
   for (const OptionField<Options>& field : table)
     if (const std::string why = field.problem(field.get(options)); !why.empty())
-      throw InvalidArgument(what + ": " + why);
+      throw InvalidArgument(table.what + ": " + why);
 }
 
 }  // namespace facesynth

@@ -35,7 +35,7 @@ struct PrototypePickOptions {
 
 // The table of PrototypePickOptions (option_table.h): count. The CLI's prototypes flag, pick_prototypes()'s
 // keyword, the stub and the add-on's Prototypes are made from it.
-const std::vector<OptionField<PrototypePickOptions>>& prototype_pick_option_fields();
+const OptionTable<PrototypePickOptions>& prototype_pick_option_fields();
 
 // What each frame was measured at, beside its track: the sharpness (variance of the Laplacian over the
 // face's box; 0 where the face was lost).

@@ -36,7 +36,7 @@ struct RetargetOptions {
 
 // The table of RetargetOptions (option_table.h): head_motion and strength, with their ranges and defaults. The
 // CLI's retarget flags, retarget()'s and retarget_take()'s keywords, the stub and the add-on's are made from it.
-const std::vector<OptionField<RetargetOptions>>& retarget_option_fields();
+const OptionTable<RetargetOptions>& retarget_option_fields();
 
 // The tracked frame nearest the clip's median shape: every tracked frame's points taken onto the first
 // tracked frame's by the head-motion similarity above, the coordinate-wise median of those, and the frame of

@@ -53,7 +53,7 @@ SynthesisOptions recommended_synthesis_options(const Model& model);
 using SynthesisOptionField = OptionField<SynthesisOptions>;
 
 // The rows, in the order help and panels list them.
-const std::vector<SynthesisOptionField>& synthesis_option_fields();
+const OptionTable<SynthesisOptions>& synthesis_option_fields();
 // The row called `name`; InvalidArgument listing the names otherwise.
 const SynthesisOptionField& synthesis_option_field(const std::string& name);
 // options.name = value after field.problem(value) is empty; InvalidArgument("synthesis: " + that problem) otherwise.

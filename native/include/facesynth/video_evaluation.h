@@ -27,7 +27,7 @@ struct VideoEvaluationOptions {
 
 // The table of VideoEvaluationOptions (option_table.h): every. The CLI's evaluate --every, evaluate_video()'s
 // keyword and the stub are made from it.
-const std::vector<OptionField<VideoEvaluationOptions>>& video_evaluation_option_fields();
+const OptionTable<VideoEvaluationOptions>& video_evaluation_option_fields();
 
 struct ScoredFrame {
   int frame = 0;
