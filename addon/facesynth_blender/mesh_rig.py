@@ -23,8 +23,7 @@ class MeshRig(rig_data.Rig):
         if any(pose.name != self.settings.neutral and native.core.arkit_shape_index(pose.name) >= 0
                for pose in self.settings.poses):
             return None
-        return ("A performance drives a photo rig of dlib's 68 points, or a mesh rig whose expressions (shape keys) "
-                "are ARKit shapes: jawOpen, eyeBlinkLeft, ...")
+        return super().performance_problem()
 
     def own_problem(self, scene):
         """Why the rig's own objects cannot show a frame, or None."""

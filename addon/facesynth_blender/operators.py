@@ -50,6 +50,7 @@ def _reporting(execute):
 
 
 def _analysis_options(operator):
+    # 0 regions is "auto" either way; spelt "auto", as the model cache's keys were made with it (rig_maths.folder_key).
     return {"grid": operator.grid, "regions": operator.regions or "auto"}
 
 
@@ -316,6 +317,11 @@ class _ImportingOperator(_FileOperator):
         self._predictor = _shape_predictor(context)
         return path.name
 
+    def _take(self):
+        """The source's ARKit take at the scene's frame rate, resampled from its timecodes (a 60 fps take into a
+        24 fps scene interpolated, not decimated)."""
+        return native.core.resample_arkit_take(native.core.read_arkit_take(self._source), self._scene_fps)
+
     def _track(self, progress):
         """The source's track: a TRACK.json read, or the video tracked (in the worker thread)."""
         if self._source.suffix.lower() == ".json":
@@ -325,11 +331,10 @@ class _ImportingOperator(_FileOperator):
 
     def _scaled_take(self, progress):
         """The source as an ARKit take at the scene's frame rate, its weights scaled by the controls' gains and
-        strength: a take resampled from its timecodes (a 60 fps take into a 24 fps scene interpolated), a track
-        or a video solved for the 52 weights."""
+        strength: a take as _take reads it, a track or a video solved for the 52 weights."""
         core, given = native.core, self._controls
         if self._source.suffix.lower() == ".csv":
-            take = core.resample_arkit_take(core.read_arkit_take(self._source), self._scene_fps)
+            take = self._take()
         else:
             neutral = None if given["actor_neutral_frame"] < 0 else given["actor_neutral_frame"]
             try:
@@ -377,8 +382,9 @@ class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
 
     def _analyse(self, progress):
         if self._onto_mesh:  # its expressions are ARKit shapes (MeshRig.performance_problem): a take drives them
+            take = self._scaled_take(progress)  # its own errors name the source already
             try:
-                return None, self._model.take_positions(self._scaled_take(progress))
+                return None, self._model.take_positions(take)
             except ValueError as error:
                 raise ValueError(f"{self._source}: {error}") from None
         given = self._controls
@@ -386,8 +392,7 @@ class FACESYNTH_OT_import_performance(_ImportingOperator, bpy.types.Operator):
         retargeting = dict(actor_neutral_frame=neutral, head_motion=given["head_motion"],
                            strength=given["strength"], gains=controls.gains(given))
         if self._source.suffix.lower() == ".csv":
-            # Sampled at the scene's rate from the take's timecodes: a 60 fps take into a 24 fps scene interpolated.
-            take = native.core.resample_arkit_take(native.core.read_arkit_take(self._source), self._scene_fps)
+            take = self._take()
             try:
                 rig_track = native.core.retarget_take(take, self._neutral, self._size, name=self._source.name,
                                                       **retargeting)

@@ -1,13 +1,14 @@
 """Blender properties made from the native module's option tables (facesynth.synthesis_options(),
-tracking_options() and retarget_options(); one definition each, native/include/facesynth/option_table.h): no
-name, default, range or description is restated in the add-on."""
+tracking_options(), retarget_options(), analysis_options(), prototype_pick_options(), ...; one definition each,
+native/include/facesynth/option_table.h): no name, default, range or description is restated in the add-on."""
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty
 
 from . import native
 
 
 def rows(table):
-    """The rows of a table ("synthesis", "tracking" or "retarget"); none without the module."""
+    """The rows of a table ("synthesis", "tracking", "retarget", "analysis", ...: facesynth.<table>_options());
+    none without the module."""
     return getattr(native.core, f"{table}_options")() if native.core else []
 
 

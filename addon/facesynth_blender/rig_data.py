@@ -104,7 +104,8 @@ class Rig:
 
     def performance_problem(self):
         """Why Import Performance cannot drive this rig (a poll message), or None."""
-        return "A performance drives a photo rig of dlib's 68 points"
+        return ("A performance drives a photo rig of dlib's 68 points, or a mesh rig whose expressions (shape keys) "
+                "are ARKit shapes: jawOpen, eyeBlinkLeft, ...")
 
     def __init__(self, settings):
         self.settings = settings
